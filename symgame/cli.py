@@ -175,7 +175,7 @@ def _options(args: argparse.Namespace, scenario: Scenario) -> SolveOptions:
 def _solve(args: argparse.Namespace, scenario: Scenario, options: SolveOptions):
     from symgame.engines import choose_engine
 
-    engine, reason = choose_engine(args.engine, scenario, options.refinement)
+    engine, reason = choose_engine(args.engine, scenario)
     progress = Progress(stream=None if args.quiet else sys.stderr)
     result = engine.solve(scenario, options, progress)
     result.engine_reason = reason
@@ -267,8 +267,7 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     if threshold is None or not 0 <= threshold <= 1:
         raise UnsupportedError("synthesize needs a threshold p in [0, 1]: give --threshold p or a scenario "
                                "'spec P >= p [ ... ];'")
-    # the loop needs every refinement: auto means the explicit engine
-    engine, reason = choose_engine(args.engine, scenario, Refinement.COMPONENTS)
+    engine, reason = choose_engine(args.engine, scenario)
     progress = Progress(stream=None if args.quiet else sys.stderr)
 
     def report(outcome) -> None:

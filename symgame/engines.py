@@ -3,9 +3,8 @@
 Engines implement `symgame.solver.Engine`; this module is the only place that knows them
 all, so the CLI depends on it and not on any engine's internals.
 
-``auto`` picks by what the scenario needs and by its size (measured in bench/):
-the history refinements (multi-step, regions, components) are built by the explicit engine
-only; up to `AUTO_EXPLICIT_MAX_FREE_CELLS` free cells the explicit engine is the fastest
+``auto`` picks by the scenario's size (measured in bench/); every engine builds every
+refinement. Up to `AUTO_EXPLICIT_MAX_FREE_CELLS` free cells the explicit engine is the fastest
 end to end; above that the hybrid engine (symbolic construction, sparse solving) builds
 the game in a fraction of the explicit engine's time and memory before converting it.
 The pure symbolic engine is chosen only on request: its MTBDD value iteration is slow
@@ -15,7 +14,7 @@ when values do not compress, which is the case on these grids.
 from __future__ import annotations
 
 from symgame.explicit.engine import ExplicitEngine
-from symgame.model import Refinement, Scenario
+from symgame.model import Scenario
 from symgame.solver import Engine
 
 ENGINE_NAMES = ("explicit", "symbolic", "hybrid")
@@ -24,7 +23,6 @@ ENGINE_NAMES = ("explicit", "symbolic", "hybrid")
 AUTO_EXPLICIT_MAX_FREE_CELLS = 4000
 """``auto`` uses the explicit engine up to this many free cells (about 63 x 63)."""
 
-SYMBOLIC_REFINEMENTS = (Refinement.NONE, Refinement.ONE_STEP)
 
 
 def get_engine(name: str) -> Engine:
@@ -42,12 +40,10 @@ def get_engine(name: str) -> Engine:
     raise ValueError(f"unknown engine {name!r}; known engines: {', '.join(ENGINE_NAMES + ('auto',))}")
 
 
-def choose_engine(name: str, scenario: Scenario, refinement: Refinement | None = None) -> tuple[Engine, str]:
+def choose_engine(name: str, scenario: Scenario) -> tuple[Engine, str]:
     """Return the engine for ``--engine name`` and the reason it was picked."""
     if name != "auto":
         return get_engine(name), "chosen with --engine"
-    if refinement is not None and refinement not in SYMBOLIC_REFINEMENTS:
-        return ExplicitEngine(), f"auto: the {refinement.value} refinement is built by the explicit engine only"
     free = scenario.free_cell_count
     if free <= AUTO_EXPLICIT_MAX_FREE_CELLS:
         return ExplicitEngine(), f"auto: {free} free cells <= {AUTO_EXPLICIT_MAX_FREE_CELLS}, explicit is fastest"

@@ -140,12 +140,16 @@ def test_observation_strategy_covers_the_same_observations():
     assert set(mine.table.values()) <= {"fwd", "left", "right"}
 
 
-def test_state_limit_and_unsupported_refinements_are_refused():
+def test_state_limit_and_unsupported_options_are_refused():
     s = WORLDS["sc1-4x4"]
     with pytest.raises(ModelTooLarge):
         HybridEngine().solve(s, SolveOptions(max_states=100), silent())
-    with pytest.raises(UnsupportedError):
-        HybridEngine().solve(s, SolveOptions(refinement=Refinement.REGIONS), silent())
+    with pytest.raises(UnsupportedError, match="history cap 0"):
+        HybridEngine().solve(s, SolveOptions(refinement=Refinement.MULTI_STEP, history_cap=0), silent())
+    # a strategy with memory is not an observation table
+    r = HybridEngine().solve(s, SolveOptions(refinement=Refinement.COMPONENTS, mdp=False, naive=False), silent())
+    with pytest.raises(UnsupportedError, match="keeps a history"):
+        r.strategy.observation_strategy()
     with pytest.raises(ModelTooLarge):
         HybridEngine(conversion_limit=1000).solve(s, SolveOptions(), silent())  # the game: 2662 states
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from symgame.symbolic.add import bdd_to_add
-from symgame.symbolic.encoding import ORDERS, Encoding, EncodingError, bdd_to_add_fast
+from symgame.symbolic.encoding import ORDERS, Encoding, EncodingError, HistoryVars, bdd_to_add_fast
 
 
 @pytest.fixture
@@ -205,3 +205,22 @@ def test_rename_refuses_targets_in_the_support(enc):
         enc.next_to_current(u, ["rx"])
     w = enc.next_to_current(enc.eq("rx'", 2), ["rx"])
     assert w == enc.eq("rx", 2)
+
+
+def test_history_variables_are_declared_placed_and_part_of_the_state():
+    plain = Encoding(4, 3, 2)
+    masks = Encoding(4, 3, 2, history=HistoryVars(flags=3))
+    multi = Encoding(4, 3, 2, history=HistoryVars(counter=5, last_cell=True))
+    assert plain.state_vars() == plain.state_vars(kinds=True) and not plain.history_vars(0)
+    assert masks.history_vars(1) == ("h1_0", "h1_1", "h1_2")
+    assert multi.history_vars(0) == ("hm0", "lx0", "ly0")
+    for enc in (masks, multi):
+        assert set(enc.history_vars(0)) <= set(enc.state_vars(kinds=True))
+        assert not set(enc.history_vars(0)) & set(enc.state_vars(kinds=False))
+        # each history variable has a next copy right below it, like every state variable
+        for v in enc.history_vars(0):
+            assert [b + 1 for b in enc.bits(v)] == list(enc.bits(v + "'"))
+    # bitmask bits sit below the kinds; a last known cell beside the mover's cell
+    assert max(masks.bits("k1")) < min(masks.bits("h1_0")) < min(masks.bits("rx"))
+    assert multi.bits("mx0")[0] < multi.bits("lx0")[0] < multi.bits("mx1")[0]
+    assert multi.size("hm0") == 5 and multi.count(multi.in_range("hm0"), ["hm0"]) == 5

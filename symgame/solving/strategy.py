@@ -56,8 +56,11 @@ def optimal_strategies(
     * other positive states: the "optimal" choices are those with
       ``q(a) >= best(s) - TIE_FACTOR * tolerance`` (times ``best(s)`` if ``relative``).
       Ranks of the attractor towards ``almost_sure`` in which Player 1 may only use optimal
-      choices (Player 2 any choice) are computed, and Player 1 takes the optimal choice of
-      highest ``q`` among those meeting a smaller rank;
+      choices (Player 2 any choice) are computed, and Player 1 takes the first (lowest
+      row, i.e. lowest action) optimal choice among those meeting a smaller rank. Not the
+      one of highest ``q``: among truly tied choices that is decided by rounding noise, so
+      engines that iterate in different orders would pick different strategies (with
+      different lifted values) for the same game;
     * value-0, goal and bad states: their first choice (nothing to gain).
 
     Why this attains the value ``v`` (exact values): every state with ``v > 0`` is in the
@@ -118,9 +121,7 @@ def optimal_strategies(
     u_rank = np.where(u_rank >= 0, u_rank, big)
     moves = optimal & (graph.min_successor(u_rank) < u_rank[owner])
     deciders = is_p1 & undecided
-    score = np.where(moves & deciders[owner], q, -np.inf)
-    top = np.maximum.reduceat(score, starts)
-    chosen = first_in_group((score == top[owner]) & np.isfinite(score), owner, n)
+    chosen = first_in_group(moves & deciders[owner], owner, n)
     fallback = first_in_group(q == best[owner], owner, n)
     chosen = np.where(chosen >= 0, chosen, fallback)
     player1[deciders] = chosen[deciders]

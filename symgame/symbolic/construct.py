@@ -4,10 +4,12 @@ Implements, as BDD transition relations and ADDs of probabilities, exactly what 
 explicit engine (`symgame.explicit`) builds state by state:
 
 * the world MDP (SEMANTICS.md section 5, paper Definition "World MDP"), `build_world_mdp`;
-* the abstract game (sections 6-7, Definition "Abstract PG") with refinement none or
-  one-step and any number of movers, `build_game`. Player-1 states are blocks; Player 2's
-  choice variables are the concrete cells of the movers, so Player 2 has one choice per
-  concrete state of the block, as the paper defines it (docs/counting.md);
+* the abstract game (sections 6-7, Definition "Abstract PG") under every refinement
+  (none, one-step, and the multi-step, region and component histories, whose relations
+  are in `symgame.symbolic.history`) and any number of movers, `build_game`. Player-1
+  states are blocks; Player 2's choice variables are the concrete cells of the movers, so
+  Player 2 has one choice per concrete state of the block, as the paper defines it
+  (docs/counting.md);
 * the chain of a block strategy on the world POMDP (section 8), `build_lifted_chain`, over
   (concrete state, block) pairs, and the naive baseline's chain, `build_naive_chain`.
 
@@ -32,14 +34,15 @@ from typing import Any
 
 import numpy as np
 
-from symgame.model import Refinement
+from symgame.model import Refinement, Region
 from symgame.symbolic.add import ADD
 from symgame.symbolic.encoding import FAR, KNOWN, MOVE, STAY, VISIBLE, Encoding, primed
+from symgame.symbolic.history import SymbolicHistory, history_tables, history_vars, symbolic_history
 from symgame.symbolic.model import SymbolicModel
 from symgame.symbolic.relations import WorldRelations
 from symgame.world import World
 
-SUPPORTED_REFINEMENTS = (Refinement.NONE, Refinement.ONE_STEP)
+SUPPORTED_REFINEMENTS = tuple(Refinement)
 
 
 class ConstructionError(RuntimeError):
@@ -48,23 +51,47 @@ class ConstructionError(RuntimeError):
 
 @dataclass(eq=False)
 class SymbolicWorld:
-    """A world with its encoding and cell-level relations, shared by all its models."""
+    """A world with its encoding, cell-level relations and refinement history, shared by its models."""
 
     world: World
     enc: Encoding
     rel: WorldRelations
+    refinement: Refinement = Refinement.ONE_STEP
+    history: SymbolicHistory | None = None
+    """The far-mover history relations of ``refinement`` (SEMANTICS.md section 7)."""
 
     @property
     def n_movers(self) -> int:
         """Return the number of movers."""
         return self.enc.n_movers
 
+    def history_for(self, refinement: Refinement | None) -> tuple[Refinement, SymbolicHistory]:
+        """Return ``refinement`` (default: the world's) and its history relations.
 
-def symbolic_world(world: World, order: str = "axis") -> SymbolicWorld:
-    """Return the encoding and relations of ``world`` (one BDD and one ADD manager)."""
+        A world built for ``none`` or ``one-step`` serves both; a history refinement needs
+        a world built for it (its encoding declares the history variables).
+        """
+        refinement = self.refinement if refinement is None else refinement
+        plain = (Refinement.NONE, Refinement.ONE_STEP)
+        if refinement is not self.refinement and not (refinement in plain and self.refinement in plain):
+            raise ValueError(f"this symbolic world is built for refinement {self.refinement.value!r}, "
+                             f"not {refinement.value!r}; build it with symbolic_world(..., refinement=...)")
+        assert self.history is not None
+        return refinement, self.history
+
+
+def symbolic_world(world: World, order: str = "axis", refinement: Refinement = Refinement.ONE_STEP,
+                   history_cap: int | None = None, regions: tuple[Region, ...] | None = None) -> SymbolicWorld:
+    """Return the encoding, relations and history relations of ``world`` under ``refinement``.
+
+    ``history_cap`` (multi-step) and ``regions`` (regions) default to the scenario's, as in
+    the explicit engine.
+    """
     s = world.scenario
-    enc = Encoding(s.width, s.height, len(s.movers), order)
-    return SymbolicWorld(world, enc, WorldRelations(world, enc))
+    tables = history_tables(world, refinement, history_cap, regions)
+    enc = Encoding(s.width, s.height, len(s.movers), order, history_vars(tables))
+    rel = WorldRelations(world, enc)
+    return SymbolicWorld(world, enc, rel, refinement, symbolic_history(world, enc, rel, tables))
 
 
 # -- variable names ---------------------------------------------------------------
@@ -245,33 +272,37 @@ def build_naive_chain(sw: SymbolicWorld, actions: np.ndarray) -> SymbolicModel:
 # -- the abstract game -------------------------------------------------------------------
 
 
-def _game_initial(sw: SymbolicWorld) -> Any:
-    """Return the initial block: far for every mover that starts out of R's view."""
+def _game_initial(sw: SymbolicWorld, history: SymbolicHistory) -> Any:
+    """Return the initial block: far with the least informative history for every mover out of R's view."""
     enc, rel, world = sw.enc, sw.rel, sw.world
     robot = world.robot
     rcell = int(robot.cell[robot.initial])
     u = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
         if world.visible[rcell, c]:
-            u = u & enc.eq(_kind(j), VISIBLE) & rel.cell_is(_cell(j), world.grid.free_cells[c])
+            u = u & enc.eq(_kind(j), VISIBLE) & rel.cell_is(_cell(j), world.grid.free_cells[c]) & history.zero(j)
         else:
-            u = u & enc.eq(_kind(j), FAR) & rel.cell_is(_cell(j), (0, 0))
+            u = u & enc.eq(_kind(j), FAR) & rel.cell_is(_cell(j), (0, 0)) & history.initial(j, rcell)
     return u
 
 
-def build_game(sw: SymbolicWorld, refinement: Refinement = Refinement.ONE_STEP) -> SymbolicModel:
-    """Return the reachable abstract game (kind ``"game"``) under refinement none or one-step.
+def _mover_state(enc: Encoding, history: SymbolicHistory, j: int) -> tuple[str, ...]:
+    """Return mover ``j``'s state variables: kind, cell and history."""
+    return (_kind(j),) + _cell(j) + history.vars(j)
 
-    Blocks are ``(R position, turn, (kind, cell) per mover)``; Player 2's choice for mover
-    ``j`` is its concrete cell ``(cx<j>, cy<j>)``: the mover's cell when visible or known,
-    any free cell hidden from R's cell when far. ``choice_reps`` marks the representative
-    choices (one per distinct distribution, see the module docstring).
+
+def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> SymbolicModel:
+    """Return the reachable abstract game (kind ``"game"``) under ``refinement`` (default: the world's).
+
+    Blocks are ``(R position, turn, (kind, cell, history) per mover)``; Player 2's choice for
+    mover ``j`` is its concrete cell ``(cx<j>, cy<j>)``: the mover's cell when visible or
+    known, any free cell hidden from R's cell that the history allows when far (a far
+    mover's cell is the canonical (0, 0); its history is 0 unless far). ``choice_reps``
+    marks the representative choices (one per distinct distribution, see the module
+    docstring).
     """
-    if refinement not in SUPPORTED_REFINEMENTS:
-        raise NotImplementedError(
-            f"refinement {refinement.value!r} is not built symbolically; supported: "
-            f"{', '.join(r.value for r in SUPPORTED_REFINEMENTS)}")
-    one_step = refinement is Refinement.ONE_STEP
+    refinement, history = sw.history_for(refinement)
+    one_step = refinement is not Refinement.NONE
     enc, rel, n = sw.enc, sw.rel, sw.n_movers
     x_vars = enc.state_vars(kinds=True)
     c_vars = enc.choice_vars()
@@ -284,10 +315,13 @@ def build_game(sw: SymbolicWorld, refinement: Refinement = Refinement.ONE_STEP) 
     absorbing = goal | collision
 
     # Player 2's choices: the concrete cell of each mover in the block
-    choice = []
+    choice, hidden_ok = [], []
     for j in range(n):
         far = enc.eq(_kind(j), FAR)
-        choice.append((~far & rel.same_cell(_choice(j), _cell(j))) | (far & rel.hidden(R_CELL, _choice(j))))
+        # a far mover may be on any hidden cell its history allows
+        ok = rel.hidden(R_CELL, _choice(j)) & history.allowed(j, R_CELL, _choice(j))
+        hidden_ok.append(ok)
+        choice.append((~far & rel.same_cell(_choice(j), _cell(j))) | (far & ok))
     all_choices = enc.true
     for ch in choice:
         all_choices = all_choices & ch
@@ -297,26 +331,34 @@ def build_game(sw: SymbolicWorld, refinement: Refinement = Refinement.ONE_STEP) 
     r_reps = enc.eq("t", 0)
     step_cells = rel.cell_step(R_CELL, R_CELL_N)
     for j in range(n):
+        far = enc.eq(_kind(j), FAR)
         seen = rel.visible(R_CELL_N, _choice(j))
         keep = enc.eq(_kind(j), VISIBLE) if one_step else enc.false
-        succ = ((seen & enc.eq(_kind_n(j), VISIBLE) & rel.same_cell(_cell_n(j), _choice(j)))
-                | (~seen & keep & enc.eq(_kind_n(j), KNOWN) & rel.same_cell(_cell_n(j), _choice(j)))
-                | (~seen & ~keep & enc.eq(_kind_n(j), FAR) & origin[j]))
+        zero_n = history.zero(j, nxt=True)
+        # H' of a mover that is far after R's move: updated along R's step, or fresh
+        far_history = (far & history.after_robot(j, R_CELL, R_CELL_N)) | (~far & zero_n)
+        succ = ((seen & enc.eq(_kind_n(j), VISIBLE) & rel.same_cell(_cell_n(j), _choice(j)) & zero_n)
+                | (~seen & keep & enc.eq(_kind_n(j), KNOWN) & rel.same_cell(_cell_n(j), _choice(j)) & zero_n)
+                | (~seen & ~keep & enc.eq(_kind_n(j), FAR) & origin[j] & far_history))
         r_part = r_part & succ
-        hidden = rel.hidden(R_CELL, _choice(j))
-        newly_seen = hidden & seen
-        stays_hidden = enc.lex_min(hidden & ~seen & step_cells, _choice(j))
-        r_reps = r_reps & (~enc.eq(_kind(j), FAR) | newly_seen | stays_hidden)
+        newly_seen = hidden_ok[j] & seen
+        stays_hidden = enc.lex_min(hidden_ok[j] & ~seen & step_cells, _choice(j))
+        r_reps = r_reps & (~far | newly_seen | stays_hidden)
     parts: list[tuple[Any, ADD | None]] = [(r_part, None)]
     reps = [r_reps]
 
     # mover i's turn: it moves from its concrete cell; the others keep their status
-    lone = [enc.lex_min(rel.hidden(R_CELL, _choice(j)), _choice(j)) for j in range(n)]
+    lone = [enc.lex_min(hidden_ok[j], _choice(j)) for j in range(n)]
     for i in range(n):
         tmp = _cell_n(i)  # summed out inside the cell relations below
-        others = enc.same([v for j in range(n) if j != i for v in (_kind(j),) + _cell(j)])
-        appear = enc.eq(_kind_n(i), VISIBLE) & rel.adjacent(_choice(i), _cell_n(i)) & rel.visible(R_CELL, _cell_n(i))
-        vanish = enc.eq(_kind_n(i), FAR) & origin[i] & rel.can_hide(R_CELL, _choice(i), tmp)
+        far = enc.eq(_kind(i), FAR)
+        others = enc.same([v for j in range(n) if j != i for v in _mover_state(enc, history, j)])
+        appear = (enc.eq(_kind_n(i), VISIBLE) & rel.adjacent(_choice(i), _cell_n(i)) & rel.visible(R_CELL, _cell_n(i))
+                  & history.zero(i, nxt=True))
+        # H' of a mover hidden after its move: a far one updates its history, a seen one starts one
+        hidden_history = ((far & history.after_mover(i, R_CELL))
+                          | (~far & history.disappear(i, _choice(i), R_CELL, tmp)))
+        vanish = enc.eq(_kind_n(i), FAR) & origin[i] & rel.can_hide(R_CELL, _choice(i), tmp) & hidden_history
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing & enc.eq("a", MOVE)
                 & enc.same(R_POS) & others & all_choices & (appear | vanish))
         inv_deg = rel.inverse_degree(_choice(i))
@@ -324,10 +366,9 @@ def build_game(sw: SymbolicWorld, refinement: Refinement = Refinement.ONE_STEP) 
         vis_kind = enc.to_add(enc.eq(_kind_n(i), VISIBLE))
         prob = vis_kind.ite(inv_deg, 1.0 - seen_targets * inv_deg)
         parts.append((part, prob))
-        hidden = rel.hidden(R_CELL, _choice(i))
-        border = hidden & rel.can_appear(R_CELL, _choice(i), tmp)
-        inner = enc.lex_min(hidden & ~border, _choice(i))
-        rep = enc.eq("t", i + 1) & (~enc.eq(_kind(i), FAR) | border | inner)
+        border = hidden_ok[i] & rel.can_appear(R_CELL, _choice(i), tmp)
+        inner = enc.lex_min(hidden_ok[i] & ~border, _choice(i))
+        rep = enc.eq("t", i + 1) & (~far | border | inner)
         for j in range(n):
             if j != i:
                 rep = rep & (~enc.eq(_kind(j), FAR) | lone[j])
@@ -343,7 +384,7 @@ def build_game(sw: SymbolicWorld, refinement: Refinement = Refinement.ONE_STEP) 
     rep_all = enc.false
     for r in reps:
         rep_all = rep_all | r
-    model = _finish(sw, "game", x_vars, ("a",), c_vars, _game_initial(sw), goal, collision, absorbing,
+    model = _finish(sw, "game", x_vars, ("a",), c_vars, _game_initial(sw, history), goal, collision, absorbing,
                     parts, info={"refinement": refinement})
     # representatives may mention R's next cell: keep (x, a, c) of the valid choices they allow
     support = model.info["relation"]
@@ -358,7 +399,8 @@ def lift_strategy(sw: SymbolicWorld, strategy: Any) -> Any:
     """Return the strategy over lifted states: ``sigma(block(x), a)`` over concrete ``x``.
 
     ``strategy`` is a BDD over (block variables, ``a``). The block of a lifted state puts
-    the canonical cell (0, 0) in place of each far mover's concrete cell.
+    the canonical cell (0, 0) in place of each far mover's concrete cell; kinds and
+    histories are the block's own.
     """
     enc = sw.enc
     u = strategy
@@ -368,17 +410,17 @@ def lift_strategy(sw: SymbolicWorld, strategy: Any) -> Any:
     return u
 
 
-def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement = Refinement.ONE_STEP) -> SymbolicModel:
+def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement | None = None) -> SymbolicModel:
     """Return the chain of block strategy ``strategy`` on the world POMDP (kind ``"chain"``).
 
     States are (concrete state, block): R's position, the turn, and per mover its concrete
-    cell and status kind. ``strategy`` is a BDD over the game's block variables and ``a``
-    (one action per block at R's turn). Raises `ConstructionError` when a reachable state at
-    R's turn has no enabled action or several.
+    cell, status kind and history. ``strategy`` is a BDD over the game's block variables and
+    ``a`` (one action per block at R's turn). Raises `ConstructionError` when a reachable
+    state at R's turn has no enabled action or several (a concrete state outside its
+    block's allowed set would show up here).
     """
-    if refinement not in SUPPORTED_REFINEMENTS:
-        raise NotImplementedError(f"refinement {refinement.value!r} is not lifted symbolically")
-    one_step = refinement is Refinement.ONE_STEP
+    refinement, history = sw.history_for(refinement)
+    one_step = refinement is not Refinement.NONE
     enc, rel, n = sw.enc, sw.rel, sw.n_movers
     world = sw.world
     x_vars = enc.state_vars(kinds=True)
@@ -393,17 +435,24 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
     # R's move for every action; the strategy picks one (applied to frontiers, see Image)
     r_any = enc.eq("t", 0) & enc.eq("t'", 1) & ~absorbing & step
     for j in range(n):
+        far = enc.eq(_kind(j), FAR)
         seen = rel.visible(R_CELL_N, _cell(j))
         keep = enc.eq(_kind(j), VISIBLE) if one_step else enc.false
-        kind = ((seen & enc.eq(_kind_n(j), VISIBLE)) | (~seen & keep & enc.eq(_kind_n(j), KNOWN))
-                | (~seen & ~keep & enc.eq(_kind_n(j), FAR)))
+        zero_n = history.zero(j, nxt=True)
+        far_history = (far & history.after_robot(j, R_CELL, R_CELL_N)) | (~far & zero_n)
+        kind = ((seen & enc.eq(_kind_n(j), VISIBLE) & zero_n) | (~seen & keep & enc.eq(_kind_n(j), KNOWN) & zero_n)
+                | (~seen & ~keep & enc.eq(_kind_n(j), FAR) & far_history))
         r_any = r_any & enc.same(_cell(j)) & kind
     images = [Image(r_any, pre=sigma, extra=("a",))]
     parts: list[tuple[Any, ADD | None]] = []
     for i in range(n):
-        others = enc.same([v for j in range(n) if j != i for v in (_kind(j),) + _cell(j)])
+        far = enc.eq(_kind(i), FAR)
+        others = enc.same([v for j in range(n) if j != i for v in _mover_state(enc, history, j)])
         seen = rel.visible(R_CELL, _cell_n(i))
-        kind = (seen & enc.eq(_kind_n(i), VISIBLE)) | (~seen & enc.eq(_kind_n(i), FAR))
+        hidden_history = ((far & history.after_mover(i, R_CELL))
+                          | (~far & history.disappear(i, _cell(i), R_CELL, _choice(i))))
+        kind = ((seen & enc.eq(_kind_n(i), VISIBLE) & history.zero(i, nxt=True))
+                | (~seen & enc.eq(_kind_n(i), FAR) & hidden_history))
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing & enc.same(R_POS)
                 & others & rel.adjacent(_cell(i), _cell_n(i)) & kind)
         parts.append((part, rel.move_probability(_cell(i), _cell_n(i))))
@@ -414,7 +463,10 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
     initial = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
         initial = initial & rel.cell_is(_cell(j), world.grid.free_cells[c])
-        initial = initial & enc.eq(_kind(j), VISIBLE if world.visible[rcell, c] else FAR)
+        if world.visible[rcell, c]:
+            initial = initial & enc.eq(_kind(j), VISIBLE) & history.zero(j)
+        else:
+            initial = initial & enc.eq(_kind(j), FAR) & history.initial(j, rcell)
     reach, layers = reachable_states(enc, initial, images, x_vars, x_vars, chained=True)
     # the relation of the chain, restricted to the reachable states before the strategy is applied
     r_part = enc.exist(["a"], (reach & sigma) & r_any)
@@ -500,14 +552,10 @@ def prepare_game(scenario, options, progress, order: str, engine: str) -> Symbol
     from symgame.symbolic.encoding import EncodingError
     from symgame.world import build_world
 
-    if options.refinement not in SUPPORTED_REFINEMENTS:
-        raise UnsupportedError(
-            f"the {engine} engine builds refinements {', '.join(r.value for r in SUPPORTED_REFINEMENTS)}; "
-            f"got {options.refinement.value!r} (use --engine explicit)")
     with progress.phase("world"):
         world = build_world(scenario)
         try:
-            sw = symbolic_world(world, order)
+            sw = symbolic_world(world, order, options.refinement, options.history_cap)
         except EncodingError as error:
             raise UnsupportedError(str(error)) from error
     with progress.phase("build game"):

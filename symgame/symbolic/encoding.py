@@ -8,6 +8,9 @@ Implements the state, action and choice variables of SEMANTICS.md sections 2, 5,
 * per mover ``j``: ``mx<j>``, ``my<j>`` (a cell) and ``k<j>`` (status kind, `VISIBLE`,
   `KNOWN` or `FAR`; in a block the cell of a far mover is the canonical ``(0, 0)``, so a
   block has exactly one encoding; in a lifted state it is the concrete cell);
+* per mover ``j``, the history of the refinement (section 7; `HistoryVars`, all 0 unless
+  the mover is far): the bits ``h<j>_<b>`` of a region or component bitmask, or the
+  multi-step history's move counter ``hm<j>`` and last known cell ``lx<j>``, ``ly<j>``;
 * the action ``a`` (``0, 1, 2`` = R's movements, `MOVE`, `STAY`, as in the explicit engine);
 * Player 2's choice ``cx<j>``, ``cy<j>``: the concrete cell picked for mover ``j``;
 * next-state copies of the state variables, written with a prime: ``rx'``, ``k0'``, ...
@@ -20,7 +23,8 @@ Variable order (BDD level = dd index = ADD index; reordering is off). Current an
 bits are always adjacent (``rx_2 rx'_2``). The default order, ``"axis"``, puts the action,
 the turn, the heading and the mover kinds on top, then interleaves bit by bit, most
 significant first, every x-coordinate (R, then per mover its choice, cell and next cell),
-then likewise every y-coordinate. Visibility (``|dx| <= r`` and ``|dy| <= r`` plus line of
+then likewise every y-coordinate. History bits and counters sit below the kinds, a last
+known cell's coordinates next to the mover's own (``lx<j>`` after ``mx<j>``). Visibility (``|dx| <= r`` and ``|dy| <= r`` plus line of
 sight) and every movement relate coordinates of the same axis, which this order keeps
 close; docs/symbolic.md gives the measurements against the other orders of `ORDERS`.
 
@@ -106,8 +110,52 @@ def primed(refs: Iterable[str]) -> tuple[str, ...]:
     return tuple(f"{r}'" for r in refs)
 
 
-def _order_groups(order: str, n_movers: int) -> list[list[str]]:
+@dataclass(frozen=True)
+class HistoryVars:
+    """The per-mover history variables a refinement needs (SEMANTICS.md section 7).
+
+    ``none`` and ``one-step`` need none; the region and component refinements a bitmask
+    of ``flags`` boolean variables; multi-step a move counter of ``counter`` values and a
+    last known cell.
+    """
+
+    flags: int = 0
+    """Boolean variables ``h<j>_<b>``, ``b < flags`` (one per region or component)."""
+    counter: int = 0
+    """Values of the move counter ``hm<j>`` (0: no counter)."""
+    last_cell: bool = False
+    """Whether each mover has a last known cell ``lx<j>``, ``ly<j>``."""
+
+    def names(self, j: int) -> tuple[str, ...]:
+        """Return the history variables of mover ``j``."""
+        out = tuple(f"h{j}_{b}" for b in range(self.flags))
+        if self.counter:
+            out += (f"hm{j}",)
+        if self.last_cell:
+            out += (f"lx{j}", f"ly{j}")
+        return out
+
+
+def _order_groups(order: str, n_movers: int, history: HistoryVars = HistoryVars()) -> list[list[str]]:
     """Return the variable groups of ``order``, top first; a group is bit-interleaved."""
+    groups = _base_groups(order, n_movers)
+    if history == HistoryVars():
+        return groups
+    out: list[list[str]] = []
+    for group in groups:
+        if history.last_cell:  # a last known cell next to the mover's cell (same axis)
+            group = [w for v in group for w in ((v, "l" + v[1:]) if v[:2] in ("mx", "my") else (v,))]
+        out.append(group)
+        if len(group) == 1 and group[0].startswith("k"):
+            j = int(group[0][1:])
+            out += [[f"h{j}_{b}"] for b in range(history.flags)]
+            if history.counter:
+                out.append([f"hm{j}"])
+    return out
+
+
+def _base_groups(order: str, n_movers: int) -> list[list[str]]:
+    """Return the groups of ``order`` without history variables."""
     kinds = [f"k{j}" for j in range(n_movers)]
     xs = ["rx"] + [v for j in range(n_movers) for v in (f"cx{j}", f"mx{j}")]
     ys = ["ry"] + [v for j in range(n_movers) for v in (f"cy{j}", f"my{j}")]
@@ -138,22 +186,29 @@ class Encoding:
     ``i`` is ADD variable ``i``, and index order is level order.
     """
 
-    def __init__(self, width: int, height: int, n_movers: int, order: str = "axis") -> None:
+    def __init__(self, width: int, height: int, n_movers: int, order: str = "axis",
+                 history: HistoryVars = HistoryVars()) -> None:
         if width < 1 or height < 1 or n_movers < 1:
             raise EncodingError(
                 f"grid {width}x{height} with {n_movers} movers; need width, height, movers >= 1")
         self.width, self.height, self.n_movers, self.order = width, height, n_movers, order
+        self.history = history
         decl = [IntVar("rx", width, True), IntVar("ry", height, True), IntVar("rh", 4, True),
                 IntVar("t", n_movers + 1, True), IntVar("a", N_ACTIONS, False)]
         for j in range(n_movers):
             decl += [IntVar(f"k{j}", 3, True), IntVar(f"mx{j}", width, True),
                      IntVar(f"my{j}", height, True), IntVar(f"cx{j}", width, False),
                      IntVar(f"cy{j}", height, False)]
+            decl += [IntVar(f"h{j}_{b}", 2, True) for b in range(history.flags)]
+            if history.counter:
+                decl.append(IntVar(f"hm{j}", history.counter, True))
+            if history.last_cell:
+                decl += [IntVar(f"lx{j}", width, True), IntVar(f"ly{j}", height, True)]
         self.vars: dict[str, IntVar] = {v.name: v for v in decl}
         names: list[str] = []
         self._bits: dict[str, tuple[int, ...]] = {}
         per_ref: dict[str, list[int]] = {}
-        for group in _order_groups(order, n_movers):
+        for group in _order_groups(order, n_movers, history):
             depth = max(self.vars[v].width for v in group)
             for level in range(depth - 1, -1, -1):  # bit significance, MSB first
                 for v in group:
@@ -196,11 +251,15 @@ class Encoding:
         return self.vars[_split_ref(ref)[0]].size
 
     def state_vars(self, kinds: bool = True) -> tuple[str, ...]:
-        """Return the state variables: R, turn, movers (with status kinds if ``kinds``)."""
+        """Return the state variables: R, turn, movers (with status kinds and histories if ``kinds``)."""
         out = robot_vars() + ("t",)
         for j in range(self.n_movers):
-            out += mover_vars(j, kinds)
+            out += mover_vars(j, kinds) + (self.history_vars(j) if kinds else ())
         return out
+
+    def history_vars(self, j: int) -> tuple[str, ...]:
+        """Return the history variables of mover ``j`` (empty for ``none`` and ``one-step``)."""
+        return self.history.names(j)
 
     def choice_vars(self) -> tuple[str, ...]:
         """Return every Player-2 choice variable."""

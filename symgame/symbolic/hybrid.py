@@ -54,7 +54,14 @@ class SymbolicStrategy:
         return self.sw.world
 
     def observation_strategy(self, scenario_name: str | None = None) -> ObservationStrategy:
-        """Return the strategy as a table keyed by observation (R's turn, non-absorbing blocks)."""
+        """Return the strategy as a table keyed by observation (R's turn, non-absorbing blocks).
+
+        Only a memoryless strategy (refinement ``none`` or ``one-step``) is such a table; the
+        history refinements' strategies need their memory (a controller).
+        """
+        if self.refinement not in (Refinement.NONE, Refinement.ONE_STEP):
+            raise UnsupportedError(f"a {self.refinement.value} strategy keeps a history and is not a table "
+                                   f"keyed by observation")
         st = self.states
         t = st.decode("t")
         sel = t == 0
