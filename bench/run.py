@@ -1,16 +1,21 @@
 """Benchmark: SC1 N x N with every engine side by side, against Storm, in one run.
 
 Each configuration runs in a fresh process (``symgame solve ... --json``), so its peak
-memory (``ru_maxrss`` of that child) and wall time are its own. Every size runs once as the
-end-to-end pipeline (game, strategy, lifted chain) and, up to ``--mdp-max``, once more with
-the fully observable MDP bound. As the reference, the same
+memory (``ru_maxrss`` of that child) and wall time are its own; a run is stopped after
+``--timeout`` seconds or when its resident memory passes ``--mem-limit-gb``, and the table
+says so. Every size runs once as the end-to-end pipeline (game, strategy, lifted chain)
+and, up to ``--mdp-max``, once more with the fully observable MDP bound. The pure symbolic
+engine (MTBDD value iteration) runs end to end up to ``--symbolic-max``. For the sizes of
+``--build-sizes`` every engine also builds the game alone (no solving), which shows what
+the construction needs in time and memory where the end-to-end runs do not finish. As the
+reference, the same
 world MDP is exported to PRISM (``symgame export --format prism-mdp``) and built and solved
 by Storm (stormpy) in another fresh process; and the paper's / PRISM-games' published
 figures for the game are printed beside ours (quoted, not re-run: PRISM-games is not
 installable from the package registries this project uses).
 
-    python bench/run.py                       # N = 10 20 30 50, explicit and hybrid engines, one-step
-    python bench/run.py --sizes 10 20 --engines explicit --no-storm
+    python bench/run.py                       # N = 10 .. 200, every engine, one-step (about an hour)
+    python bench/run.py --sizes 10 20 --engines explicit --build-sizes --no-storm
     python bench/run.py --out bench/results.md --plot bench/results.png
 
 Writes a Markdown table (stdout, and ``--out``) and optionally a PNG plot.
@@ -21,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -63,31 +69,105 @@ class Run:
     error: str = ""
 
 
-def measure(cmd: list[str]) -> tuple[int, str, str, float, float]:
-    """Run ``cmd``; return (status, stdout, stderr, wall seconds, peak RSS in MB of the child)."""
+BUILD_SCRIPT = r"""
+import json, sys, time
+from lang import load_file
+from symgame.model import Refinement
+from symgame.world import build_world
+engine, path, size, refine = sys.argv[1], sys.argv[2], int(sys.argv[3]), Refinement(sys.argv[4])
+t0 = time.perf_counter()
+world = build_world(load_file(path, {"W": size, "H": size}))
+if engine == "explicit":
+    from symgame.explicit.cells import cell_tables
+    from symgame.explicit.game import build_abstract_game
+    c = build_abstract_game(world, cell_tables(world), refine).counts
+    nodes = None
+else:
+    from symgame.symbolic.construct import build_game, model_counts, symbolic_world
+    game = build_game(symbolic_world(world, refinement=refine))
+    c = model_counts(game)
+    nodes = {"bdd_nodes": int(game.info["relation"].dag_size), "add_nodes": int(game.transitions.dag_size())}
+print(json.dumps({"player1_states": c.player1_states, "player2_states": c.player2_states, "choices": c.choices,
+                  "transitions": c.transitions, "seconds": time.perf_counter() - t0, "nodes": nodes}))
+"""
+
+
+def _rss_mb(pid: int) -> float:
+    """Return the resident memory of process ``pid`` in MB (0 if it is gone)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return 0.0
+
+
+def measure(cmd: list[str], timeout: float | None = None, mem_limit_mb: float | None = None
+            ) -> tuple[int, str, str, float, float]:
+    """Run ``cmd``; return (status, stdout, stderr, wall seconds, peak RSS in MB of the child).
+
+    The child is killed after ``timeout`` seconds (status -1, "timeout" in stderr) or when
+    its resident memory passes ``mem_limit_mb`` (status -2), checked ten times a second.
+    """
     start = time.perf_counter()
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         proc = subprocess.Popen(cmd, stdout=out, stderr=err)
+        reason = ""
         try:
-            _, status, usage = os.wait4(proc.pid, 0)
+            while True:
+                pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+                if pid:
+                    break
+                elapsed = time.perf_counter() - start
+                if timeout is not None and elapsed > timeout:
+                    reason = f"stopped after the time limit of {timeout:.0f} s"
+                elif mem_limit_mb is not None and _rss_mb(proc.pid) > mem_limit_mb:
+                    reason = f"stopped at the memory limit of {mem_limit_mb / 1024:.0f} GB"
+                if reason:
+                    proc.send_signal(signal.SIGKILL)
+                    _, status, usage = os.wait4(proc.pid, 0)
+                    break
+                time.sleep(0.1)
         except KeyboardInterrupt:
             proc.kill()
             raise
         wall = time.perf_counter() - start
         out.seek(0)
         err.seek(0)
+        if reason:
+            return (-1 if "time" in reason else -2), "", reason, wall, usage.ru_maxrss / 1024.0
         code = os.waitstatus_to_exitcode(status)
         return code, out.read().decode(), err.read().decode(), wall, usage.ru_maxrss / 1024.0
 
 
-def run_symgame(engine: str, size: int, refine: str, mdp: bool) -> Run:
+@dataclass(frozen=True)
+class Limits:
+    """Per-run limits of the benchmark."""
+
+    timeout: float | None = None
+    mem_limit_mb: float | None = None
+
+
+def run_symgame(engine: str, size: int, refine: str, mdp: bool, limits: Limits = Limits()) -> Run:
     """Solve SC1 size x size with ``engine`` in a fresh process (game, lifted, and the MDP if asked)."""
     cmd = [sys.executable, "-m", "symgame.cli", "solve", str(SCENARIO), "-c", f"W={size}", "-c", f"H={size}",
            "--engine", engine, "--refine", refine, "--json", "-q", "--no-naive"] + ([] if mdp else ["--no-mdp"])
-    code, out, err, wall, peak = measure(cmd)
+    code, out, err, wall, peak = measure(cmd, limits.timeout, limits.mem_limit_mb)
     if code != 0:
         return Run(engine, size, False, wall, peak, error=err.strip().splitlines()[-1] if err.strip() else f"exit {code}")
     return Run(engine, size, True, wall, peak, json.loads(out))
+
+
+def run_build(engine: str, size: int, refine: str, limits: Limits = Limits()) -> Run:
+    """Build (not solve) the SC1 game with ``engine``'s construction in a fresh process."""
+    kind = "explicit" if engine == "explicit" else "symbolic"  # hybrid and symbolic share the construction
+    cmd = [sys.executable, "-c", BUILD_SCRIPT, kind, str(SCENARIO), str(size), refine]
+    code, out, err, wall, peak = measure(cmd, limits.timeout, limits.mem_limit_mb)
+    if code != 0:
+        return Run(kind, size, False, wall, peak, error=err.strip().splitlines()[-1] if err.strip() else f"exit {code}")
+    return Run(kind, size, True, wall, peak, json.loads(out))
 
 
 def run_storm(size: int) -> Run:
@@ -112,7 +192,7 @@ def _fmt(x: float | int | None, digits: int = 2) -> str:
     return f"{x:.{digits}f}"
 
 
-def table(runs: list[Run], storm: list[Run]) -> str:
+def table(runs: list[Run], storm: list[Run], builds: list[Run] = ()) -> str:
     """Return the Markdown table of all runs."""
     lines = ["| N | engine | game states (P1 / P2) | game choices | game transitions | game value | lifted value | "
              "game build s | game solve s | lifted build+solve s | MDP states | MDP value | MDP build+solve s | "
@@ -146,6 +226,19 @@ def table(runs: list[Run], storm: list[Run]) -> str:
             lines.append(f"| {r.size} | {_fmt(d['states'])} | {_fmt(d['choices'])} | {d['value']:.6f} | {_fmt(d['build'])} | "
                          f"{_fmt(d['solve'])} | {_fmt(r.wall)} | {_fmt(r.peak_mb, 0)} |")
     quoted = [f"- N = {n}: {text}" for n, text in QUOTED.items() if any(r.size == n for r in runs)]
+    if builds:
+        lines += ["", "Construction only (the game's reachable part and its exact counts, no solving; the hybrid "
+                  "engine uses the symbolic construction), fresh process per run:", "",
+                  "| N | construction | game states (P1 / P2) | game transitions | build s | total wall s | peak MB | nodes |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in builds:
+            if not r.ok:
+                lines.append(f"| {r.size} | {r.engine} | failed: {r.error} | | | {_fmt(r.wall)} | {_fmt(r.peak_mb, 0)} | |")
+                continue
+            d = r.doc
+            nodes = "-" if not d.get("nodes") else f"BDD {d['nodes']['bdd_nodes']}, ADD {d['nodes']['add_nodes']}"
+            lines.append(f"| {r.size} | {r.engine} | {_fmt(d['player1_states'])} / {_fmt(d['player2_states'])} | "
+                         f"{_fmt(d['transitions'])} | {_fmt(d['seconds'])} | {_fmt(r.wall)} | {_fmt(r.peak_mb, 0)} | {nodes} |")
     if quoted:
         lines += ["", "Published figures for the same game (quoted, not re-run here):", ""] + quoted
     return "\n".join(lines)
@@ -180,10 +273,18 @@ def plot(runs: list[Run], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; return the exit status."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--sizes", type=int, nargs="+", default=[10, 20, 30, 50])
-    p.add_argument("--engines", nargs="+", default=["explicit", "hybrid"],
-                   help="engines to compare (explicit, hybrid, symbolic; default: explicit hybrid)")
+    p.add_argument("--sizes", type=int, nargs="+", default=[10, 20, 30, 50, 100, 200])
+    p.add_argument("--engines", nargs="+", default=["explicit", "hybrid", "symbolic"],
+                   help="engines to compare (default: explicit hybrid symbolic)")
     p.add_argument("--refine", default="one-step")
+    p.add_argument("--symbolic-max", type=int, default=10,
+                   help="largest N the pure symbolic engine solves end to end (default 10: MTBDD value "
+                        "iteration takes minutes there already)")
+    p.add_argument("--build-sizes", type=int, nargs="*", default=[100, 200],
+                   help="sizes at which every engine also builds the game without solving (default 100 200)")
+    p.add_argument("--timeout", type=float, default=900.0, help="seconds per run before it is stopped (default 900)")
+    p.add_argument("--mem-limit-gb", type=float, default=20.0,
+                   help="resident memory per run before it is stopped (default 20 GB of this machine's 24)")
     p.add_argument("--no-storm", action="store_true", help="skip the Storm reference")
     p.add_argument("--storm-max", type=int, default=30, help="largest N for the Storm reference (default 30)")
     p.add_argument("--mdp-max", type=int, default=30,
@@ -191,22 +292,37 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, help="also write the Markdown table here")
     p.add_argument("--plot", type=Path, help="write a PNG plot here")
     args = p.parse_args(argv)
+    limits = Limits(args.timeout, args.mem_limit_gb * 1024.0)
     runs: list[Run] = []
     storm: list[Run] = []
+    builds: list[Run] = []
+
+    def save() -> None:
+        if args.out:  # keep what is measured so far, in case a large size does not finish
+            args.out.write_text(table(runs, storm, builds) + "\n")
+
     for n in args.sizes:
         for engine in args.engines:
+            if engine == "symbolic" and n > args.symbolic_max:
+                runs.append(Run(engine, n, False, 0.0, 0.0, error=f"not run: N > --symbolic-max {args.symbolic_max}"))
+                continue
             # the end-to-end pipeline (game, strategy, lifting), and separately with the MDP bound
             print(f"bench: {engine} N={n} ...", file=sys.stderr, flush=True)
-            runs.append(run_symgame(engine, n, args.refine, False))
-            if n <= args.mdp_max:
+            runs.append(run_symgame(engine, n, args.refine, False, limits))
+            if n <= args.mdp_max and engine != "symbolic":
                 print(f"bench: {engine} N={n} with the MDP ...", file=sys.stderr, flush=True)
-                runs.append(run_symgame(engine, n, args.refine, True))
-            if args.out:  # keep what is measured so far, in case a large size does not finish
-                args.out.write_text(table(runs, storm) + "\n")
+                runs.append(run_symgame(engine, n, args.refine, True, limits))
+            save()
+        if n in args.build_sizes:
+            for kind in dict.fromkeys("explicit" if e == "explicit" else "symbolic" for e in args.engines):
+                print(f"bench: {kind} construction N={n} ...", file=sys.stderr, flush=True)
+                builds.append(run_build(kind, n, args.refine, limits))
+                save()
         if not args.no_storm and n <= args.storm_max:
             print(f"bench: storm N={n} ...", file=sys.stderr, flush=True)
             storm.append(run_storm(n))
-    text = table(runs, storm)
+            save()
+    text = table(runs, storm, builds)
     print(text)
     if args.out:
         args.out.write_text(text + "\n")
