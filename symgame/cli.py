@@ -56,6 +56,8 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of the ``symgame`` command."""
+    from symgame.engines import ENGINE_NAMES
+
     parser = argparse.ArgumentParser(prog="symgame", description=_DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"symgame {__version__}")
@@ -106,8 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budget-seconds", type=float, default=None, help="stop refining after this much time")
     p.add_argument("--max-states", type=int, default=2_000_000,
                    help="skip refinements whose game has more states (default 2,000,000)")
-    p.add_argument("--engine", default="auto", choices=["explicit", "auto"],
-                   help="engine to use (default: auto = explicit, the engine that builds every refinement)")
+    p.add_argument("--engine", default="auto", choices=ENGINE_NAMES + ("auto",),
+                   help="engine to use (default: auto, by size; every engine builds every refinement; "
+                        "-o needs the explicit engine)")
     p.add_argument("--regions", default=None, metavar="KxK", help="generate K x K block regions for the regions step")
     p.add_argument("--tolerance", type=float, default=1e-8)
     p.add_argument("-o", "--output", default=None, help="write the controller of the chosen strategy here")
@@ -267,6 +270,11 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     if threshold is None or not 0 <= threshold <= 1:
         raise UnsupportedError("synthesize needs a threshold p in [0, 1]: give --threshold p or a scenario "
                                "'spec P >= p [ ... ];'")
+    if args.output and args.engine not in ("explicit", "auto"):
+        raise UnsupportedError(f"-o writes a controller, which only the explicit engine's strategies export "
+                               f"so far; use --engine explicit (or auto) with -o, not {args.engine}")
+    if args.output:
+        args.engine = "explicit"  # the engine whose strategies export as controllers
     engine, reason = choose_engine(args.engine, scenario)
     progress = Progress(stream=None if args.quiet else sys.stderr)
 

@@ -221,3 +221,23 @@ def test_evaluate_rejects_a_broken_file_with_its_position(tmp_path, capsys):
     bad.write_text('{"format": ')
     code, _, err = run(capsys, "evaluate", str(bad))
     assert code == 2 and f"{bad}:1:" in err and "not JSON" in err
+
+
+def test_synthesize_with_the_hybrid_engine_takes_the_explicit_engines_steps(capsys):
+    args = ["synthesize", str(ROOT / "examples/sc5_corridor.sg"), "-c", "L=12", "--threshold", "0.995", "--json",
+            "-q", "--max-states", "30000"]
+    docs = {}
+    for engine in ("explicit", "hybrid"):
+        code, out, err = run(capsys, *args, "--engine", engine)
+        assert code == 0, err
+        docs[engine] = json.loads(out)
+    ex, hy = docs["explicit"], docs["hybrid"]
+    assert hy["status"] == ex["status"]
+    assert [s["refinement"] for s in hy["steps"]] == [s["refinement"] for s in ex["steps"]]
+    for a, b in zip(hy["steps"], ex["steps"]):
+        assert (a["game_value"] is None) == (b["game_value"] is None)
+        if a["game_value"] is not None:
+            assert a["game_value"] == pytest.approx(b["game_value"], abs=1e-6)
+            assert a["lifted_value"] == pytest.approx(b["lifted_value"], abs=1e-6)
+    code, _, err = run(capsys, *args[:-2], "--engine", "hybrid", "-o", "c.json")
+    assert code == 2 and "only the explicit engine" in err
