@@ -45,23 +45,15 @@ def _solve(engine: str, scenario: Scenario, refinement: Refinement, cap: int | N
 
 # --- the history relations against the explicit rules ------------------------------------
 
-def _info_of(sw, m, j: int = 0) -> np.ndarray:
-    """Return the explicit history code of each minterm's (current) history of mover ``j``."""
+def _info_of(sw, m, j: int = 0, nxt: bool = False) -> np.ndarray:
+    """Return the explicit history code of each minterm's history of mover ``j`` (next one if ``nxt``)."""
     hist = sw.history.history
+    p = "'" if nxt else ""
     if isinstance(hist, MultiStepHistory):
-        hm = m.decode(f"hm{j}")
-        last = sw.world.grid.index_of[m.decode(f"ly{j}"), m.decode(f"lx{j}")]
+        hm = m.decode(f"hm{j}{p}")
+        last = sw.world.grid.index_of[m.decode(f"ly{j}{p}"), m.decode(f"lx{j}{p}")]
         return np.where(hm == 0, 0, hist.encode(np.maximum(last, 0), np.maximum(hm, 1)))
-    return sum(m.decode(f"h{j}_{b}") << b for b in range(hist.n_bits))
-
-
-def _next_info_of(sw, m, j: int = 0) -> np.ndarray:
-    hist = sw.history.history
-    if isinstance(hist, MultiStepHistory):
-        hm = m.decode(f"hm{j}'")
-        last = sw.world.grid.index_of[m.decode(f"ly{j}'"), m.decode(f"lx{j}'")]
-        return np.where(hm == 0, 0, hist.encode(np.maximum(last, 0), np.maximum(hm, 1)))
-    return sum(m.decode(f"h{j}_{b}'") << b for b in range(hist.n_bits))
+    return sum(m.decode(f"h{j}_{b}{p}") << b for b in range(hist.n_bits))
 
 
 def _cells(sw, m, xv: str, yv: str) -> np.ndarray:
@@ -120,13 +112,13 @@ def test_history_relations_equal_the_explicit_rules(scenario, refinement):
 
     # after_mover(H, p, H') is the function after_mover(info, p)
     m = enc.enumerate(h.after_mover(0, R) & valid & rel.free(R), [hv, R, h.vars(0, nxt=True)])
-    got = set(zip(_info_of(sw, m).tolist(), _cells(sw, m, "rx", "ry").tolist(), _next_info_of(sw, m).tolist()))
+    got = set(zip(_info_of(sw, m).tolist(), _cells(sw, m, "rx", "ry").tolist(), _info_of(sw, m, nxt=True).tolist()))
     info, p = (a.ravel() for a in np.meshgrid(codes, np.arange(F), indexing="ij"))
     assert got == set(zip(info.tolist(), p.tolist(), hist.after_mover(info, p).tolist()))
 
     # disappear(c, p, H') is the function disappear(c, p) (from every free cell)
     m = enc.enumerate(h.disappear(0, C, R, T) & rel.free(R) & rel.free(C), [C, R, h.vars(0, nxt=True)])
-    got = set(zip(_cells(sw, m, "cx0", "cy0").tolist(), _cells(sw, m, "rx", "ry").tolist(), _next_info_of(sw, m).tolist()))
+    got = set(zip(_cells(sw, m, "cx0", "cy0").tolist(), _cells(sw, m, "rx", "ry").tolist(), _info_of(sw, m, nxt=True).tolist()))
     c, p = (a.ravel() for a in np.meshgrid(np.arange(F), np.arange(F), indexing="ij"))
     assert got == set(zip(c.tolist(), p.tolist(), hist.disappear(c, p).tolist()))
 
@@ -135,7 +127,7 @@ def test_history_relations_equal_the_explicit_rules(scenario, refinement):
     steps = rel.cell_step(R, Q)
     m = enc.enumerate(h.after_robot(0, R, Q) & valid & steps, [hv, R, Q, h.vars(0, nxt=True)])
     got = set(zip(_info_of(sw, m).tolist(), _cells(sw, m, "rx", "ry").tolist(), _cells(sw, m, "rx'", "ry'").tolist(),
-                  _next_info_of(sw, m).tolist()))
+                  _info_of(sw, m, nxt=True).tolist()))
     nbr = world.grid.neighbours.reshape(-1)
     edges = np.flatnonzero(nbr >= 0)
     info, e = (a.ravel() for a in np.meshgrid(codes, edges, indexing="ij"))
