@@ -56,11 +56,11 @@ def optimal_strategies(
     * other positive states: the "optimal" choices are those with
       ``q(a) >= best(s) - TIE_FACTOR * tolerance`` (times ``best(s)`` if ``relative``).
       Ranks of the attractor towards ``almost_sure`` in which Player 1 may only use optimal
-      choices (Player 2 any choice) are computed, and Player 1 takes the first (lowest
-      row, i.e. lowest action) optimal choice among those meeting a smaller rank. Not the
-      one of highest ``q``: among truly tied choices that is decided by rounding noise, so
-      engines that iterate in different orders would pick different strategies (with
-      different lifted values) for the same game;
+      choices (Player 2 any choice) are computed. Among the optimal choices meeting a
+      smaller rank, Player 1 takes the first (lowest row, i.e. lowest action) of those
+      within ``tolerance`` of the highest ``q``. Not simply the highest: between truly tied
+      choices that is decided by rounding noise, so engines that iterate in different
+      orders would pick different strategies (with different lifted values) for one game;
     * value-0, goal and bad states: their first choice (nothing to gain).
 
     Why this attains the value ``v`` (exact values): every state with ``v > 0`` is in the
@@ -121,7 +121,12 @@ def optimal_strategies(
     u_rank = np.where(u_rank >= 0, u_rank, big)
     moves = optimal & (graph.min_successor(u_rank) < u_rank[owner])
     deciders = is_p1 & undecided
-    chosen = first_in_group(moves & deciders[owner], owner, n)
+    # the first among the progress moves within `tolerance` of the best of them: truly tied
+    # moves differ only by rounding noise (far below the tolerance), which must not decide
+    score = np.where(moves & deciders[owner], q, -np.inf)
+    top = np.maximum.reduceat(score, starts)
+    noise = tolerance * (np.abs(top) if relative else 1.0)
+    chosen = first_in_group(np.isfinite(score) & (score >= (top - noise)[owner]), owner, n)
     fallback = first_in_group(q == best[owner], owner, n)
     chosen = np.where(chosen >= 0, chosen, fallback)
     player1[deciders] = chosen[deciders]
