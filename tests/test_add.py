@@ -263,6 +263,33 @@ def test_abstractions(mgr, name, seed):
     np.testing.assert_array_equal(got.to_dense(v), reduce_axes(a, subset, np_op))
 
 
+@pytest.mark.parametrize("subset", [[0, 1], [0, 1, 2, 3, 4], [3, 4], [0, 2, 4], [1]])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_max_min_abstract_on_top_bottom_and_mixed_variables(mgr, subset, seed):
+    # a top prefix ([0, 1], all) takes the top-down path, the others the cofactor path
+    rng = np.random.default_rng(seed)
+    v = list(range(5))
+    a = rand_table(rng, 5, low=-3, high=3, drop=False)
+    a[(0,) * 5] = np.inf  # infinities as the solver's masks use them
+    f = mgr.from_dense(a, v)
+    for add_op, np_op in ((f.max_abstract, np.max), (f.min_abstract, np.min)):
+        got = add_op(subset)
+        assert set(got.support()).isdisjoint(subset)
+        np.testing.assert_array_equal(got.to_dense(v), reduce_axes(a, subset, np_op))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_exist_over_a_prepared_cube(mgr, seed):
+    rng = np.random.default_rng(seed)
+    v = list(range(5))
+    a = rand_table(rng, 5)
+    f = mgr.from_dense(a, v)
+    subset = [i for i in v if rng.random() < 0.5]
+    cube = mgr.cube(subset)
+    assert f.exist(cube) == f.exist(subset)
+    np.testing.assert_array_equal(f.exist(cube).to_dense(v), reduce_axes(a, subset, np.sum))
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_or_abstract(mgr, seed):
     rng = np.random.default_rng(seed)

@@ -34,3 +34,82 @@ def test_explore_a_ring_in_bfs_order_and_stops_at_the_state_limit():
     assert np.array_equal(e.entries.dst, (np.arange(n) + 1) % n)
     with pytest.raises(ex.TooManyStates):
         ex.explore(np.array([3]), successors, n, max_states=10)
+
+
+@pytest.mark.parametrize("space", [1, 63, 64, 65, 5000, (1 << 28) + 8])
+def test_bit_rank_counts_the_smaller_members(space):
+    rng = np.random.default_rng(space)
+    members = np.unique(rng.integers(0, space, size=min(space, 300)))
+    bits = ex.BitRank.of_keys(rng.permutation(members), space)
+    query = np.unique(np.concatenate([members, rng.integers(0, space, size=300)]))
+    assert np.array_equal(bits.contains(query), np.isin(query, members))
+    assert np.array_equal(bits.rank(query), np.searchsorted(members, query))
+    assert bits.size == members.size
+    if space <= 5000:
+        dense = np.zeros(space, dtype=bool)
+        dense[members] = True
+        assert np.array_equal(ex.BitRank.of_bool(dense).rank(query), bits.rank(query))
+
+
+@pytest.mark.parametrize("space", [None, 10_000, (1 << 34)])
+def test_key_index_finds_positions_and_misses(space):
+    rng = np.random.default_rng(3)
+    top = 10_000 if space is None or space <= 10_000 else space
+    keys = rng.permutation(np.unique(rng.integers(0, top, size=500)))
+    query = rng.integers(0, top, size=1000)
+    expected = np.array([int(np.flatnonzero(keys == q)[0]) if q in set(keys.tolist()) else -1 for q in query])
+    assert np.array_equal(ex.KeyIndex(keys, space).lookup(query), expected)
+    assert np.array_equal(ex.index_of_keys(keys, query), expected)
+
+
+@pytest.mark.parametrize("space", [200, (1 << 28) + 8, (1 << 34)])
+def test_explore_chain_matches_explore(space):
+    # a random chain over a sparse key set: each state has one action and up to 3 successors
+    rng = np.random.default_rng(11)
+    universe = np.unique(rng.integers(0, space, size=150))
+    succ = rng.integers(0, universe.size, size=(universe.size, 3))
+
+    def successors(keys):
+        pos = np.searchsorted(universe, keys)
+        width = 1 + pos % 3  # 1..3 successors, listed out of source order
+        src = np.concatenate([np.flatnonzero(width > j) for j in range(3)])
+        slot = np.concatenate([np.full(int((width > j).sum()), j) for j in range(3)])
+        prob = 1.0 / width[src]
+        action = (pos % 2)[src]
+        return ex.Entries(src, action, np.zeros(src.size, np.int64), universe[succ[pos[src], slot]], prob)
+
+    init = universe[[4]]
+    full = ex.explore(init, successors, space)
+    chain = ex.explore_chain(init, successors, space)
+    assert np.array_equal(chain.keys, full.keys) and chain.layers == full.layers
+    e = full.entries
+    n = full.keys.size
+    import scipy.sparse as sp
+    expected = sp.csr_array((e.prob, (e.src, e.dst)), shape=(n, n)).toarray()
+    got = sp.csr_array((chain.data, chain.indices, chain.indptr), shape=(n, n)).toarray()
+    assert np.array_equal(got, expected)
+    assert np.array_equal(chain.action, e.action[np.unique(e.src, return_index=True)[1]])
+
+
+def test_explore_chain_rejects_two_actions():
+    def successors(keys):
+        z = np.zeros(keys.size, np.int64)
+        return ex.Entries(np.r_[z, z], np.r_[z, z + 1], np.r_[z, z], np.r_[keys, keys], np.full(2 * keys.size, 0.5))
+
+    with pytest.raises(ValueError, match="one choice"):
+        ex.explore_chain(np.array([0]), successors, 4)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_group_rows_is_a_stable_lexicographic_sort(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 3000))
+    high = 2**40 if seed == 4 else 7  # seed 4: ranges too large for one combined key
+    cols = tuple(rng.integers(-3, high, size=n) for _ in range(3))
+    order, gid = ex.group_rows(*cols)
+    rows = sorted(range(n), key=lambda i: (cols[0][i], cols[1][i], cols[2][i], i))
+    assert order.tolist() == rows
+    assert ex.lexsort_rows(*cols).tolist() == rows
+    distinct = [tuple(int(c[i]) for c in cols) for i in rows]
+    expected = np.cumsum([True] + [a != b for a, b in zip(distinct, distinct[1:])]) - 1
+    assert gid.tolist() == expected.tolist()

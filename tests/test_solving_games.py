@@ -443,3 +443,37 @@ def test_large_random_game_sweep_speed() -> None:
     for _ in range(5):
         x = system.apply(x)
     assert (time.perf_counter() - t0) / 5 < 1.0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_gauss_seidel_blocks_compute_the_bellman_operator(seed: int) -> None:
+    # states with up to 8 choices (some reduced slot by slot, some by reduceat), both
+    # players, blocks in any state order: every block computes its part of one Jacobi step
+    from symgame.solving.bellman import BellmanSystem, extended_zeros
+    from symgame.solving.qualitative import ChoiceGraph
+
+    rng = np.random.default_rng(seed)
+    n = 200
+    counts = rng.integers(1, 9, size=n)
+    rows = int(counts.sum())
+    width = 4
+    cols = rng.integers(0, n, size=(rows, width))
+    weights = rng.random((rows, width))
+    weights /= weights.sum(axis=1, keepdims=True)
+    matrix = sp.csr_array((weights.ravel(), cols.ravel(), np.arange(0, rows * width + 1, width)), shape=(rows, n))
+    matrix.sum_duplicates()
+    game = SparseGame(rng.choice([PLAYER1, PLAYER2], size=n).astype(np.int8),
+                      np.concatenate([[0], np.cumsum(counts)]), matrix, np.zeros(n, bool), np.zeros(n, bool), 0)
+    one = rng.random(n) < 0.1
+    states = rng.permutation(np.flatnonzero(~one))
+    system = BellmanSystem.build(game, states, one, ChoiceGraph.of(game))
+    x = rng.random(states.size)
+    expected = system.apply(x)
+    bounds = np.unique(np.r_[0, rng.integers(0, states.size, size=7), states.size])
+    ext = extended_zeros(states.size)
+    ext[:-1] = x
+    got = np.full(states.size, np.nan)
+    for block in system.blocks_at(bounds):
+        where = np.arange(block.first, block.stop) if block.order is None else block.first + block.order
+        got[where] = block.apply(ext)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14)

@@ -58,6 +58,33 @@ def test_random_chain_matches_dense(seed: int) -> None:
     np.testing.assert_allclose(iterative.values, direct.values, atol=1e-8)
     jacobi = solve_chain(chain, method="jacobi", tolerance=1e-13)
     np.testing.assert_allclose(jacobi.values, direct.values, atol=1e-8)
+    gauss_seidel = solve_chain(chain, method="gauss-seidel", tolerance=1e-13)
+    np.testing.assert_allclose(gauss_seidel.values, expected, atol=1e-8)
+    # iterated from 0: lower bounds (up to rounding)
+    assert np.all(gauss_seidel.values <= expected + 1e-12)
+
+
+def test_gauss_seidel_needs_fewer_sweeps_than_jacobi_on_a_long_walk() -> None:
+    # 100 independent walks on a path 0 .. n-1, a step right w.p. 0.7, left 0.3 (gambler's
+    # ruin: bad 0, goal n-1, value of position k is (1 - r^k) / (1 - r^(n-1)), r = 3/7); each
+    # attractor layer holds one position of every walk, so Gauss-Seidel carries values along
+    # the whole path in one sweep, Jacobi one step
+    n, copies = 40, 100
+    pos = np.repeat(np.arange(n), copies)
+    state = np.arange(n * copies)
+    left = np.maximum(pos - 1, 0) * copies + state % copies
+    right = np.minimum(pos + 1, n - 1) * copies + state % copies
+    matrix = sp.csr_array((np.r_[np.full(state.size, 0.3), np.full(state.size, 0.7)], (np.r_[state, state], np.r_[left, right])),
+                          shape=(state.size, state.size))
+    matrix.sum_duplicates()
+    chain = markov_chain(matrix, pos == n - 1, pos == 0, 0)
+    r = 3 / 7
+    expected = (1 - r**pos) / (1 - r ** (n - 1))
+    gs = solve_chain(chain, method="gauss-seidel", tolerance=1e-12)
+    jac = solve_chain(chain, method="jacobi", tolerance=1e-12)
+    np.testing.assert_allclose(gs.values, expected, atol=1e-9)
+    assert gs.method == "gauss-seidel" and gs.residual < 1e-10
+    assert gs.iterations < 0.75 * jac.iterations
 
 
 def test_auto_switches_to_iterative_above_limit(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -38,7 +38,10 @@ from symgame.symbolic.from_sparse import (
     symbolic_from_sparse,
 )
 from symgame.symbolic.qualitative import GameView, SymbolicSolvingError
+from symgame.solving.numeric import Extrapolation
+from symgame.symbolic.qualitative import almost_sure_attractor, positive_attractor
 from symgame.symbolic.solve import (
+    BellmanSystem,
     evaluate_chain,
     fix_player1,
     pick_one_action,
@@ -428,6 +431,119 @@ def test_extrapolated_stopping_goes_further_on_slow_loops() -> None:
     assert extrapolated.converged and "extrapolated" in extrapolated.stopping_rule
     assert 0.5 - plain.initial_value > 0.05
     assert abs(0.5 - extrapolated.initial_value) < 2e-4
+
+
+# ---------------------------------------------------------------------------------------
+# the split Bellman operator against the one-ADD formula
+
+
+def plain_sweep(model, view, undecided, one, v):
+    """Return one Jacobi sweep by the unsplit formula (the operator before the split).
+
+    ``max_a min_c (sum_y P V(y) + b)`` on one ADD over ``(x, a, c, y)``, with ``P`` on
+    ``x, y in U``, ``b = sum_y P [y almost sure]``, ``+inf`` on invalid choices and
+    ``-inf`` on disabled actions: what `BellmanSystem` must reproduce bit for bit.
+    """
+    mgr, x, y = model.adds, model.x_bits, model.y_bits
+    inside = bdd_to_add(mgr, undecided)
+    p = model.transitions * bdd_to_add(mgr, view.valid)
+    b = (p * one.swap(x, y)).exist(y)
+    offset = bdd_to_add(mgr, view.valid & undecided).ite(
+        b, bdd_to_add(mgr, view.enabled & undecided).ite(np.inf, inside.ite(-np.inf, 0.0)))
+    q = (p * inside * inside.swap(x, y) * v.swap(x, y)).exist(y)
+    return (q + offset).min_abstract(model.c_bits).max_abstract(model.a_bits)
+
+
+def bellman_setup(model):
+    """Return (view, undecided, one) of ``model``, as `solve_symbolic` computes them."""
+    view = GameView.of(model)
+    positive = positive_attractor(view)
+    almost = almost_sure_attractor(view, positive.states)
+    return view, positive.states & ~almost.states, bdd_to_add(model.adds, almost.states)
+
+
+def sc1_game(width: int, height: int):
+    """Return the symbolic one-step game of SC1 (examples/sc1_grid.sg) on a small grid."""
+    import lang
+    from symgame.model import Refinement
+    from symgame.symbolic.construct import build_game, symbolic_world
+    from symgame.world import build_world
+
+    scenario = lang.load_file("examples/sc1_grid.sg", {"W": str(width), "H": str(height)})
+    return build_game(symbolic_world(build_world(scenario)), Refinement.ONE_STEP)
+
+
+def test_split_sweep_equals_the_plain_formula_on_sc1() -> None:
+    model = sc1_game(5, 4)  # the smallest grid where Player 2 chooses a far mover's cell
+    view, undecided, one = bellman_setup(model)
+    system = BellmanSystem.build(model, view, undecided, one)
+    # every split is exercised: R's and the mover's parts, both groups, dropped choices
+    assert system.info["relation_parts"] == 2
+    assert system.info["multi_choice_pairs"] > 0 and system.info["dropped_choices"] > 0
+    assert [len(g.c_bits) for g in system.groups] == [0, len(model.c_bits)]
+    assert any(piece.fixed and len(piece.to_next) < 2 * len(model.x_bits)
+               for g in system.groups for piece in g.pieces)
+    v = model.adds.zero
+    for _ in range(6):
+        expected = plain_sweep(model, view, undecided, one, v)
+        got = system.apply(v)
+        assert got == expected  # the same ADD: every value bit for bit
+        v = expected
+    assert v.max_value() > 0
+
+
+@pytest.mark.parametrize("seed", [10, 11, 14, 15, 16, 18])  # seeds with undecided states
+def test_split_sweep_equals_the_plain_formula_on_random_games(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    model = symbolic_from_sparse(random_collapsible_game(rng, 30, p2_share=0.4))
+    view, undecided, one = bellman_setup(model)
+    assert undecided != model.bdd.false
+    system = BellmanSystem.build(model, view, undecided, one)
+    v = model.adds.zero
+    for _ in range(5):
+        expected = plain_sweep(model, view, undecided, one, v)
+        assert system.apply(v) == expected
+        v = expected
+
+
+def test_relation_parts_are_used_only_when_they_partition_the_relation() -> None:
+    rng = np.random.default_rng(15)  # 12 undecided states
+    model = symbolic_from_sparse(random_collapsible_game(rng, 30, p2_share=0.4))
+    view, undecided, one = bellman_setup(model)
+    bdd = model.bdd
+    relation = view.edges
+    bit = bdd.var(view.x[-1])
+    reference = solve_symbolic(model, tolerance=TOL)
+    for parts, used in (([(relation & bit, None), (relation & ~bit, None)], 2),
+                        ([(relation, None), (relation & bit, None)], 1),  # overlap
+                        ([(relation & bit, None)], 1)):  # does not cover
+        model.info["parts"] = parts
+        system = BellmanSystem.build(model, view, undecided, one)
+        assert system.info["relation_parts"] == used
+        sol = solve_symbolic(model, tolerance=TOL)
+        assert sol.values == reference.values and sol.iterations == reference.iterations
+
+
+@pytest.mark.parametrize("seed", [10, 14, 15, 21])  # seeds with undecided states
+def test_lazy_extrapolated_stopping_matches_the_rule_on_every_sweep(seed: int) -> None:
+    # the rule applied after every sweep, with the largest change computed every time
+    rng = np.random.default_rng(seed)
+    model = symbolic_from_sparse(random_collapsible_game(rng, 30, p2_share=0.4))
+    view, undecided, one = bellman_setup(model)
+    assert undecided != model.bdd.false
+    system = BellmanSystem.build(model, view, undecided, one)
+    tolerance = 1e-9
+    estimator = Extrapolation(tolerance)
+    v, sweeps = model.adds.zero, 0
+    while True:
+        previous, v = v, system.apply(v)
+        sweeps += 1
+        if estimator.done((v - previous).abs().max_value()):
+            break
+    sol = solve_symbolic(model, tolerance=tolerance, stopping="extrapolated")
+    assert sol.iterations == sweeps
+    assert sol.values == one + v
+    assert f"{float(estimator.estimate):.3g}" in sol.stopping_rule
 
 
 # ---------------------------------------------------------------------------------------

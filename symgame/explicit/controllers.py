@@ -15,10 +15,10 @@ import numpy as np
 
 from symgame.controller import ControllerError, ControllerTables, Observation
 from symgame.explicit.cells import CellTables
-from symgame.explicit.explore import Entries, MixedRadix, explore, group_rows
+from symgame.explicit.explore import Entries, MixedRadix, explore_chain, group_rows
 from symgame.explicit.explore import index_of_keys
 from symgame.explicit.lifting import LiftedChain, _radix, block_status
-from symgame.explicit.mdp import MOVE, STAY, absorbing, mover_successors, to_sparse_game
+from symgame.explicit.mdp import MOVE, STAY, absorbing, chain_to_sparse_game, mover_successors
 from symgame.model import Heading
 from symgame.solving import reach_probabilities
 from symgame.world import World
@@ -183,8 +183,8 @@ def evaluate_controller(world: World, tables: CellTables, ctrl: ControllerTables
     if observation_keys(world, tables, np.array([p0]), np.array([0]), c0)[0] != init_obs:
         raise ControllerError("the controller's initial observation is not the scenario's")
     init = space.encode(np.array([p0]), np.array([0]), *c0.T, np.array([ctrl.initial_memory]))
-    ex = explore(init, successors, space.size)
+    ex = explore_chain(init, successors, space.size)
     p, _, cells, _ = decode(ex.keys)
     goal, collision = absorbing(world, p, cells)
-    chain = to_sparse_game(ex, goal, collision)
-    return float(reach_probabilities(chain, tolerance=tolerance, method="jacobi")[chain.initial])
+    chain = chain_to_sparse_game(ex, goal, collision)
+    return float(reach_probabilities(chain, tolerance=tolerance, method="gauss-seidel")[chain.initial])

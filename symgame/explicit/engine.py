@@ -90,7 +90,7 @@ class ExplicitEngine:
             with progress.phase("build lifted"):
                 lifted = build_lifted_chain(world, tables, abstract, actions)
             with progress.phase("solve lifted"):
-                lv = reach_probabilities(lifted.chain, tolerance=options.tolerance * 1e-2, method="jacobi")
+                lv = reach_probabilities(lifted.chain, tolerance=options.tolerance * 1e-2, method="gauss-seidel")
             strategy.lifted = lifted
             result.lifted = ModelResult(
                 states=lifted.chain.n_states, choices=None, transitions=lifted.chain.n_transitions,
@@ -112,7 +112,7 @@ class ExplicitEngine:
             with progress.phase("build naive"):
                 naive = build_fixed_policy_chain(world, naive_actions(world))
             with progress.phase("solve naive"):
-                nv = reach_probabilities(naive.game, tolerance=options.tolerance * 1e-2, method="jacobi")
+                nv = reach_probabilities(naive.game, tolerance=options.tolerance * 1e-2, method="gauss-seidel")
             result.naive = ModelResult(
                 states=naive.game.n_states, choices=None, transitions=naive.game.n_transitions,
                 value=float(nv[naive.game.initial]),

@@ -70,6 +70,93 @@ class Explored:
 _PACKED_LIMIT = 1 << 33
 """Key spaces up to this size use a bit-packed bitmap (1 GB at the limit)."""
 
+_RANK_CHUNK = 1 << 22
+"""Keys ranked per numpy pass (bounds the temporaries of `BitRank.rank`)."""
+
+
+class BitRank:
+    """A set of keys in ``range(key_space)`` as packed bits, with the rank of every member.
+
+    ``rank(k)`` is the number of members below ``k``: the position of ``k`` in the sorted
+    members, found in constant time (one word and one prefix count) instead of a binary
+    search through a large sorted array.
+    """
+
+    def __init__(self, words: np.ndarray) -> None:
+        self.words = words
+        total = np.cumsum(np.bitwise_count(words), dtype=np.int64)
+        self.size = int(total[-1]) if total.size else 0
+        before = np.empty(words.size, dtype=np.int32 if self.size < 2**31 else np.int64)
+        if words.size:
+            before[0] = 0
+            before[1:] = total[:-1]
+        self._before = before
+
+    @staticmethod
+    def words_for(key_space: int) -> np.ndarray:
+        """Return an empty bitmap (uint64 words) for ``key_space`` keys."""
+        return np.zeros((key_space >> 6) + 1, dtype=np.uint64)
+
+    @staticmethod
+    def set_sorted(words: np.ndarray, keys: np.ndarray) -> None:
+        """Set the bits of ``keys`` (sorted, unique) in ``words``."""
+        if keys.size == 0:
+            return
+        w = keys >> 6
+        first = np.ones(w.size, dtype=bool)
+        first[1:] = w[1:] != w[:-1]
+        starts = np.flatnonzero(first)
+        bits = np.left_shift(np.uint64(1), (keys & 63).astype(np.uint64))
+        words[w[starts]] |= np.bitwise_or.reduceat(bits, starts)
+
+    @classmethod
+    def of_keys(cls, keys: np.ndarray, key_space: int) -> "BitRank":
+        """Return the set of ``keys`` (any order, distinct)."""
+        words = cls.words_for(key_space)
+        cls.set_sorted(words, np.sort(np.asarray(keys, dtype=np.int64)))
+        return cls(words)
+
+    @classmethod
+    def of_bool(cls, bitmap: np.ndarray) -> "BitRank":
+        """Return the set of the True positions of a boolean bitmap."""
+        packed = np.packbits(bitmap, bitorder="little")
+        pad = (-packed.size) % 8
+        if pad:
+            packed = np.concatenate([packed, np.zeros(pad, dtype=np.uint8)])
+        return cls(packed.view("<u8").astype(np.uint64, copy=False))
+
+    def contains(self, keys: np.ndarray) -> np.ndarray:
+        """Return whether each of ``keys`` (in range) is a member."""
+        keys = np.asarray(keys, dtype=np.int64)
+        return ((self.words[keys >> 6] >> (keys & 63).astype(np.uint64)) & np.uint64(1)).astype(bool)
+
+    def rank(self, keys: np.ndarray) -> np.ndarray:
+        """Return the number of members below each of ``keys`` (int64)."""
+        keys = np.asarray(keys, dtype=np.int64)
+        out = np.empty(keys.shape, dtype=np.int64)
+        flat, res = keys.reshape(-1), out.reshape(-1)
+        for lo in range(0, flat.size, _RANK_CHUNK):  # chunks bound the temporaries
+            k = flat[lo:lo + _RANK_CHUNK]
+            w = k >> 6
+            below = np.left_shift(np.uint64(1), (k & 63).astype(np.uint64)) - np.uint64(1)
+            res[lo:lo + k.size] = self._before[w] + np.bitwise_count(self.words[w] & below)
+        return out
+
+
+def sorted_unique(keys: np.ndarray) -> np.ndarray:
+    """Return the distinct ``keys`` in ascending order.
+
+    ``np.unique`` of numpy 2.4 takes a hash-based path here that is some 40 times slower than
+    sorting (measured: 11 s against 0.25 s for 14 million int64 keys).
+    """
+    keys = np.sort(keys)
+    if keys.size == 0:
+        return keys
+    first = np.empty(keys.size, dtype=bool)
+    first[0] = True
+    np.not_equal(keys[1:], keys[:-1], out=first[1:])
+    return keys[first]
+
 
 class _KeySet:
     """A set of int64 keys: a bitmap (bytes, then packed bits) for key spaces that allow it, else a sorted array.
@@ -80,8 +167,8 @@ class _KeySet:
 
     def __init__(self, key_space: int) -> None:
         self._bitmap = np.zeros(key_space, dtype=bool) if key_space <= _BITMAP_LIMIT else None
-        self._packed = (np.zeros((key_space >> 3) + 1, dtype=np.uint8)
-                        if self._bitmap is None and key_space <= _PACKED_LIMIT else None)
+        self._words = (BitRank.words_for(key_space)
+                       if self._bitmap is None and key_space <= _PACKED_LIMIT else None)
         self._sorted = np.zeros(0, dtype=np.int64)
 
     def add_new(self, keys: np.ndarray) -> np.ndarray:
@@ -89,27 +176,58 @@ class _KeySet:
         if self._bitmap is not None:
             # filter by the bitmap first: most successors were seen before, so only the
             # few new ones need sorting
-            new = np.unique(keys[~self._bitmap[keys]])
+            new = sorted_unique(keys[~self._bitmap[keys]])
             self._bitmap[new] = True
             return new
-        if self._packed is not None:
-            bit = (np.uint8(1) << (keys & 7).astype(np.uint8))
-            new = np.unique(keys[(self._packed[keys >> 3] & bit) == 0])
-            np.bitwise_or.at(self._packed, new >> 3, (np.uint8(1) << (new & 7).astype(np.uint8)))
+        if self._words is not None:
+            seen = (self._words[keys >> 6] >> (keys & 63).astype(np.uint64)) & np.uint64(1)
+            new = sorted_unique(keys[seen == 0])
+            BitRank.set_sorted(self._words, new)
             return new
-        keys = np.unique(keys)
+        keys = sorted_unique(keys)
         if self._sorted.size == 0:
             self._sorted = keys
             return keys
         pos = np.searchsorted(self._sorted, keys)
         present = (pos < self._sorted.size) & (self._sorted[np.minimum(pos, self._sorted.size - 1)] == keys)
         new = keys[~present]
-        self._sorted = np.union1d(self._sorted, new)
+        self._sorted = np.sort(np.concatenate([self._sorted, new]))  # disjoint: no unique needed
         return new
+
+    def indexer(self, keys: np.ndarray) -> "Callable[[np.ndarray], np.ndarray]":
+        """Return a function mapping member keys to their index in ``keys`` (all members, in some order).
+
+        The bitmaps pass to the returned function: the set itself is used up.
+        """
+        if self._bitmap is None and self._words is None:
+            order = np.argsort(keys, kind="stable")
+            sorted_keys = keys[order]
+            return lambda query: order[np.searchsorted(sorted_keys, query)]
+        bits = BitRank(self._words) if self._words is not None else BitRank.of_bool(self._bitmap)
+        self._bitmap = self._words = None  # the rank structure owns the bits now
+        index_type = np.int32 if keys.size < 2**31 else np.int64
+        position = np.empty(keys.size, dtype=index_type)
+        position[bits.rank(keys)] = np.arange(keys.size, dtype=index_type)
+        return lambda query: position[bits.rank(query)]
 
 
 class TooManyStates(RuntimeError):
     """Exploration found more states than the caller allowed."""
+
+
+def _layers(initial: np.ndarray, successors: SuccessorFn, seen: _KeySet, max_states: int | None):
+    """Yield ``(frontier, entries)`` per BFS layer (entries' ``src`` local to the frontier, ``dst`` keys)."""
+    frontier = seen.add_new(initial)
+    # keep the caller's order for the initial states
+    frontier = initial[np.isin(initial, frontier)]
+    found = frontier.size
+    while frontier.size:
+        e = successors(frontier)
+        yield frontier, e
+        frontier = seen.add_new(e.dst)
+        found += frontier.size
+        if max_states is not None and found > max_states:
+            raise TooManyStates(f"more than {max_states:,} states")
 
 
 def explore(initial: np.ndarray, successors: SuccessorFn, key_space: int, max_states: int | None = None) -> Explored:
@@ -121,45 +239,129 @@ def explore(initial: np.ndarray, successors: SuccessorFn, key_space: int, max_st
     """
     initial = np.asarray(initial, dtype=np.int64)
     seen = _KeySet(key_space)
-    frontier = seen.add_new(initial)
-    # keep the caller's order for the initial states
-    frontier = initial[np.isin(initial, frontier)]
     key_chunks: list[np.ndarray] = []
     entry_chunks: list[Entries] = []
     offset = 0
-    layers = 0
-    while frontier.size:
-        layers += 1
-        e = successors(frontier)
+    for frontier, e in _layers(initial, successors, seen, max_states):
         key_chunks.append(frontier)
         entry_chunks.append(Entries(e.src + offset, e.action, e.branch, e.dst, e.prob))
         offset += frontier.size
-        frontier = seen.add_new(e.dst)
-        if max_states is not None and offset + frontier.size > max_states:
-            raise TooManyStates(f"more than {max_states:,} states")
     keys = np.concatenate(key_chunks) if key_chunks else np.zeros(0, dtype=np.int64)
     entries = Entries.concat(entry_chunks)
+    del entry_chunks
     # translate destination keys to state indices: a dense table when the key space is
-    # small, else a binary search in the sorted keys
+    # small, else the rank of the key among all seen keys
     if key_space <= _BITMAP_LIMIT // 2:
         table = np.empty(key_space, dtype=np.int64 if keys.size >= 2**31 else np.int32)
         table[keys] = np.arange(keys.size, dtype=table.dtype)
         dst_index = table[entries.dst].astype(np.int64)
     else:
-        order = np.argsort(keys, kind="stable")
-        dst_index = order[np.searchsorted(keys[order], entries.dst)]
+        dst_index = seen.indexer(keys)(entries.dst).astype(np.int64)
     entries = Entries(entries.src, entries.action, entries.branch, dst_index, entries.prob)
-    return Explored(keys=keys, entries=entries, layers=layers)
+    return Explored(keys=keys, entries=entries, layers=len(key_chunks))
+
+
+@dataclass(frozen=True, eq=False)
+class ExploredChain:
+    """The reachable part of a Markov chain, as CSR arrays over states in discovery order.
+
+    State ``s`` moves to ``indices[indptr[s]:indptr[s+1]]`` with probabilities ``data[...]``;
+    ``action[s]`` is the label of its one choice.
+    """
+
+    keys: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    data: np.ndarray
+    action: np.ndarray
+    layers: int
+
+
+def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
+                  max_states: int | None = None) -> ExploredChain:
+    """Return `explore` of a model with one choice per state, in compact form.
+
+    Like `explore`, but keeps per BFS layer only each entry's destination and probability
+    (ordered by source) and one action per state: a third of the memory of `Entries`, and
+    no sort of all entries at the end. Raises ``ValueError`` if a state has entries of two
+    actions or a branch other than 0.
+    """
+    initial = np.asarray(initial, dtype=np.int64)
+    seen = _KeySet(key_space)
+    key_chunks: list[np.ndarray] = []
+    dst_chunks: list[np.ndarray] = []
+    prob_chunks: list[np.ndarray] = []
+    count_chunks: list[np.ndarray] = []
+    action_chunks: list[np.ndarray] = []
+    for frontier, e in _layers(initial, successors, seen, max_states):
+        order = np.argsort(e.src, kind="stable")
+        src = e.src[order]
+        action = e.action[order]
+        counts = np.bincount(src, minlength=frontier.size)
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        if np.any(counts == 0) or np.any(action != np.repeat(action[first], counts)) or np.any(e.branch != 0):
+            raise ValueError("explore_chain needs exactly one choice (one action, branch 0) per state")
+        key_chunks.append(frontier)
+        dst_chunks.append(e.dst[order])
+        prob_chunks.append(e.prob[order])
+        count_chunks.append(counts)
+        action_chunks.append(action[first].astype(np.int8))
+    keys = np.concatenate(key_chunks) if key_chunks else np.zeros(0, dtype=np.int64)
+    counts = np.concatenate(count_chunks) if count_chunks else np.zeros(0, dtype=np.int64)
+    n_entries = int(counts.sum())
+    index_type = np.int32 if max(keys.size, n_entries) < 2**31 - 1 else np.int64
+    index = seen.indexer(keys)
+    # translate layer by layer into one preallocated array (no second full-size copy)
+    indices = np.empty(n_entries, dtype=index_type)
+    at = 0
+    for k in range(len(dst_chunks)):  # one iteration per BFS layer
+        d = dst_chunks[k]
+        indices[at:at + d.size] = index(d)
+        at += d.size
+        dst_chunks[k] = None  # free the keys as soon as they are translated
+    indptr = np.zeros(keys.size + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    data = np.concatenate(prob_chunks) if prob_chunks else np.zeros(0)
+    action = np.concatenate(action_chunks) if action_chunks else np.zeros(0, dtype=np.int8)
+    return ExploredChain(keys=keys, indptr=indptr, indices=indices, data=data, action=action,
+                         layers=len(key_chunks))
+
+
+class KeyIndex:
+    """The positions of a fixed array of distinct keys, prepared once for many look-ups.
+
+    With ``key_space`` (all keys and queries in ``range(key_space)``) up to the packed
+    bitmap limit, a look-up is a `BitRank` rank; otherwise a binary search in the sorted keys.
+    """
+
+    def __init__(self, keys: np.ndarray, key_space: int | None = None) -> None:
+        keys = np.asarray(keys, dtype=np.int64)
+        self._order = np.argsort(keys, kind="stable")
+        use_bits = key_space is not None and key_space <= _PACKED_LIMIT and keys.size > 0
+        self._bits = BitRank.of_keys(keys, key_space) if use_bits else None
+        self._sorted = keys[self._order] if self._bits is None else None
+
+    def lookup(self, query: np.ndarray) -> np.ndarray:
+        """Return the index in ``keys`` of every key in ``query`` (-1 where absent)."""
+        query = np.asarray(query, dtype=np.int64)
+        if self._bits is not None:
+            found = self._bits.contains(query)
+            pos = self._bits.rank(query)
+            np.minimum(pos, self._order.size - 1, out=pos)
+            return np.where(found, self._order[pos], -1)
+        if self._sorted.size == 0:
+            return np.full(query.shape, -1, dtype=np.int64)
+        pos = np.searchsorted(self._sorted, query)
+        np.minimum(pos, self._sorted.size - 1, out=pos)
+        return np.where(self._sorted[pos] == query, self._order[pos], -1)
 
 
 def index_of_keys(keys: np.ndarray, query: np.ndarray) -> np.ndarray:
-    """Return the index in ``keys`` of every key in ``query`` (-1 where absent)."""
-    order = np.argsort(keys, kind="stable")
-    sorted_keys = keys[order]
-    pos = np.searchsorted(sorted_keys, query)
-    pos_c = np.minimum(pos, max(sorted_keys.size - 1, 0))
-    found = (pos < sorted_keys.size) & (sorted_keys[pos_c] == query) if sorted_keys.size else np.zeros(query.shape, bool)
-    return np.where(found, order[pos_c], -1)
+    """Return the index in ``keys`` of every key in ``query`` (-1 where absent).
+
+    Sorts ``keys`` on every call: for repeated look-ups in the same keys use `KeyIndex`.
+    """
+    return KeyIndex(keys).lookup(query)
 
 
 def group_rows(*columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -167,15 +369,54 @@ def group_rows(*columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     ``columns[0]`` is the most significant column. ``group_id`` is aligned with ``order``.
     """
-    order = np.lexsort(columns[::-1])
-    if order.size == 0:
-        return order, np.zeros(0, dtype=np.int64)
-    change = np.zeros(order.size, dtype=bool)
-    change[0] = True
-    for col in columns:
-        c = col[order]
-        change[1:] |= c[1:] != c[:-1]
-    return order, np.cumsum(change) - 1
+    if columns[0].size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    key = combined_key(columns)
+    if key is None:
+        order = np.lexsort(columns[::-1])
+        change = np.zeros(order.size, dtype=bool)
+        change[0] = True
+        for col in columns:
+            c = col[order]
+            change[1:] |= c[1:] != c[:-1]
+    else:
+        # one stable sort of one int64 key: the same order as the lexsort, several times faster
+        order = np.argsort(key, kind="stable")
+        key = key[order]
+        change = np.empty(order.size, dtype=bool)
+        change[0] = True
+        np.not_equal(key[1:], key[:-1], out=change[1:])
+    # (a bool cumsum is slow; a uint8 view with an int64 accumulator is not)
+    return order, np.cumsum(change.view(np.uint8), dtype=np.int64) - 1
+
+
+def lexsort_rows(*columns: np.ndarray) -> np.ndarray:
+    """Return the stable lexicographic order of the rows (``columns[0]`` most significant), like ``np.lexsort``."""
+    if columns[0].size == 0:
+        return np.zeros(0, dtype=np.int64)
+    key = combined_key(columns)
+    return np.lexsort(columns[::-1]) if key is None else np.argsort(key, kind="stable")
+
+
+def combined_key(columns: tuple[np.ndarray, ...]) -> np.ndarray | None:
+    """Return one int64 key per row ordered like the rows (mixed radix over the columns' ranges).
+
+    None if the product of the ranges does not fit into an int64 key.
+    """
+    lows = [int(c.min()) for c in columns]
+    spans = [int(c.max()) - lo + 1 for c, lo in zip(columns, lows)]
+    total = 1
+    for span in spans:
+        total *= span
+    if total >= 2**62:
+        return None
+    key = np.zeros(columns[0].shape, dtype=np.int64)
+    for col, lo, span in zip(columns, lows, spans):
+        key *= span
+        key += col
+        if lo:
+            key -= lo
+    return key
 
 
 class MixedRadix:
@@ -199,9 +440,16 @@ class MixedRadix:
 
     def decode(self, keys: np.ndarray) -> list[np.ndarray]:
         """Return the columns of ``keys`` (most significant first)."""
-        cols: list[np.ndarray] = []
+        if not self.radices:
+            return []
         rest = np.asarray(keys, dtype=np.int64)
-        for r in reversed(self.radices):
-            cols.append(rest % r)
-            rest = rest // r
+        if len(self.radices) == 1:
+            return [rest.copy()]  # a column must not alias ``keys``
+        cols: list[np.ndarray] = []
+        for r in reversed(self.radices[1:]):
+            # one division per column: the remainder by multiply and subtract is cheaper than %
+            quotient = rest // r
+            cols.append(rest - quotient * r)
+            rest = quotient
+        cols.append(rest)
         return cols[::-1]

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from symgame.explicit.cells import CellTables, expand_csr
-from symgame.explicit.explore import Entries, MixedRadix, explore, group_rows
+from symgame.explicit.explore import Entries, MixedRadix, explore, group_rows, lexsort_rows
 from symgame.explicit.history import FAR, History, make_history, status_cell, status_info, status_kind
 from symgame.explicit.mdp import MOVE, STAY, mover_steps
 from symgame.model import Refinement, Region
@@ -448,7 +448,7 @@ def _assemble(e: Entries, nb: int) -> tuple[SparseGame, np.ndarray, np.ndarray, 
     row_owner = np.concatenate([bg_owner, g_block[relay]])
     row_key = np.concatenate([np.arange(n_bg), relay_key])
     row_label = np.concatenate([bg_label, g_action[relay]])
-    row_order = np.lexsort((np.concatenate([np.ones(n_bg, np.int64), np.zeros(relay.size, np.int64)]), row_key, row_owner))
+    row_order = lexsort_rows(row_owner, row_key, np.concatenate([np.ones(n_bg, np.int64), np.zeros(relay.size, np.int64)]))
     row_index = np.empty(row_order.size, dtype=np.int64)
     row_index[row_order] = np.arange(row_order.size)
     entry_bg = np.empty(b_order.size, dtype=np.int64)
@@ -459,9 +459,7 @@ def _assemble(e: Entries, nb: int) -> tuple[SparseGame, np.ndarray, np.ndarray, 
         shape=(row_order.size, n),
     )
     matrix.sum_duplicates()
-    row_start = np.zeros(n + 1, dtype=np.int64)
-    np.add.at(row_start, row_owner + 1, 1)
-    row_start = np.cumsum(row_start)
+    row_start = np.concatenate([[0], np.cumsum(np.bincount(row_owner, minlength=n))]).astype(np.int64)
     player = np.concatenate([np.where(block_is_p2, PLAYER2, PLAYER1).astype(np.int8), np.full(n - nb, PLAYER2, np.int8)])
     game = SparseGame(player=player, row_start=row_start, matrix=matrix, goal=np.zeros(n, bool), bad=np.zeros(n, bool),
                       initial=0, choice_label=row_label[row_order])

@@ -21,10 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from symgame.explicit.cells import CellTables
-from symgame.explicit.explore import Entries, MixedRadix, explore, index_of_keys
+from symgame.explicit.explore import Entries, KeyIndex, MixedRadix, explore_chain
 from symgame.explicit.game import AbstractGame, BlockSpace
 from symgame.explicit.history import FAR, KNOWN, VISIBLE, History, make_history
-from symgame.explicit.mdp import MOVE, STAY, absorbing, mover_successors, to_sparse_game
+from symgame.explicit.mdp import MOVE, STAY, absorbing, chain_to_sparse_game, mover_successors
 from symgame.solving.sparse import PLAYER2, SparseGame
 from symgame.world import World
 
@@ -72,6 +72,7 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
     n = space.n_movers
     history: History = abstract.history or make_history(world, tables, abstract.refinement)
     radix = _radix(space)
+    blocks = KeyIndex(abstract.block_keys, space.radix.size)  # prepared once, looked up in every BFS layer
 
     def decode(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         cols = radix.decode(keys)
@@ -89,7 +90,7 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
         parts.append(Entries.self_loops(idx, keys, STAY))  # goal and collision states are absorbing
         r = np.flatnonzero(~stop & (t == 0))
         bkeys = space.encode(p[r], t[r], block_status(space, cells[r], kinds[r]))
-        bidx = index_of_keys(abstract.block_keys, bkeys)
+        bidx = blocks.lookup(bkeys)
         if np.any(bidx < 0):
             raise LiftingError(f"{int((bidx < 0).sum())} lifted states map to blocks missing from the game")
         act = actions[bidx]
@@ -132,9 +133,9 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
     info0 = history.initial_info(int(world.robot.cell[p0]))
     k0 = np.where(tables.visible(np.full(n, world.robot.cell[p0]), c0[0]), VISIBLE, FAR + info0).reshape(1, n)
     init = encode(np.array([p0]), np.array([0]), c0, k0)
-    ex = explore(init, successors, radix.size)
+    ex = explore_chain(init, successors, radix.size)
     p, _, cells, _ = decode(ex.keys)
     goal, collision = absorbing(world, p, cells)
-    return LiftedChain(chain=to_sparse_game(ex, goal, collision), keys=ex.keys, layers=ex.layers)
+    return LiftedChain(chain=chain_to_sparse_game(ex, goal, collision), keys=ex.keys, layers=ex.layers)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from symgame.explicit.cells import CellTables
-from symgame.explicit.explore import Entries, Explored, MixedRadix, explore, group_rows
+from symgame.explicit.explore import Entries, Explored, ExploredChain, MixedRadix, explore, explore_chain
 from symgame.solving.sparse import PLAYER1, SparseGame
 from symgame.world import World
 
@@ -143,18 +143,25 @@ def _mdp_successors(world: World, space: StateSpace, robot_action: np.ndarray | 
 def to_sparse_game(ex: Explored, goal: np.ndarray, bad: np.ndarray) -> SparseGame:
     """Return the one-player game (MDP or chain) of explored states with labels ``goal``/``bad``."""
     e = ex.entries
-    order, choice = group_rows(e.src, e.action)
     n = ex.keys.size
-    n_choices = int(choice[-1]) + 1 if choice.size else 0
-    src_sorted = e.src[order]
+    # one combined sort key (src, action): a stable sort of one int64 array is far cheaper
+    # than a lexsort, and entries arrive as runs already sorted by src
+    n_labels = int(e.action.max(initial=0)) + 1
+    key = e.src * n_labels + e.action
+    order = np.argsort(key, kind="stable")
+    key = key[order]
     first = np.ones(order.size, dtype=bool)
-    first[1:] = choice[1:] != choice[:-1]
-    choice_state = src_sorted[first]
-    choice_label = e.action[order][first]
-    row_start = np.zeros(n + 1, dtype=np.int64)
-    np.add.at(row_start, choice_state + 1, 1)
-    row_start = np.cumsum(row_start)
-    matrix = sp.csr_array((e.prob[order], (choice, e.dst[order])), shape=(n_choices, n))
+    first[1:] = key[1:] != key[:-1]
+    first_at = np.flatnonzero(first)
+    n_choices = int(first_at.size)
+    choice_state = key[first_at] // n_labels
+    choice_label = key[first_at] % n_labels
+    del key
+    row_start = np.concatenate([[0], np.cumsum(np.bincount(choice_state, minlength=n))]).astype(np.int64)
+    index_type = np.int32 if max(n, order.size) < 2**31 - 1 else np.int64
+    indptr = np.append(first_at, order.size).astype(index_type)
+    # rows are already in order; sum_duplicates only sorts and merges within rows
+    matrix = sp.csr_array((e.prob[order], e.dst[order].astype(index_type), indptr), shape=(n_choices, n))
     matrix.sum_duplicates()
     return SparseGame(
         player=np.full(n, PLAYER1, dtype=np.int8),
@@ -164,6 +171,22 @@ def to_sparse_game(ex: Explored, goal: np.ndarray, bad: np.ndarray) -> SparseGam
         bad=np.asarray(bad, dtype=bool) & ~np.asarray(goal, dtype=bool),
         initial=0,
         choice_label=choice_label,
+    )
+
+
+def chain_to_sparse_game(ex: ExploredChain, goal: np.ndarray, bad: np.ndarray) -> SparseGame:
+    """Return the Markov chain of `explore_chain` states as a one-choice-per-state game."""
+    n = ex.keys.size
+    matrix = sp.csr_array((ex.data, ex.indices, ex.indptr.astype(ex.indices.dtype)), shape=(n, n))
+    matrix.sum_duplicates()  # sorts each row's columns (and would merge repeated successors)
+    return SparseGame(
+        player=np.full(n, PLAYER1, dtype=np.int8),
+        row_start=np.arange(n + 1, dtype=np.int64),
+        matrix=matrix,
+        goal=np.asarray(goal, dtype=bool),
+        bad=np.asarray(bad, dtype=bool) & ~np.asarray(goal, dtype=bool),
+        initial=0,
+        choice_label=ex.action.astype(np.int64),
     )
 
 
@@ -180,10 +203,15 @@ def state_space(world: World) -> StateSpace:
 
 def _build(world: World, robot_action: np.ndarray | None) -> WorldMDP:
     space = state_space(world)
-    ex = explore(initial_state(world, space), _mdp_successors(world, space, robot_action), space.radix.size)
+    successors = _mdp_successors(world, space, robot_action)
+    if robot_action is None:
+        ex = explore(initial_state(world, space), successors, space.radix.size)
+    else:
+        ex = explore_chain(initial_state(world, space), successors, space.radix.size)
     p, _, cells = space.decode(ex.keys)
     goal, collision = absorbing(world, p, cells)
-    return WorldMDP(game=to_sparse_game(ex, goal, collision), space=space, keys=ex.keys, layers=ex.layers)
+    game = to_sparse_game(ex, goal, collision) if robot_action is None else chain_to_sparse_game(ex, goal, collision)
+    return WorldMDP(game=game, space=space, keys=ex.keys, layers=ex.layers)
 
 
 def build_world_mdp(world: World) -> WorldMDP:

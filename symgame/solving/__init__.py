@@ -4,6 +4,7 @@ Every algorithm works on `SparseGame` (`symgame.solving.sparse`) and the objecti
 ``P [ !bad U goal ]`` (goal wins over bad, SEMANTICS.md section 3):
 
 * `symgame.solving.qualitative` -- value-0 / value-1 states by graph fixpoints;
+* `symgame.solving.bellman` -- Bellman operators on the undecided states, block Gauss-Seidel;
 * `symgame.solving.numeric` -- value iteration (`solve_game`, `mdp_max_reach`);
 * `symgame.solving.strategy` -- optimal memoryless strategies, induced chains;
 * `symgame.solving.markov` -- reach probabilities of Markov chains by a linear solve.

@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from symgame.solving.bellman import BellmanSystem, iterate_blocks, layer_bounds
 from symgame.solving.qualitative import (
     ChoiceGraph,
     SolvingError,
@@ -30,7 +31,7 @@ from symgame.solving.sparse import SparseGame
 DIRECT_LIMIT = 200_000
 """Largest number of undecided states that ``method="auto"`` solves with a sparse LU."""
 
-CHAIN_METHODS = ("auto", "direct", "iterative", "jacobi")
+CHAIN_METHODS = ("auto", "direct", "iterative", "jacobi", "gauss-seidel")
 """Allowed ``method`` values of `solve_chain`."""
 
 
@@ -40,7 +41,8 @@ class ChainSolution:
 
     ``method`` is the solver actually used: ``"graph"`` (nothing left after the qualitative
     analysis), ``"direct"`` (sparse LU), ``"bicgstab"``, ``"bicgstab+jacobi"`` (Krylov
-    solver did not reach the tolerance, finished by Jacobi iteration) or ``"jacobi"``.
+    solver did not reach the tolerance, finished by Jacobi iteration), ``"jacobi"`` or
+    ``"gauss-seidel"``.
     ``residual`` is the max-norm of ``(I - P_UU) x - b`` on the undecided states.
     """
 
@@ -73,8 +75,11 @@ def solve_chain(
     ``method``: ``"direct"`` (scipy ``spsolve``), ``"iterative"`` (BiCGSTAB with a
     diagonal preconditioner and relative residual ``tolerance``, finished by Jacobi
     iteration if it stalls), ``"jacobi"`` (Jacobi iteration until the max change is below
-    ``tolerance`` -- not a sound error bound) or ``"auto"`` (direct up to `DIRECT_LIMIT`
-    undecided states, iterative above).
+    ``tolerance`` -- not a sound error bound), ``"gauss-seidel"`` (block Gauss-Seidel from
+    0 with one block per layer of the attractor towards goal, as in
+    `symgame.solving.numeric.solve_game`, until the geometrically extrapolated remaining
+    change is below ``tolerance`` -- a heuristic too; the iterates are lower bounds) or
+    ``"auto"`` (direct up to `DIRECT_LIMIT` undecided states, iterative above).
     """
     start = time.perf_counter()
     if method not in CHAIN_METHODS:
@@ -84,13 +89,24 @@ def solve_chain(
     check_chain(chain)
     graph = ChoiceGraph.of(chain)
     goal = np.asarray(chain.goal, dtype=bool)
-    positive = attractor(graph, goal, blocked=failing_states(chain)) >= 0
+    ranks = attractor(graph, goal, blocked=failing_states(chain))
+    positive = ranks >= 0
     almost_sure = chain_almost_sure(graph, goal, positive)
     undecided = positive & ~almost_sure
     values = almost_sure.astype(np.float64)
     n_u = int(undecided.sum())
     if n_u == 0:
         return ChainSolution(values, positive, almost_sure, "graph", 0, 0.0,
+                             time.perf_counter() - start)
+    if method == "gauss-seidel":
+        states = np.flatnonzero(undecided)
+        states = states[np.argsort(ranks[states], kind="stable")]
+        system = BellmanSystem.build(chain, states, almost_sure, graph)
+        x, iterations, _ = iterate_blocks(system, layer_bounds(ranks[states]), tolerance, max_iterations,
+                                          relative=False)
+        residual = float(np.abs(system.apply(x) - x).max())
+        values[states] = np.clip(x, 0.0, 1.0)
+        return ChainSolution(values, positive, almost_sure, "gauss-seidel", iterations, residual,
                              time.perf_counter() - start)
     p = sp.csr_array(chain.matrix)[undecided]
     p_uu = sp.csr_array(p[:, undecided])

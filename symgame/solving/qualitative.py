@@ -73,10 +73,12 @@ class ChoiceGraph:
             row_start=np.asarray(game.row_start, dtype=np.int64),
             owner=game.choice_owner(),
             existential=np.asarray(game.player) == PLAYER1,
-            succ_indptr=np.asarray(structure.indptr, dtype=np.int64),
-            succ_indices=np.asarray(structure.indices, dtype=np.int64),
-            pred_indptr=np.asarray(transposed.indptr, dtype=np.int64),
-            pred_indices=np.asarray(transposed.indices, dtype=np.int64),
+            # the matrix's own index type (int32 unless it is huge): an int64 copy of every
+            # index array costs more than all the fixpoints that read them
+            succ_indptr=structure.indptr,
+            succ_indices=structure.indices,
+            pred_indptr=transposed.indptr,
+            pred_indices=transposed.indices,
         )
 
     @property
@@ -178,14 +180,12 @@ def attractor(
     needed = np.diff(graph.row_start)
     hit_count = np.zeros(n, dtype=np.int64)
     hit = np.zeros(graph.n_choices, dtype=bool)
-    choice_stamp = np.zeros(graph.n_choices, dtype=np.int64)
-    state_stamp = np.zeros(n, dtype=np.int64)
     frontier = np.flatnonzero(target)
     layer = 0
     while frontier.size:
         layer += 1
         choices = _gather(graph.pred_indptr, graph.pred_indices, frontier)
-        choices = _distinct(choices[~hit[choices]], choice_stamp)
+        choices = _distinct(choices[~hit[choices]])
         if choices.size == 0:
             break
         hit[choices] = True
@@ -196,7 +196,7 @@ def attractor(
         np.add.at(hit_count, universal, 1)
         by_all = universal[hit_count[universal] == needed[universal]]
         new = np.concatenate([by_exists, by_all])
-        new = _distinct(new[can_join[new]], state_stamp)
+        new = _distinct(new[can_join[new]])
         rank[new] = layer
         can_join[new] = False
         frontier = new
@@ -313,15 +313,20 @@ def first_in_group(mask: np.ndarray, owner: np.ndarray, n_states: int) -> np.nda
     return result
 
 
-def _distinct(values: np.ndarray, stamp: np.ndarray) -> np.ndarray:
-    """Return ``values`` without repetitions (in first-seen-or-later order), in linear time.
+def _distinct(values: np.ndarray) -> np.ndarray:
+    """Return ``values`` without repetitions (sorted).
 
-    ``stamp`` is scratch space indexed by value. Whichever of the duplicate writes
-    ``stamp[v] = i`` survives, exactly one position ``i`` of each value reads it back.
+    Sorting one BFS layer's values is cheaper than marking them in a scratch array over
+    all states (random writes into hundreds of MB on the largest models); the fixpoints
+    do not depend on the order.
     """
-    positions = np.arange(values.size, dtype=np.int64)
-    stamp[values] = positions
-    return values[stamp[values] == positions]
+    values = np.sort(values)
+    if values.size == 0:
+        return values
+    first = np.empty(values.size, dtype=bool)
+    first[0] = True
+    np.not_equal(values[1:], values[:-1], out=first[1:])
+    return values[first]
 
 
 def _gather(indptr: np.ndarray, indices: np.ndarray, rows: np.ndarray) -> np.ndarray:

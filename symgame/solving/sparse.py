@@ -58,6 +58,9 @@ class SparseGame:
 
     def choice_owner(self) -> np.ndarray:
         """Return, for every choice row, the state it belongs to."""
+        if self.n_choices == self.n_states:
+            # every state has at least one choice, so here exactly one (a Markov chain)
+            return np.arange(self.n_states, dtype=np.int64)
         counts = np.diff(self.row_start)
         return np.repeat(np.arange(self.n_states, dtype=np.int64), counts)
 

@@ -563,14 +563,23 @@ class ADD:
 
     # -- abstraction -------------------------------------------------------
 
-    def _abstract(self, fn_name: str, variables: Iterable[int]) -> ADD:
+    def _abstract(self, fn_name: str, variables: Iterable[int] | ADD) -> ADD:
         mgr = self._mgr
-        cube = mgr.cube(_check_indices(variables))
+        if isinstance(variables, ADD):
+            # a cube prepared once by the caller (`AddManager.cube`): a loop that
+            # abstracts the same variables every sweep need not build it again
+            cube = mgr._coerce(variables)
+        else:
+            cube = mgr.cube(_check_indices(variables))
         fn = getattr(mgr._lib, fn_name)
         return mgr._wrap(fn(mgr.ptr, self._node, cube._node), fn_name)
 
-    def exist(self, variables: Iterable[int]) -> ADD:
-        """Return the sum over all values of `variables` (sum_x f)."""
+    def exist(self, variables: Iterable[int] | ADD) -> ADD:
+        """Return the sum over all values of `variables` (sum_x f).
+
+        `variables` is an iterable of indices, or their positive cube from
+        `AddManager.cube` (built once when the same sum is taken repeatedly).
+        """
         return self._abstract("Cudd_addExistAbstract", variables)
 
     def univ_abstract(self, variables: Iterable[int]) -> ADD:
@@ -583,12 +592,28 @@ class ADD:
 
     def _extremum_abstract(self, op: int, name: str, variables: Iterable[int]) -> ADD:
         # CUDD has no max/min abstraction.  For each variable x in the
-        # support: f := op(f|x=0, f|x=1) -- two Cudd_Cofactor calls and one
-        # apply, all in C.  Cost per variable: O(|f|) for the cofactors plus
-        # O(|f0| * |f1|) worst case (in practice ~|f|) for the apply.
+        # support: f := op(f|x=0, f|x=1), all in C.  Two ways:
+        # * top-down, when every abstracted variable lies above every other
+        #   support variable (max_value, or action bits on top of the order):
+        #   while f's top variable is abstracted, f := op(else, then) -- the
+        #   cofactors are f's children (Cudd_T/Cudd_E, no call that builds
+        #   nodes), so each variable costs one apply;
+        # * otherwise bottom level first: two Cudd_Cofactor calls and one apply
+        #   per variable, each O(|f|) in practice (the cofactors then touch only
+        #   the part of f above the variable).
+        # Both give the same ADD (max and min are exact and associative).
         mgr = self._mgr
         wanted = set(_check_indices(variables))
-        todo = [i for i in self.support() if i in wanted]
+        if not wanted:
+            return mgr._wrap(self._node, "copy")
+        support = self.support()
+        todo = [i for i in support if i in wanted]
+        if not todo:
+            return mgr._wrap(self._node, "copy")
+        deepest = max(mgr.level_of(i) for i in todo)
+        kept = [mgr.level_of(i) for i in support if i not in wanted]
+        if not kept or deepest < min(kept):
+            return self._extremum_top_down(op, name, wanted)
         # Bottom level first: the cofactors then touch only the lower part.
         todo.sort(key=mgr.level_of, reverse=True)
         f = self
@@ -598,6 +623,19 @@ class ADD:
             f1 = mgr._wrap(mgr._lib.Cudd_Cofactor(mgr.ptr, f._node, pos._node), "Cudd_Cofactor")
             f0 = mgr._wrap(mgr._lib.Cudd_Cofactor(mgr.ptr, f._node, neg._node), "Cudd_Cofactor")
             f = mgr._apply(op, f0, f1, name)
+        return f
+
+    def _extremum_top_down(self, op: int, name: str, wanted: set[int]) -> ADD:
+        """Return op-abstraction over `wanted`, which must lie above all other support vars."""
+        mgr = self._mgr
+        lib = mgr._lib
+        f = self
+        while not lib.Cudd_IsConstant(f._node) and int(lib.Cudd_NodeReadIndex(f._node)) in wanted:
+            node = f._node
+            # the children stay referenced through f while they are wrapped
+            high = mgr._wrap(lib.Cudd_T(node), "Cudd_T")
+            low = mgr._wrap(lib.Cudd_E(node), "Cudd_E")
+            f = mgr._apply(op, low, high, name)
         if f is self:
             return mgr._wrap(self._node, "copy")
         return f

@@ -13,13 +13,15 @@ section 3: goal wins over bad). The value is the least fixpoint of
 1. value-0 and value-1 states exactly, by the BDD fixpoints of
    `symgame.symbolic.qualitative`;
 2. value iteration from 0 on the undecided states only, with V = 1 fixed on the
-   almost-sure states: one sweep is a handful of CUDD calls on whole ADDs
-   (rename, multiply, sum over y, min over c, max over a; see `BellmanSystem`), and the
-   iteration stops when two iterates agree within ``tolerance`` everywhere
-   (``stopping="sup-norm"``, one `Cudd_EqualSupNorm` call), or when the remaining change
-   extrapolated from the last sweeps' largest changes is below ``tolerance``
-   (``stopping="extrapolated"``, the rule of `symgame.solving.solve_game`; costs a
-   subtraction and a max abstraction per sweep). As in the explicit engine the iterates
+   almost-sure states: one sweep is a handful of CUDD calls per piece of the operator
+   (rename, multiply, sum over y, then min over c, max over a; `BellmanSystem` splits
+   the operator so that each intermediate ADD stays small, without changing the iterates
+   by a single bit), and the iteration stops when two iterates agree within ``tolerance``
+   everywhere (``stopping="sup-norm"``, one `Cudd_EqualSupNorm` call), or when the
+   remaining change extrapolated from the last sweeps' largest changes is below
+   ``tolerance`` (``stopping="extrapolated"``, the rule of `symgame.solving.solve_game`;
+   the largest changes, a subtraction and a max abstraction each, are computed only when
+   `Cudd_EqualSupNorm` says the rule could fire). As in the explicit engine the iterates
    increase to the least fixpoint, so they are lower bounds, but neither rule bounds the
    error;
 3. an optimal memoryless strategy as a BDD over ``(x, a)``, with the explicit engine's
@@ -54,6 +56,8 @@ from symgame.symbolic.qualitative import (
 __all__ = [
     "DEFAULT_MAX_ITERATIONS",
     "STOPPING_RULES",
+    "BellmanGroup",
+    "BellmanPiece",
     "BellmanSystem",
     "SymbolicSolution",
     "action_values",
@@ -110,28 +114,74 @@ class SymbolicSolution:
 
 
 @dataclass(frozen=True, eq=False)
-class BellmanSystem:
-    """The Bellman operator on the undecided states ``U``, as ADDs.
+class BellmanPiece:
+    """One part of the transition relation, prepared for the product with ``V(y)``.
 
-    ``transitions`` is ``P(x, a, c, y)`` restricted to ``x, y in U``; ``offset(x, a, c)`` is
-    ``sum_y P(x, a, c, y) [y almost sure]`` on valid triples at ``x in U``, ``+inf`` on
-    invalid choices of enabled actions, ``-inf`` on every choice of a disabled action and
-    0 at ``x`` outside ``U``. Then for ``V`` over the x bits and zero outside ``U``::
+    Next-state bits fall into three kinds on the part: *constant* (``fixed`` maps their x
+    bit to the value at which ``V`` is cofactored), *copied* (equal to their x bit, so
+    ``V`` reads the x bit) and *free* (``to_next`` swaps their x and y bits, and
+    ``free_cube`` sums them out). ``transitions`` is ``P`` on the part over ``x``, ``a``,
+    the group's ``c`` and the free y bits only; the constant and copied bits are summed out
+    of it, exactly, because only one of their branches is nonzero. Then on the part
 
-        V'(x) = max_a min_c (sum_y transitions(x, a, c, y) V(y) + offset(x, a, c))
-
-    is the Bellman update on ``U`` and 0 elsewhere (``to_next`` is the permutation that
-    exchanges x and y bits, ``V(y)`` from ``V(x)``): a valid choice has a finite value,
-    ``+inf`` never wins ``min_c`` (every enabled action has a valid choice) and ``-inf``
-    never wins ``max_a`` (every undecided state has an enabled action).
+        sum_y P(x, a, c, y) V(y) = sum_free transitions * V|fixed(swapped on free bits).
     """
 
     transitions: ADD
-    offset: ADD
+    fixed: dict[int, bool]
     to_next: dict[int, int]
-    y_bits: tuple[int, ...]
-    a_bits: tuple[int, ...]
+    free_cube: ADD
+
+    def key(self) -> tuple[Any, ...]:
+        """Return what determines the renamed ``V`` (pieces with equal keys share it)."""
+        return (tuple(sorted(self.fixed.items())), tuple(sorted(self.to_next.items())))
+
+
+@dataclass(frozen=True, eq=False)
+class BellmanGroup:
+    """The pieces of either the single-choice or the multi-choice Player-2 states.
+
+    ``offset`` is added to the summed pieces; ``c_bits`` are minimised over afterwards
+    (empty for the single-choice group, whose choice bits are summed out of the pieces).
+    """
+
+    pieces: tuple[BellmanPiece, ...]
+    offset: ADD
     c_bits: tuple[int, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class BellmanSystem:
+    """The Bellman operator on the undecided states ``U``, as ADDs.
+
+    For ``V`` over the x bits and zero outside ``U``, with ``P`` restricted to valid
+    triples and ``x, y in U``, and ``b(x, a, c) = sum_y P(x, a, c, y) [y almost sure]``::
+
+        V'(x) = max_a min_c (sum_y P(x, a, c, y) V(y) + b(x, a, c))
+
+    on ``U`` (0 elsewhere). Invalid choices are ``+inf`` before ``min_c`` and disabled
+    actions ``-inf`` before ``max_a``. The ADDs are split so that each intermediate stays
+    small, without changing a single floating-point operation on a nonzero term:
+
+    * Player-2 states ``(x, a)`` with one valid choice (visible movers, chains, MDPs, ...)
+      form the ``single`` group: the choice bits are summed out of ``P`` (one nonzero
+      term), so neither the product nor ``min_c`` sees them. The others form the ``multi``
+      group. ``Q = min(Q_single, Q_multi)``, each ``+inf`` on the other's pairs.
+    * Player 2 keeps only ``model.choice_reps`` (one choice per distinct distribution,
+      identical sums, so ``min_c`` is unchanged), which moves more pairs into ``single``.
+    * Each group is split by the model's relation parts (``info["parts"]``, e.g. R's turn
+      and each mover's turn, disjoint on ``(x, a, c)``) into `BellmanPiece` s: next-state
+      bits that are constant or copied from ``x`` on a part are dropped from its product.
+
+    Sums over ``y`` run over the same nonzero terms in the same (level) order as one
+    ``exist`` over the whole ``P * V(y)``: the dropped bits only ever add 0. ``info``
+    counts what the split found: the relation parts used, the multi-choice pairs and the
+    valid choices left out as non-representatives.
+    """
+
+    groups: tuple[BellmanGroup, ...]
+    a_bits: tuple[int, ...]
+    info: dict[str, int]
 
     @classmethod
     def build(
@@ -139,30 +189,163 @@ class BellmanSystem:
     ) -> BellmanSystem:
         """Return the operator on ``undecided`` with V = 1 on the 0/1 ADD ``one``."""
         mgr = model.adds
+        bdd = view.bdd
         x, y = model.x_bits, model.y_bits
-        inside = bdd_to_add(mgr, undecided)
         # P restricted to valid triples (the model promises it; masking is cheap)
         p = model.transitions * bdd_to_add(mgr, view.valid)
         # b(x,a,c) = sum_y P(x,a,c,y) * one(y)
         b = (p * one.swap(x, y)).exist(y)
-        valid = bdd_to_add(mgr, view.valid & undecided)
-        enabled = bdd_to_add(mgr, view.enabled & undecided)
-        offset = valid.ite(b, enabled.ite(INF, inside.ite(-INF, 0.0)))
-        return cls(
-            transitions=p * inside * inside.swap(x, y),
-            offset=offset,
-            # x <-> y as one Cudd_addPermute (swap() would make 2 |x| variable ADDs per call)
-            to_next={**dict(zip(x, y)), **dict(zip(y, x))},
-            y_bits=y,
-            a_bits=model.a_bits,
-            c_bits=model.c_bits,
-        )
+        valid = view.valid & undecided
+        enabled = view.enabled & undecided
+        reps = _choice_reps(model, view, valid, enabled)
+        valid = valid & reps
+        # (x, a) with two or more valid choices: some valid choice is not the first one
+        first = pick_one_action(bdd, valid, view.c)
+        multi_pairs = bdd.exist(view.c, valid & ~first)
+        single = valid & ~multi_pairs
+        multi = valid & multi_pairs
+        edges = view.edges & valid & bdd.let(view.to_next, undecided)
+        parts = _relation_parts(model, view, edges)
+        inside = bdd_to_add(mgr, undecided)
+        groups = []
+        if single != bdd.false:
+            single_pairs = bdd_to_add(mgr, bdd.exist(view.c, single))
+            # exactly one term per pair in the sum over c
+            b_single = (b * bdd_to_add(mgr, single)).exist(model.c_bits)
+            # +inf on the multi-choice pairs (their value comes from the other group),
+            # -inf on disabled actions, 0 outside U
+            masks = bdd_to_add(mgr, enabled).ite(INF, inside.ite(-INF, 0.0))
+            offset = single_pairs.ite(b_single, masks)
+            pieces = _pieces(model, view, p, edges & single, parts, sum_choices=True)
+            groups.append(BellmanGroup(pieces, offset, ()))
+        if multi != bdd.false:
+            offset = bdd_to_add(mgr, multi).ite(b, INF)
+            pieces = _pieces(model, view, p, edges & multi, parts, sum_choices=False)
+            groups.append(BellmanGroup(pieces, offset, model.c_bits))
+        info = {
+            "relation_parts": len(parts),
+            "multi_choice_pairs": int(bdd.count(multi_pairs & enabled, nvars=len(x) + len(view.a)))
+            if multi != bdd.false else 0,
+            "dropped_choices": int(bdd.count(view.valid & undecided & ~reps,
+                                             nvars=len(x) + len(view.a) + len(view.c))),
+        }
+        return cls(groups=tuple(groups), a_bits=model.a_bits, info=info)
+
+    @property
+    def transition_nodes(self) -> int:
+        """Return the summed DAG sizes of the pieces' transition ADDs."""
+        return sum(piece.transitions.dag_size() for g in self.groups for piece in g.pieces)
+
+    @property
+    def offset_nodes(self) -> int:
+        """Return the summed DAG sizes of the groups' offsets."""
+        return sum(g.offset.dag_size() for g in self.groups)
 
     def apply(self, v: ADD) -> ADD:
         """Return one Jacobi sweep from ``v`` (an ADD over the x bits, zero outside U)."""
-        # V(s) = max_a min_c sum_s' P(s,a,c,s') V(s')  (+ the almost-sure part, in offset)
-        q = (self.transitions * v.permute(self.to_next)).exist(self.y_bits)
-        return (q + self.offset).min_abstract(self.c_bits).max_abstract(self.a_bits)
+        renamed: dict[tuple[Any, ...], ADD] = {}
+        best: ADD | None = None
+        for group in self.groups:
+            q: ADD | None = None
+            for piece in group.pieces:
+                key = piece.key()
+                if key not in renamed:
+                    fixed = v.cofactor(piece.fixed) if piece.fixed else v
+                    renamed[key] = fixed.permute(piece.to_next)
+                # q(x,a,c) = sum_y P(x,a,c,y) V(y), on this piece's part
+                term = (piece.transitions * renamed[key]).exist(piece.free_cube)
+                q = term if q is None else q + term
+            # Q(x,a) = min_c (q + offset): +inf never wins, b adds the almost-sure part
+            # (no pieces: every successor of the group lies outside U, q = 0)
+            value = group.offset if q is None else q + group.offset
+            value = value.min_abstract(group.c_bits)
+            best = value if best is None else best.minimum(value)
+        if best is None:  # no undecided state
+            return v.manager.zero
+        # V(x) = max_a Q(x,a): -inf (disabled) never wins
+        return best.max_abstract(self.a_bits)
+
+
+def _choice_reps(model: SymbolicModel, view: GameView, valid: Function, enabled: Function) -> Function:
+    """Return ``model.choice_reps`` if it keeps a choice of every enabled pair, else true."""
+    bdd = view.bdd
+    reps = getattr(model, "choice_reps", None)
+    if reps is None:
+        return bdd.true
+    # a representative set that drops every choice of a pair would change the value
+    if bdd.exist(view.c, valid & reps) != enabled:
+        return bdd.true
+    return reps
+
+
+def _relation_parts(model: SymbolicModel, view: GameView, edges: Function) -> list[Function]:
+    """Return the model's relation parts on ``edges``, or ``[edges]``.
+
+    The parts (``model.info["parts"]``: BDD, probability) are used only if they cover
+    ``edges`` and are disjoint on ``(x, a, c)``, so that every sum over ``y`` stays within
+    one part.
+    """
+    bdd = view.bdd
+    raw = model.info.get("parts")
+    if not raw:
+        return [edges]
+    parts = [rel & edges for rel, _ in raw]
+    parts = [part for part in parts if part != bdd.false]
+    covered = bdd.false
+    seen = bdd.false
+    for part in parts:
+        domain = bdd.exist(view.y, part)
+        if domain & seen != bdd.false:
+            return [edges]
+        seen |= domain
+        covered |= part
+    if covered != edges:
+        return [edges]
+    return parts
+
+
+def _pieces(
+    model: SymbolicModel,
+    view: GameView,
+    p: ADD,
+    edges: Function,
+    parts: list[Function],
+    sum_choices: bool,
+) -> tuple[BellmanPiece, ...]:
+    """Return the `BellmanPiece` s of ``P`` on ``edges``, one per nonempty part."""
+    mgr = model.adds
+    bdd = view.bdd
+    pieces = []
+    for part in parts:
+        rel = part & edges
+        if rel == bdd.false:
+            continue
+        t = p * bdd_to_add(mgr, rel)
+        if sum_choices:
+            t = t.exist(model.c_bits)  # one valid choice per pair: one nonzero term
+        fixed: dict[int, bool] = {}
+        dropped: list[int] = []
+        free: list[tuple[int, int]] = []
+        for xi, yi, xn, yn in zip(model.x_bits, model.y_bits, view.x, view.y):
+            cur, nxt = bdd.var(xn), bdd.var(yn)
+            if rel & ~nxt == bdd.false or rel & nxt == bdd.false:
+                # y_i constant on the part: read V at that value of x_i
+                fixed[xi] = (rel & ~nxt) == bdd.false
+                dropped.append(yi)
+            elif rel & ((cur & ~nxt) | (~cur & nxt)) == bdd.false:
+                dropped.append(yi)  # y_i = x_i on the part: V keeps reading x_i
+            else:
+                free.append((xi, yi))
+        if dropped:
+            t = t.exist(dropped)  # one nonzero branch per dropped bit: exact
+        pieces.append(BellmanPiece(
+            transitions=t,
+            fixed=fixed,
+            # x <-> y on the free bits, as one Cudd_addPermute
+            to_next={**dict(free), **{yi: xi for xi, yi in free}},
+            free_cube=mgr.cube([yi for _, yi in free]),
+        ))
+    return tuple(pieces)
 
 
 def solve_symbolic(
@@ -217,8 +400,9 @@ def solve_symbolic(
         t_setup = t_iterate = time.perf_counter()
     else:
         system = BellmanSystem.build(model, view, undecided, one)
-        stats["undecided_transition_nodes"] = system.transitions.dag_size()
-        stats["offset_nodes"] = system.offset.dag_size()
+        stats["undecided_transition_nodes"] = system.transition_nodes
+        stats["offset_nodes"] = system.offset_nodes
+        stats.update(system.info)
         t_setup = time.perf_counter()
         v, iterations, converged, change, peak = _iterate(
             system, v, tolerance, max_iterations, stopping
@@ -276,21 +460,66 @@ def _iterate(
     """
     peak = v.dag_size()
     previous = v
-    estimator = Extrapolation(tolerance)
+    changes = _Changes(Extrapolation(tolerance).window + 1)
     for sweep in range(1, max_iterations + 1):
         previous, v = v, system.apply(v)
         peak = max(peak, v.dag_size())
+        # |V_new - V_old| < tolerance everywhere: one Cudd_EqualSupNorm, which stops at
+        # the first point where it fails
+        close = v.equal_sup_norm(previous, tolerance)
         if stopping == "sup-norm":
-            # |V_new - V_old| < tolerance everywhere: one Cudd_EqualSupNorm
-            if v.equal_sup_norm(previous, tolerance):
-                return v, sweep, True, (v - previous).abs().max_value(), peak
-        elif estimator.done((v - previous).abs().max_value()):
-            return v, sweep, True, float(estimator.estimate), peak
+            if close:
+                return v, sweep, True, _largest_change(v, previous), peak
+            continue
+        changes.record(v, previous)
+        # a change >= tolerance never stops the extrapolated rule (its estimate is at
+        # least the change): the largest changes are only computed when it might stop
+        if close:
+            estimator, done = changes.replay(tolerance)
+            if done:
+                return v, sweep, True, float(estimator.estimate), peak
     if max_iterations == 0:
         return v, 0, False, INF, peak
     if stopping == "sup-norm":
-        return v, max_iterations, False, (v - previous).abs().max_value(), peak
-    return v, max_iterations, False, float(estimator.estimate), peak
+        return v, max_iterations, False, _largest_change(v, previous), peak
+    return v, max_iterations, False, float(changes.replay(tolerance)[0].estimate), peak
+
+
+def _largest_change(v: ADD, previous: ADD) -> float:
+    """Return ``max |v - previous|``."""
+    return (v - previous).abs().max_value()
+
+
+class _Changes:
+    """The last sweeps' iterates, with their largest changes computed on demand.
+
+    `Extrapolation` looks only at the last ``window + 1`` changes (``window`` ratios), so
+    a fresh estimator fed with those reaches the same decision and estimate as one fed
+    with every sweep (`test_lazy_extrapolated_stopping_matches_the_rule_on_every_sweep`
+    fails if `Extrapolation` starts looking further back).
+    """
+
+    def __init__(self, keep: int) -> None:
+        self.keep = keep
+        self.iterates: list[tuple[ADD, ADD]] = []
+        self.known: list[float | None] = []
+
+    def record(self, v: ADD, previous: ADD) -> None:
+        """Remember the sweep from ``previous`` to ``v``."""
+        self.iterates.append((v, previous))
+        self.known.append(None)
+        del self.iterates[:-self.keep], self.known[:-self.keep]
+
+    def replay(self, tolerance: float) -> tuple[Extrapolation, bool]:
+        """Return an `Extrapolation` fed with the recorded sweeps, and its last ``done``."""
+        estimator = Extrapolation(tolerance)
+        done = False
+        for k, (v, previous) in enumerate(self.iterates):
+            change = self.known[k]
+            if change is None:
+                change = self.known[k] = _largest_change(v, previous)
+            done = estimator.done(change)
+        return estimator, done
 
 
 def action_values(model: SymbolicModel, view: GameView, values: ADD) -> ADD:
@@ -340,8 +569,9 @@ def optimal_strategy(
     * other positive states: "optimal" actions have ``Q(x, a) >= best(x) - TIE_FACTOR *
       tolerance``; the attractor towards the almost-sure set in which Player 1 may only
       use optimal actions gives witnesses (every choice meets a lower layer), and the
-      witness of highest ``Q`` is taken; a state missing from that attractor (possible
-      only through rounding) falls back to its actions of maximal ``Q``;
+      lowest witness within ``tolerance`` of the highest ``Q`` is taken (rounding noise
+      between truly tied witnesses must not decide); a state missing from that attractor
+      (possible only through rounding) falls back to its actions of maximal ``Q``;
     * value-0, goal and bad states: any action (nothing to gain).
 
     Among the remaining actions of a state the smallest encoding wins (`pick_one_action`).
@@ -370,7 +600,9 @@ def optimal_strategy(
         moves_add = bdd_to_add(mgr, moves)
         score = moves_add.ite(q, -INF)
         top = score.max_abstract(model.a_bits)
-        progress = add_to_bdd(score.greater_equal(top) * moves_add, bdd)
+        # the lowest of the moves within `tolerance` of the best (as the explicit rule):
+        # rounding noise between truly tied moves must not decide
+        progress = add_to_bdd(score.greater_equal(top - tolerance) * moves_add, bdd)
         stuck = undecided & ~toward.states
         progress |= add_to_bdd(q.greater_equal(best) * enabled, bdd) & stuck
     rest = (view.reachable & ~positive.states) | view.goal | view.fail
