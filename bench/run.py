@@ -78,7 +78,7 @@ engine, path, size, refine = sys.argv[1], sys.argv[2], int(sys.argv[3]), Refinem
 t0 = time.perf_counter()
 world = build_world(load_file(path, {"W": size, "H": size}))
 if engine == "explicit":
-    from symgame.explicit.cells import cell_tables
+    from symgame.world.cells import cell_tables
     from symgame.explicit.game import build_abstract_game
     c = build_abstract_game(world, cell_tables(world), refine).counts
     nodes = None

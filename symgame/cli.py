@@ -306,7 +306,7 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Run ``symgame evaluate``."""
     from symgame.controller import Controller
-    from symgame.explicit.cells import cell_tables
+    from symgame.world.cells import cell_tables
     from symgame.explicit.controllers import evaluate_controller
     from symgame.world import build_world
 

@@ -13,24 +13,12 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
+from symgame.errors import InternalError, ModelTooLarge, SymgameError, UnsupportedError
 from symgame.model import Refinement, Scenario
 from symgame.progress import Progress
 
-
-class SymgameError(Exception):
-    """Base class of symgame's engine errors."""
-
-
-class InternalError(SymgameError):
-    """An invariant of the method was violated: a bug, reported loudly."""
-
-
-class UnsupportedError(SymgameError):
-    """The scenario asks for something this engine cannot do (named in the message)."""
-
-
-class ModelTooLarge(SymgameError):
-    """A model would exceed the state limit the caller set (``max_states``)."""
+__all__ = ["Engine", "InternalError", "ModelResult", "ModelTooLarge", "SolveOptions", "SolveResult",
+           "SymgameError", "UnsupportedError", "check_bounds"]
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from worlds import draw_grid
 
-from symgame.explicit.cells import cell_tables
+from symgame.world.cells import cell_tables
 from symgame.explicit.engine import ExplicitEngine, observation_strategy
 from symgame.explicit.game import build_abstract_game
 from symgame.world.routes import naive_actions

@@ -23,7 +23,7 @@ from stormpy.models import ModelType
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from symgame.explicit.cells import cell_tables
+from symgame.world.cells import cell_tables
 from symgame.explicit.game import build_abstract_game
 from symgame.explicit.mdp import build_world_mdp
 from symgame.export import ExportError

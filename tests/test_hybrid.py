@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 import lang
-from symgame.explicit.cells import cell_tables
+from symgame.world.cells import cell_tables
 from symgame.explicit.engine import ExplicitEngine, observation_strategy
 from symgame.explicit.explore import index_of_keys
 from symgame.explicit.game import build_abstract_game

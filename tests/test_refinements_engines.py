@@ -3,7 +3,7 @@
 SEMANTICS.md section 7. Three levels:
 
 * the history relations of `symgame.symbolic.history` against the explicit engine's
-  vectorised rules (`symgame.explicit.history`), pair by pair over every history code;
+  vectorised rules (`symgame.world.history`), pair by pair over every history code;
 * symbolic game sizes against the explicit engine and the literal per-state reference
   (`oracle_game`), exactly;
 * values: hybrid == explicit == symbolic (game and lifted to 1e-6) on the reference worlds,
@@ -25,9 +25,9 @@ from test_refinements_explicit import ORACLE_CASES, REFINED, band, grid, worlds_
 import lang
 from oracle_game import build_oracle
 from symgame.engines import get_engine
-from symgame.explicit.cells import cell_tables
+from symgame.world.cells import cell_tables
 from symgame.explicit.game import build_abstract_game
-from symgame.explicit.history import MultiStepHistory
+from symgame.world.history import MultiStepHistory
 from symgame.model import Heading, Mover, Refinement, Region, Scenario
 from symgame.progress import silent
 from symgame.solver import SolveOptions

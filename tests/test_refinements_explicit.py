@@ -17,9 +17,9 @@ from hypothesis import strategies as st
 from worlds import draw_grid
 
 from oracle_game import build_oracle
-from symgame.explicit.cells import cell_tables, invisible_components
+from symgame.world.cells import cell_tables, invisible_components
 from symgame.explicit.game import build_abstract_game, describe_blocks
-from symgame.explicit.history import FAR, KNOWN, VISIBLE, REST_REGION, make_history
+from symgame.world.history import FAR, KNOWN, VISIBLE, REST_REGION, make_history
 from symgame.explicit.lifting import block_actions, build_lifted_chain
 from symgame.explicit.mdp import build_world_mdp
 from symgame.model import Heading, Mover, Refinement, Region, Robot, Scenario

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from symgame.explicit.cells import cell_tables
+from symgame.world.cells import cell_tables
 from symgame.explicit.explore import index_of_keys
 from symgame.explicit.game import build_abstract_game, is_absorbing
 from symgame.explicit.lifting import build_lifted_chain as explicit_lifted

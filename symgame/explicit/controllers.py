@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from symgame.controller import ControllerError, ControllerTables, Observation
-from symgame.explicit.cells import CellTables
+from symgame.world.cells import CellTables
 from symgame.explicit.explore import Entries, MixedRadix, explore_chain, group_rows
 from symgame.explicit.explore import index_of_keys
 from symgame.explicit.lifting import LiftedChain, _radix, block_status

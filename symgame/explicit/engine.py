@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symgame.explicit.cells import CellTables, cell_tables
+from symgame.world.cells import CellTables, cell_tables
 from symgame.explicit.explore import TooManyStates
 from symgame.explicit.game import AbstractGame, build_abstract_game, is_absorbing
 from symgame.explicit.controllers import controller_from_lifted

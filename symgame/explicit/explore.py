@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from symgame.bitmaps import BitRank
+
 _BITMAP_LIMIT = 1 << 28
 """Key spaces up to this size use a dense "seen" bitmap; larger ones a sorted key array."""
 
@@ -69,79 +71,6 @@ class Explored:
 
 _PACKED_LIMIT = 1 << 33
 """Key spaces up to this size use a bit-packed bitmap (1 GB at the limit)."""
-
-_RANK_CHUNK = 1 << 22
-"""Keys ranked per numpy pass (bounds the temporaries of `BitRank.rank`)."""
-
-
-class BitRank:
-    """A set of keys in ``range(key_space)`` as packed bits, with the rank of every member.
-
-    ``rank(k)`` is the number of members below ``k``: the position of ``k`` in the sorted
-    members, found in constant time (one word and one prefix count) instead of a binary
-    search through a large sorted array.
-    """
-
-    def __init__(self, words: np.ndarray) -> None:
-        self.words = words
-        total = np.cumsum(np.bitwise_count(words), dtype=np.int64)
-        self.size = int(total[-1]) if total.size else 0
-        before = np.empty(words.size, dtype=np.int32 if self.size < 2**31 else np.int64)
-        if words.size:
-            before[0] = 0
-            before[1:] = total[:-1]
-        self._before = before
-
-    @staticmethod
-    def words_for(key_space: int) -> np.ndarray:
-        """Return an empty bitmap (uint64 words) for ``key_space`` keys."""
-        return np.zeros((key_space >> 6) + 1, dtype=np.uint64)
-
-    @staticmethod
-    def set_sorted(words: np.ndarray, keys: np.ndarray) -> None:
-        """Set the bits of ``keys`` (sorted, unique) in ``words``."""
-        if keys.size == 0:
-            return
-        w = keys >> 6
-        first = np.ones(w.size, dtype=bool)
-        first[1:] = w[1:] != w[:-1]
-        starts = np.flatnonzero(first)
-        bits = np.left_shift(np.uint64(1), (keys & 63).astype(np.uint64))
-        words[w[starts]] |= np.bitwise_or.reduceat(bits, starts)
-
-    @classmethod
-    def of_keys(cls, keys: np.ndarray, key_space: int) -> "BitRank":
-        """Return the set of ``keys`` (any order, distinct)."""
-        words = cls.words_for(key_space)
-        cls.set_sorted(words, np.sort(np.asarray(keys, dtype=np.int64)))
-        return cls(words)
-
-    @classmethod
-    def of_bool(cls, bitmap: np.ndarray) -> "BitRank":
-        """Return the set of the True positions of a boolean bitmap."""
-        packed = np.packbits(bitmap, bitorder="little")
-        pad = (-packed.size) % 8
-        if pad:
-            packed = np.concatenate([packed, np.zeros(pad, dtype=np.uint8)])
-        return cls(packed.view("<u8").astype(np.uint64, copy=False))
-
-    def contains(self, keys: np.ndarray) -> np.ndarray:
-        """Return whether each of ``keys`` (in range) is a member."""
-        keys = np.asarray(keys, dtype=np.int64)
-        return ((self.words[keys >> 6] >> (keys & 63).astype(np.uint64)) & np.uint64(1)).astype(bool)
-
-    def rank(self, keys: np.ndarray) -> np.ndarray:
-        """Return the number of members below each of ``keys`` (int64)."""
-        keys = np.asarray(keys, dtype=np.int64)
-        out = np.empty(keys.shape, dtype=np.int64)
-        flat, res = keys.reshape(-1), out.reshape(-1)
-        for lo in range(0, flat.size, _RANK_CHUNK):  # chunks bound the temporaries
-            k = flat[lo:lo + _RANK_CHUNK]
-            w = k >> 6
-            below = np.left_shift(np.uint64(1), (k & 63).astype(np.uint64)) - np.uint64(1)
-            res[lo:lo + k.size] = self._before[w] + np.bitwise_count(self.words[w] & below)
-        return out
-
 
 def sorted_unique(keys: np.ndarray) -> np.ndarray:
     """Return the distinct ``keys`` in ascending order.

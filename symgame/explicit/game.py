@@ -5,7 +5,7 @@ one-step history refinement (the paper's toolchain default), or with the multi-s
 region or component history of SEMANTICS.md section 7.
 
 Blocks (Player-1 states) are ``(R position, turn, status_1, ..., status_n)`` with one
-status per mover (codes in `symgame.explicit.history`): ``c`` = visible at cell ``c``;
+status per mover (codes in `symgame.world.history`): ``c`` = visible at cell ``c``;
 ``F + c`` = known but invisible at ``c`` (R just lost sight of it by its own move);
 ``2F + info`` = far, hidden, anywhere in the allowed set of the refinement's history
 ``info`` (for ``none`` and ``one-step``: ``info = 0``, any cell hidden from R's cell). In a
@@ -30,9 +30,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from symgame.explicit.cells import CellTables, expand_csr
+from symgame.world.cells import CellTables, expand_csr
 from symgame.explicit.explore import Entries, MixedRadix, explore, group_rows, lexsort_rows
-from symgame.explicit.history import FAR, History, make_history, status_cell, status_info, status_kind
+from symgame.world.history import FAR, History, make_history, status_cell, status_info, status_kind
 from symgame.explicit.mdp import MOVE, STAY, mover_steps
 from symgame.model import Refinement, Region
 from symgame.solver import UnsupportedError
@@ -106,7 +106,7 @@ class AbstractGame:
     """For each Player-2 state (offset by ``n_blocks``), its block index."""
     p2_action: np.ndarray = field(repr=False)
     history: History | None = field(default=None, repr=False)
-    """The far-status bookkeeping of ``refinement`` (`symgame.explicit.history`)."""
+    """The far-status bookkeeping of ``refinement`` (`symgame.world.history`)."""
 
     @property
     def n_blocks(self) -> int:
@@ -339,7 +339,7 @@ def build_abstract_game(world: World, tables: CellTables, refinement: Refinement
     ``history_cap`` (multi-step) defaults to ``world.scenario.history_cap``, else the diameter
     of the mover's world graph; ``regions`` (regions) defaults to ``world.scenario.regions``
     (free cells in no region form an implicit region ``rest``). A prebuilt ``history``
-    (`symgame.explicit.history.make_history`) replaces both. Raises
+    (`symgame.world.history.make_history`) replaces both. Raises
     `symgame.solver.UnsupportedError` when the blocks do not fit the int64 key encoding.
     """
     if history is None:
@@ -377,13 +377,13 @@ def describe_blocks(abstract: AbstractGame, actions: np.ndarray | None = None) -
     """Return per block (index order of ``abstract.block_keys``) what a controller needs to know.
 
     Keys: ``position``, ``robot_cell``, ``heading``, ``turn`` (length ``n_blocks``);
-    ``kind`` (``(n_blocks, n)``: `symgame.explicit.history.VISIBLE` / ``KNOWN`` / ``FAR``),
+    ``kind`` (``(n_blocks, n)``: `symgame.world.history.VISIBLE` / ``KNOWN`` / ``FAR``),
     ``mover_cell`` (the visible or known cell, -1 if far), ``info`` (the far history code,
     -1 if not far) and the history's own fields, also ``(n_blocks, n)``: multi-step
     ``last_cell`` and ``moves`` (``-1`` and the cap for plain far); regions ``regions``
     (bitmask, bit ``b`` = ``abstract.history.names[b]``); components ``components``
     (bitmask over the components of R's cell, see
-    `symgame.explicit.history.ComponentHistory.component_cells`). With ``actions`` (an
+    `symgame.world.history.ComponentHistory.component_cells`). With ``actions`` (an
     action label per block, `symgame.explicit.lifting.block_actions`) also ``action``.
     Cells are free-cell indices of ``world.grid``.
     """

@@ -3,7 +3,7 @@
 The Player-1 strategy of the abstract game maps blocks to actions. A block is a function of
 R's observation history (the current observation, plus for the refinements whether a
 hidden mover was lost from view by R's own move and the far history of
-`symgame.explicit.history`), so the strategy is an observation-based finite-memory
+`symgame.world.history`), so the strategy is an observation-based finite-memory
 strategy of the POMDP. Applying it yields a Markov chain over pairs
 ``(concrete state, block)``; its ``P [ !collision U goal ]`` is the exact safety of the strategy.
 
@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symgame.explicit.cells import CellTables
+from symgame.world.cells import CellTables
 from symgame.explicit.explore import Entries, KeyIndex, MixedRadix, explore_chain
 from symgame.explicit.game import AbstractGame, BlockSpace
-from symgame.explicit.history import FAR, KNOWN, VISIBLE, History, make_history
+from symgame.world.history import FAR, KNOWN, VISIBLE, History, make_history
 from symgame.explicit.mdp import MOVE, STAY, absorbing, chain_to_sparse_game, mover_successors
 from symgame.solving.sparse import PLAYER2, SparseGame
 from symgame.world import World

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from symgame.explicit.cells import CellTables
+from symgame.world.cells import CellTables
 from symgame.explicit.explore import Entries, Explored, ExploredChain, MixedRadix, explore, explore_chain
 from symgame.solving.sparse import PLAYER1, SparseGame
 from symgame.world import World

@@ -40,8 +40,8 @@ from symgame.model import Refinement, Region
 from symgame.symbolic.encoding import Encoding, HistoryVars
 from symgame.symbolic.relations import Cell, WorldRelations
 from symgame.world import World
-from symgame.explicit.cells import cell_tables
-from symgame.explicit.history import ComponentHistory, History, MultiStepHistory, RegionHistory, make_history
+from symgame.world.cells import cell_tables
+from symgame.world.history import ComponentHistory, History, MultiStepHistory, RegionHistory, make_history
 
 HISTORY_REFINEMENTS = (Refinement.MULTI_STEP, Refinement.REGIONS, Refinement.COMPONENTS)
 """Refinements whose far movers carry history variables."""

@@ -145,7 +145,7 @@ class HybridEngine:
                 _convertible("lifted chain", lc.transitions, self.conversion_limit)
                 lview = chain_to_sparse(lifted)
             with progress.phase("solve lifted"):
-                lv = reach_probabilities(lview.game, tolerance=options.tolerance * 1e-2, method="jacobi")
+                lv = reach_probabilities(lview.game, tolerance=options.tolerance * 1e-2, method="gauss-seidel")
             result.lifted = ModelResult(
                 states=lc.states, choices=None, transitions=lc.transitions, value=float(lv[lview.game.initial]),
                 build_seconds=progress.times["build lifted"], solve_seconds=progress.times["solve lifted"],
@@ -174,7 +174,7 @@ class HybridEngine:
                 nc = model_counts(naive)
                 nview = chain_to_sparse(naive)
             with progress.phase("solve naive"):
-                nv = reach_probabilities(nview.game, tolerance=options.tolerance * 1e-2, method="jacobi")
+                nv = reach_probabilities(nview.game, tolerance=options.tolerance * 1e-2, method="gauss-seidel")
             result.naive = ModelResult(
                 states=nc.states, choices=None, transitions=nc.transitions, value=float(nv[nview.game.initial]),
                 build_seconds=progress.times["build naive"], solve_seconds=progress.times["solve naive"],

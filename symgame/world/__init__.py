@@ -2,7 +2,12 @@
 
 `build_world` turns a checked `symgame.model.Scenario` into the arrays every engine needs:
 the free-cell numbering (`GridIndex`), R's and the VCs' world graphs (`RobotGraph`,
-`MoverGraph`) and the visibility relation between R's cell and a VC's cell.
+`MoverGraph`) and the visibility relation between R's cell and a VC's cell. Two modules
+build on a `World` and are shared by the explicit and the symbolic engine:
+`symgame.world.cells` (tables over cells derived from visibility: newly visible cells per
+step of R, boundaries and connected components of invisible areas) and
+`symgame.world.history` (the refinements' far-mover histories and their update rules,
+SEMANTICS.md section 7).
 """
 
 from __future__ import annotations

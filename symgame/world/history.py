@@ -31,10 +31,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from symgame.explicit.cells import CellTables, ComponentTables, expand_csr, invisible_components
+from symgame.errors import UnsupportedError
 from symgame.model import Cell, Refinement, Region
-from symgame.solver import UnsupportedError
 from symgame.world import World
+from symgame.world.cells import CellTables, ComponentTables, expand_csr, invisible_components
 
 VISIBLE, KNOWN, FAR = 0, 1, 2
 """Status kinds (see `status_kind`)."""
@@ -364,7 +364,7 @@ class RegionHistory(_MaskHistory):
 class ComponentHistory(_MaskHistory):
     """Component history: a bitmask over the components of R's invisible area (SEMANTICS.md s. 7).
 
-    Components are those of `symgame.explicit.cells.ComponentTables` (numbered per R cell
+    Components are those of `symgame.world.cells.ComponentTables` (numbered per R cell
     by their first cell). A mover that leaves the view from ``c`` may be in the components
     of ``c``'s hidden neighbours; a hidden move keeps the set; R's step from ``p`` to ``q``
     maps it to the components of ``q`` that hold a cell of a possible component of ``p``

@@ -1,4 +1,4 @@
-"""Cell-level tables derived from the visibility relation, for the explicit constructions.
+"""Cell-level tables derived from the visibility relation, shared by both engines.
 
 SEMANTICS.md sections 4 and 6: everything the abstract game needs to know about which
 cells a mover hidden from R may occupy, precomputed once per scenario over cells (not over
@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from symgame.explicit.explore import BitRank
+from symgame.bitmaps import BitRank
 from symgame.world import World
 
 _CHUNK_PAIRS = 1 << 22
