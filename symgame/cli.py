@@ -1,7 +1,8 @@
 """The ``symgame`` command line: check, solve, synthesize, strategy, evaluate and export.
 
 Exit status: 0 success; 2 bad input (scenario errors as ``file:line:col: message``, bad
-options, unsupported requests); 3 an internal error (a violated invariant: a bug).
+options, unsupported requests, a model above an engine's size limit); 3 an internal error
+(a violated invariant: a bug).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from symgame import __version__
 from symgame.model import Refinement, Scenario
 from symgame.progress import Progress
 from symgame.controller import ControllerError
-from symgame.solver import InternalError, SolveOptions, UnsupportedError
+from symgame.solver import InternalError, ModelTooLarge, SolveOptions, UnsupportedError
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERNAL = 0, 2, 3
 
@@ -28,6 +29,9 @@ obstacles that it sees only partly (game-based abstraction of the world POMDP).
 
 A scenario file describes the grid, the robot, the movers, visibility, cameras, regions and
 the specification P >= p [ !collision U goal ]; see docs/language.md.
+
+Exit status: 0 success; 2 bad input, an unsupported request or a model above an engine's
+size limit; 3 an internal error (a bug: please report it).
 """
 
 _SOLVE_EPILOG = """\
@@ -351,6 +355,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INPUT
     except (UnsupportedError, NotImplementedError) as err:
         print(f"symgame: error: {err}", file=sys.stderr)
+        return EXIT_INPUT
+    except ModelTooLarge as err:  # a limit of the engine or the caller, not a bug
+        print(f"symgame: too large: {err}", file=sys.stderr)
         return EXIT_INPUT
     except ControllerError as err:
         print(f"symgame: error: {err}", file=sys.stderr)

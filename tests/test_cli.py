@@ -241,3 +241,13 @@ def test_synthesize_with_the_hybrid_engine_takes_the_explicit_engines_steps(caps
             assert a["lifted_value"] == pytest.approx(b["lifted_value"], abs=1e-6)
     code, _, err = run(capsys, *args[:-2], "--engine", "hybrid", "-o", "c.json")
     assert code == 2 and "only the explicit engine" in err
+
+
+def test_a_model_above_the_hybrid_conversion_limit_is_bad_input_not_a_bug(capsys, monkeypatch):
+    import symgame.engines
+    from symgame.symbolic.hybrid import HybridEngine
+
+    monkeypatch.setattr(symgame.engines, "get_engine", lambda name: HybridEngine(conversion_limit=1000))
+    code, _, err = run(capsys, "solve", str(ROOT / "examples/tiny_3x3.sg"), "--engine", "hybrid", "-q")
+    assert code == 2
+    assert "too large" in err and "limit of 1,000" in err and "--engine explicit" in err
