@@ -250,4 +250,4 @@ def test_a_model_above_the_hybrid_conversion_limit_is_bad_input_not_a_bug(capsys
     monkeypatch.setattr(symgame.engines, "get_engine", lambda name: HybridEngine(conversion_limit=1000))
     code, _, err = run(capsys, "solve", str(ROOT / "examples/tiny_3x3.sg"), "--engine", "hybrid", "-q")
     assert code == 2
-    assert "too large" in err and "limit of 1,000" in err and "--engine explicit" in err
+    assert "too large" in err and "limit of 1,000" in err and "explicit engine" in err

@@ -95,8 +95,8 @@ def _convertible(what: str, entries: int, limit: int) -> None:
     """Raise `ModelTooLarge` when a model would need more than ``limit`` sparse entries."""
     if entries > limit:
         raise ModelTooLarge(f"the {what} would need {entries:,} sparse transition entries, more than the "
-                            f"hybrid engine's limit of {limit:,}; use --engine explicit, which builds "
-                            f"it without a conversion")
+                            f"hybrid engine's limit of {limit:,} (the explicit engine builds its models "
+                            f"without this conversion)")
 
 
 class HybridEngine:
