@@ -610,3 +610,20 @@ def test_timings_report() -> None:
     _report("chain 1e5, random probabilities", chain_game(n, forward, (1 - forward) / 2))
     _report("chain 1e5, 0.9 forward, 200 sweeps",
             chain_game(n, np.full(n - 2, 0.9), np.zeros(n - 2)), max_iterations=200)
+
+
+def test_a_game_whose_undecided_pairs_all_have_several_choices() -> None:
+    # s0 -> p surely; Player 2 at p picks {goal 0.5, s0 0.5} or {goal 0.4, s0 0.3, bad 0.3}:
+    # no undecided (state, action) pair has a single choice, so only the multi-choice
+    # group of the operator exists; goal and bad must keep their values 1 and 0
+    game = make_game(
+        players=[PLAYER1, PLAYER2, PLAYER1, PLAYER1],
+        choices=[[{1: 1.0}], [{2: 0.5, 0: 0.5}, {2: 0.4, 0: 0.3, 3: 0.3}], [{2: 1.0}], [{3: 1.0}]],
+        goal=[2], bad=[3],
+    )
+    model = symbolic_from_sparse(game)
+    sol = solve_symbolic(model)
+    want = solve_game(game, tolerance=1e-12).values[np.asarray(game.player) == PLAYER1]  # collapsed form
+    got = dense_state_values(model, sol.values)
+    assert np.all(np.isfinite(got))
+    assert got == pytest.approx(want, abs=1e-7)

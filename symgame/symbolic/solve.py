@@ -207,19 +207,20 @@ class BellmanSystem:
         edges = view.edges & valid & bdd.let(view.to_next, undecided)
         parts = _relation_parts(model, view, edges)
         inside = bdd_to_add(mgr, undecided)
+        # every group: +inf on the enabled pairs it does not hold (their value comes from the
+        # other group; for the multi group also its invalid choices), -inf on disabled
+        # actions, 0 outside U
+        masks = bdd_to_add(mgr, enabled).ite(INF, inside.ite(-INF, 0.0))
         groups = []
         if single != bdd.false:
             single_pairs = bdd_to_add(mgr, bdd.exist(view.c, single))
             # exactly one term per pair in the sum over c
             b_single = (b * bdd_to_add(mgr, single)).exist(model.c_bits)
-            # +inf on the multi-choice pairs (their value comes from the other group),
-            # -inf on disabled actions, 0 outside U
-            masks = bdd_to_add(mgr, enabled).ite(INF, inside.ite(-INF, 0.0))
             offset = single_pairs.ite(b_single, masks)
             pieces = _pieces(model, view, p, edges & single, parts, sum_choices=True)
             groups.append(BellmanGroup(pieces, offset, ()))
         if multi != bdd.false:
-            offset = bdd_to_add(mgr, multi).ite(b, INF)
+            offset = bdd_to_add(mgr, multi).ite(b, masks)
             pieces = _pieces(model, view, p, edges & multi, parts, sum_choices=False)
             groups.append(BellmanGroup(pieces, offset, model.c_bits))
         info = {
