@@ -14,7 +14,7 @@ by Storm (stormpy) in another fresh process; and the paper's / PRISM-games' publ
 figures for the game are printed beside ours (quoted, not re-run: PRISM-games is not
 installable from the package registries this project uses).
 
-    python bench/run.py                       # N = 10 .. 200, every engine, one-step (about an hour)
+    python bench/run.py                       # N = 10 .. 200, every engine, one-step (about 25 minutes)
     python bench/run.py --sizes 10 20 --engines explicit --build-sizes --no-storm
     python bench/run.py --out bench/results.md --plot bench/results.png
 

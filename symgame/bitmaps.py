@@ -1,8 +1,9 @@
-"""Packed bit sets of non-negative int64 keys, with constant-time rank.
+"""Sets of non-negative int64 keys: packed bit sets with constant-time rank, sorted arrays.
 
 A shared numpy utility (no model knowledge): the explicit exploration maps state keys to
-dense indices with it (`symgame.explicit.explore`), and the world layer's cell tables keep
-the visible cell pairs in one (`symgame.world.cells`).
+dense indices with it (`symgame.explicit.explore`), the world layer's cell tables keep
+the visible cell pairs in a bit set (`symgame.world.cells`), and the graph fixpoints of
+`symgame.solving.qualitative` remove repeated states with `sorted_unique`.
 """
 
 from __future__ import annotations
@@ -49,11 +50,16 @@ class BitRank:
         words[w[starts]] |= np.bitwise_or.reduceat(bits, starts)
 
     @classmethod
+    def words_of_sorted(cls, keys: np.ndarray, key_space: int) -> np.ndarray:
+        """Return a bitmap (uint64 words) for ``key_space`` keys with the sorted ``keys`` set."""
+        words = cls.words_for(key_space)
+        cls.set_sorted(words, keys)
+        return words
+
+    @classmethod
     def of_keys(cls, keys: np.ndarray, key_space: int) -> "BitRank":
         """Return the set of ``keys`` (any order, distinct)."""
-        words = cls.words_for(key_space)
-        cls.set_sorted(words, np.sort(np.asarray(keys, dtype=np.int64)))
-        return cls(words)
+        return cls(cls.words_of_sorted(np.sort(np.asarray(keys, dtype=np.int64)), key_space))
 
     @classmethod
     def of_bool(cls, bitmap: np.ndarray) -> "BitRank":
@@ -64,10 +70,14 @@ class BitRank:
             packed = np.concatenate([packed, np.zeros(pad, dtype=np.uint8)])
         return cls(packed.view("<u8").astype(np.uint64, copy=False))
 
+    @staticmethod
+    def test(words: np.ndarray, keys: np.ndarray) -> np.ndarray:
+        """Return whether the bits of ``keys`` (int64, in range) are set in ``words``."""
+        return ((words[keys >> 6] >> (keys & 63).astype(np.uint64)) & np.uint64(1)).astype(bool)
+
     def contains(self, keys: np.ndarray) -> np.ndarray:
         """Return whether each of ``keys`` (in range) is a member."""
-        keys = np.asarray(keys, dtype=np.int64)
-        return ((self.words[keys >> 6] >> (keys & 63).astype(np.uint64)) & np.uint64(1)).astype(bool)
+        return self.test(self.words, np.asarray(keys, dtype=np.int64))
 
     def rank(self, keys: np.ndarray) -> np.ndarray:
         """Return the number of members below each of ``keys`` (int64)."""
@@ -80,3 +90,18 @@ class BitRank:
             below = np.left_shift(np.uint64(1), (k & 63).astype(np.uint64)) - np.uint64(1)
             res[lo:lo + k.size] = self._before[w] + np.bitwise_count(self.words[w] & below)
         return out
+
+
+def sorted_unique(keys: np.ndarray) -> np.ndarray:
+    """Return the distinct ``keys`` in ascending order.
+
+    ``np.unique`` of numpy 2.4 takes a hash-based path here that is some 40 times slower than
+    sorting (measured: 11 s against 0.25 s for 14 million int64 keys).
+    """
+    keys = np.sort(keys)
+    if keys.size == 0:
+        return keys
+    first = np.empty(keys.size, dtype=bool)
+    first[0] = True
+    np.not_equal(keys[1:], keys[:-1], out=first[1:])
+    return keys[first]

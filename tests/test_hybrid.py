@@ -8,6 +8,7 @@ of the hybrid's own strategy (converted block by block).
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from symgame.explicit.engine import ExplicitEngine, observation_strategy
 from symgame.explicit.explore import index_of_keys
 from symgame.explicit.game import build_abstract_game
 from symgame.explicit.lifting import build_lifted_chain
-from symgame.model import Refinement, Scenario
+from symgame.model import Mover, Refinement, Region, Scenario
 from symgame.progress import silent
 from symgame.solver import ModelTooLarge, SolveOptions, UnsupportedError
 from symgame.solving import reach_probabilities, solve_game
@@ -164,3 +165,13 @@ def test_an_mdp_too_large_to_convert_is_skipped_with_a_note():
     r = HybridEngine(conversion_limit=(game_size + mdp_size) // 2).solve(s, SolveOptions(naive=False), silent())
     assert r.game is not None and r.lifted is not None and r.mdp is None
     assert any(note.startswith("mdp not solved") for note in r.checks)
+
+
+def test_a_state_wider_than_one_key_is_refused_before_building():
+    # 17 regions for each of two movers: 34 history bits on top of the cells
+    s = scenario(10, 10, view=1)
+    cells = [(x, y) for y in range(10) for x in range(10)]
+    regions = tuple(Region(f"r{k}", frozenset(cells[k::17])) for k in range(17))
+    s = dataclasses.replace(s, movers=(Mover("A", (9, 9)), Mover("B", (0, 9))), regions=regions)
+    with pytest.raises(UnsupportedError, match=r"needs \d+ bits, more than the 62"):
+        HybridEngine().solve(s, SolveOptions(refinement=Refinement.REGIONS), silent())

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symgame.bitmaps import BitRank
+from symgame.bitmaps import BitRank, sorted_unique
 
 _BITMAP_LIMIT = 1 << 28
 """Key spaces up to this size use a dense "seen" bitmap; larger ones a sorted key array."""
@@ -72,21 +72,6 @@ class Explored:
 _PACKED_LIMIT = 1 << 33
 """Key spaces up to this size use a bit-packed bitmap (1 GB at the limit)."""
 
-def sorted_unique(keys: np.ndarray) -> np.ndarray:
-    """Return the distinct ``keys`` in ascending order.
-
-    ``np.unique`` of numpy 2.4 takes a hash-based path here that is some 40 times slower than
-    sorting (measured: 11 s against 0.25 s for 14 million int64 keys).
-    """
-    keys = np.sort(keys)
-    if keys.size == 0:
-        return keys
-    first = np.empty(keys.size, dtype=bool)
-    first[0] = True
-    np.not_equal(keys[1:], keys[:-1], out=first[1:])
-    return keys[first]
-
-
 class _KeySet:
     """A set of int64 keys: a bitmap (bytes, then packed bits) for key spaces that allow it, else a sorted array.
 
@@ -109,8 +94,7 @@ class _KeySet:
             self._bitmap[new] = True
             return new
         if self._words is not None:
-            seen = (self._words[keys >> 6] >> (keys & 63).astype(np.uint64)) & np.uint64(1)
-            new = sorted_unique(keys[seen == 0])
+            new = sorted_unique(keys[~BitRank.test(self._words, keys)])
             BitRank.set_sorted(self._words, new)
             return new
         keys = sorted_unique(keys)

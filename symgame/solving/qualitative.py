@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from symgame.bitmaps import sorted_unique
 from symgame.solving.sparse import PLAYER1, PLAYER2, SparseGame
 
 
@@ -185,7 +186,8 @@ def attractor(
     while frontier.size:
         layer += 1
         choices = _gather(graph.pred_indptr, graph.pred_indices, frontier)
-        choices = _distinct(choices[~hit[choices]])
+        # sorting one layer is cheaper than marking it in a scratch array over all states
+        choices = sorted_unique(choices[~hit[choices]])
         if choices.size == 0:
             break
         hit[choices] = True
@@ -196,7 +198,7 @@ def attractor(
         np.add.at(hit_count, universal, 1)
         by_all = universal[hit_count[universal] == needed[universal]]
         new = np.concatenate([by_exists, by_all])
-        new = _distinct(new[can_join[new]])
+        new = sorted_unique(new[can_join[new]])
         rank[new] = layer
         can_join[new] = False
         frontier = new
@@ -312,21 +314,6 @@ def first_in_group(mask: np.ndarray, owner: np.ndarray, n_states: int) -> np.nda
     result[owners[first]] = rows[first]
     return result
 
-
-def _distinct(values: np.ndarray) -> np.ndarray:
-    """Return ``values`` without repetitions (sorted).
-
-    Sorting one BFS layer's values is cheaper than marking them in a scratch array over
-    all states (random writes into hundreds of MB on the largest models); the fixpoints
-    do not depend on the order.
-    """
-    values = np.sort(values)
-    if values.size == 0:
-        return values
-    first = np.empty(values.size, dtype=bool)
-    first[0] = True
-    np.not_equal(values[1:], values[:-1], out=first[1:])
-    return values[first]
 
 
 def _gather(indptr: np.ndarray, indices: np.ndarray, rows: np.ndarray) -> np.ndarray:

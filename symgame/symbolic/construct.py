@@ -42,9 +42,6 @@ from symgame.symbolic.model import SymbolicModel
 from symgame.symbolic.relations import WorldRelations
 from symgame.world import World
 
-SUPPORTED_REFINEMENTS = tuple(Refinement)
-
-
 class ConstructionError(RuntimeError):
     """A symbolic construction failed an internal check (a strategy without an action, ...)."""
 
@@ -56,8 +53,8 @@ class SymbolicWorld:
     world: World
     enc: Encoding
     rel: WorldRelations
-    refinement: Refinement = Refinement.ONE_STEP
-    history: SymbolicHistory | None = None
+    refinement: Refinement
+    history: SymbolicHistory
     """The far-mover history relations of ``refinement`` (SEMANTICS.md section 7)."""
 
     @property
@@ -76,7 +73,6 @@ class SymbolicWorld:
         if refinement is not self.refinement and not (refinement in plain and self.refinement in plain):
             raise ValueError(f"this symbolic world is built for refinement {self.refinement.value!r}, "
                              f"not {refinement.value!r}; build it with symbolic_world(..., refinement=...)")
-        assert self.history is not None
         return refinement, self.history
 
 
@@ -542,11 +538,13 @@ class SymbolicGame:
     counts: "SymbolicCounts"
 
 
-def prepare_game(scenario, options, progress, order: str, engine: str) -> SymbolicGame:
+def prepare_game(scenario, options, progress, order: str, max_state_bits: int | None = None) -> SymbolicGame:
     """Return the symbolic game of ``scenario`` under ``options`` (phases "world" and "build game").
 
     Raises `symgame.solver.UnsupportedError` for a refinement or a size the encoding cannot
-    take, and `symgame.solver.ModelTooLarge` above ``options.max_states``.
+    take (also when a state needs more than ``max_state_bits`` bits: the hybrid engine
+    packs a state into one int64 key), and `symgame.solver.ModelTooLarge` above
+    ``options.max_states``.
     """
     from symgame.solver import ModelTooLarge, UnsupportedError
     from symgame.symbolic.encoding import EncodingError
@@ -558,6 +556,12 @@ def prepare_game(scenario, options, progress, order: str, engine: str) -> Symbol
             sw = symbolic_world(world, order, options.refinement, options.history_cap)
         except EncodingError as error:
             raise UnsupportedError(str(error)) from error
+        bits = len(sw.enc.bits(*sw.enc.state_vars(kinds=True)))
+        if max_state_bits is not None and bits > max_state_bits:
+            raise UnsupportedError(
+                f"a state of this {options.refinement.value} game needs {bits} bits, more than the "
+                f"{max_state_bits} the hybrid engine packs into one key (the history variables count "
+                f"too); use --engine explicit or symbolic")
     with progress.phase("build game"):
         game = build_game(sw, options.refinement)
         counts = model_counts(game)

@@ -35,7 +35,7 @@ class SymbolicEngine:
 
     def solve(self, scenario: Scenario, options: SolveOptions, progress: Progress) -> SolveResult:
         """Return game, lifted, MDP and naive results for ``scenario``."""
-        prepared = prepare_game(scenario, options, progress, self.order, self.name)
+        prepared = prepare_game(scenario, options, progress, self.order)
         world, sw, game, counts = prepared.world, prepared.sw, prepared.game, prepared.counts
         result = SolveResult(engine=self.name, engine_reason="", refinement=options.refinement)
         with progress.phase("solve game"):

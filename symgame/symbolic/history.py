@@ -43,18 +43,20 @@ from symgame.world import World
 from symgame.world.cells import cell_tables
 from symgame.world.history import ComponentHistory, History, MultiStepHistory, RegionHistory, make_history
 
-HISTORY_REFINEMENTS = (Refinement.MULTI_STEP, Refinement.REGIONS, Refinement.COMPONENTS)
-"""Refinements whose far movers carry history variables."""
-
-
 def history_tables(world: World, refinement: Refinement, history_cap: int | None = None,
-                   regions: tuple[Region, ...] | None = None) -> History:
-    """Return the world layer's history tables of ``refinement`` (see `make_history`)."""
+                   regions: tuple[Region, ...] | None = None) -> History | None:
+    """Return the world layer's history tables of ``refinement`` (see `make_history`).
+
+    ``None`` for ``none`` and ``one-step``, which keep no history (and so need no cell
+    tables: they are quadratic in the free cells).
+    """
+    if refinement in (Refinement.NONE, Refinement.ONE_STEP):
+        return None
     return make_history(world, cell_tables(world), refinement, history_cap, regions)
 
 
-def history_vars(history: History) -> HistoryVars:
-    """Return the variables that the far histories of ``history`` need."""
+def history_vars(history: History | None) -> HistoryVars:
+    """Return the variables that the far histories of ``history`` need (none without a history)."""
     if isinstance(history, MultiStepHistory):
         return HistoryVars(counter=history.cap, last_cell=True)
     if isinstance(history, (RegionHistory, ComponentHistory)):
@@ -65,20 +67,17 @@ def history_vars(history: History) -> HistoryVars:
 class SymbolicHistory:
     """History relations of ``none`` and ``one-step``: no variables, everything allowed."""
 
-    def __init__(self, world: World, enc: Encoding, rel: WorldRelations, history: History) -> None:
+    def __init__(self, world: World, enc: Encoding, rel: WorldRelations, history: History | None) -> None:
         self.world, self.enc, self.rel, self.history = world, enc, rel, history
-        self._xy = world.grid.free_cells
-        self._cache: dict[tuple, Any] = {}
 
     # -- shared helpers ----------------------------------------------------------
 
     def _cached(self, key: tuple, build) -> Any:
-        if key not in self._cache:
-            self._cache[key] = build()
-        return self._cache[key]
+        # the relations' cache, under keys of their own
+        return self.rel.cached(("history",) + key, build)
 
     def _cols(self, cell: Cell, idx: np.ndarray) -> dict[str, np.ndarray]:
-        return {cell[0]: self._xy[idx, 0], cell[1]: self._xy[idx, 1]}
+        return self.rel.columns(cell, idx)
 
     def vars(self, j: int, nxt: bool = False) -> tuple[str, ...]:
         """Return mover ``j``'s history variables (their next copies if ``nxt``)."""
@@ -185,7 +184,7 @@ class MultiStepRelations(SymbolicHistory):
             src_m = np.concatenate([[0], m])
             dst_m = np.concatenate([[0], np.where(grow, m + 1, 0)])
             dst_l = np.concatenate([[0], np.where(grow, l, 0)])
-            xy = self._xy
+            xy = self.world.grid.free_cells
             lx, ly = f"lx{j}", f"ly{j}"
             # plain far keeps the canonical cell (0, 0), which need not be a free cell
             cols = {f"hm{j}": src_m, f"hm{j}'": dst_m,
@@ -316,7 +315,7 @@ class ComponentRelations(SymbolicHistory):
         return u
 
 
-def symbolic_history(world: World, enc: Encoding, rel: WorldRelations, history: History) -> SymbolicHistory:
+def symbolic_history(world: World, enc: Encoding, rel: WorldRelations, history: History | None) -> SymbolicHistory:
     """Return the relations of ``history`` over ``enc`` (which must declare `history_vars`)."""
     if enc.history != history_vars(history):
         raise ValueError(f"the encoding declares {enc.history}, the history needs {history_vars(history)}")

@@ -29,7 +29,7 @@ from symgame.symbolic.construct import (
     model_counts,
     prepare_game,
 )
-from symgame.symbolic.encoding import FAR, KNOWN, STAY
+from symgame.symbolic.encoding import FAR, KNOWN, MAX_KEY_BITS, STAY
 from symgame.symbolic.model import SymbolicModel
 from symgame.symbolic.sparse_convert import StateIndex, chain_to_sparse, game_to_sparse, mdp_to_sparse, strategy_bdd
 from symgame.world import World
@@ -115,7 +115,7 @@ class HybridEngine:
 
     def solve(self, scenario: Scenario, options: SolveOptions, progress: Progress) -> SolveResult:
         """Return game, lifted, MDP and naive results for ``scenario``."""
-        prepared = prepare_game(scenario, options, progress, self.order, self.name)
+        prepared = prepare_game(scenario, options, progress, self.order, MAX_KEY_BITS)
         world, sw, game, counts = prepared.world, prepared.sw, prepared.game, prepared.counts
         result = SolveResult(engine=self.name, engine_reason="", refinement=options.refinement)
         _convertible("game", counts.player1_states + (counts.merged_choices or 0) + (counts.merged_transitions or 0),

@@ -51,10 +51,12 @@ class WorldRelations:
         self._vis_c = vis.col.astype(np.int64)
         self._cache: dict[tuple, Any] = {}
 
-    def _cols(self, cell: Cell, idx: np.ndarray) -> dict[str, np.ndarray]:
+    def columns(self, cell: Cell, idx: np.ndarray) -> dict[str, np.ndarray]:
+        """Return the x and y columns of free cells ``idx`` under ``cell``'s variables (for `Encoding.relation`)."""
         return {cell[0]: self._xy[idx, 0], cell[1]: self._xy[idx, 1]}
 
-    def _cached(self, key: tuple, build) -> Any:
+    def cached(self, key: tuple, build) -> Any:
+        """Return the diagram cached under ``key``, built by ``build()`` the first time."""
         if key not in self._cache:
             self._cache[key] = build()
         return self._cache[key]
@@ -63,25 +65,25 @@ class WorldRelations:
 
     def free(self, cell: Cell) -> Any:
         """Return the BDD of free cells over ``cell``."""
-        return self._cached(("free", cell), lambda: self.enc.relation(
-            self._cols(cell, np.arange(self.world.grid.n_free))))
+        return self.cached(("free", cell), lambda: self.enc.relation(
+            self.columns(cell, np.arange(self.world.grid.n_free))))
 
     def position(self, pos: Position) -> Any:
         """Return the BDD of R's positions (free cell, any heading) over ``pos``."""
         def build() -> Any:
             return self.free(pos[:2]) & self.enc.in_range(pos[2])
-        return self._cached(("position", pos), build)
+        return self.cached(("position", pos), build)
 
     def goal(self, cell: Cell) -> Any:
         """Return the BDD of R's goal cells over ``cell``."""
         def build() -> Any:
             goals = np.array(sorted(self.world.scenario.robot.goals), dtype=np.int64).reshape(-1, 2)
             return self.enc.relation({cell[0]: goals[:, 0], cell[1]: goals[:, 1]})
-        return self._cached(("goal", cell), build)
+        return self.cached(("goal", cell), build)
 
     def same_cell(self, a: Cell, b: Cell) -> Any:
         """Return the BDD of ``a == b`` (both cells, no freeness implied)."""
-        return self._cached(("same", a, b), lambda: self.enc.eq_vars(a[0], b[0]) & self.enc.eq_vars(a[1], b[1]))
+        return self.cached(("same", a, b), lambda: self.enc.eq_vars(a[0], b[0]) & self.enc.eq_vars(a[1], b[1]))
 
     def cell_is(self, cell: Cell, xy: tuple[int, int]) -> Any:
         """Return the BDD of ``cell == xy``."""
@@ -103,7 +105,7 @@ class WorldRelations:
                 pos[0]: self._xy[sc, 0], pos[1]: self._xy[sc, 1], pos[2]: robot.heading[src],
                 action: mov,
                 nxt[0]: self._xy[dc, 0], nxt[1]: self._xy[dc, 1], nxt[2]: robot.heading[dst]})
-        return self._cached(("robot_step", pos, action, nxt), build)
+        return self.cached(("robot_step", pos, action, nxt), build)
 
     def robot_policy(self, pos: Position, action: str, per_position: np.ndarray) -> Any:
         """Return the BDD of ``(pos, action)`` with ``action == per_position[position]``."""
@@ -121,40 +123,40 @@ class WorldRelations:
             has = nbr >= 0
             src = np.concatenate([np.repeat(np.arange(grid.n_free), 4)[has.ravel()], np.arange(grid.n_free)])
             dst = np.concatenate([nbr[has], np.arange(grid.n_free)])
-            return self.enc.relation({**self._cols(pos, src), **self._cols(nxt, dst)})
-        return self._cached(("cell_step", pos, nxt), build)
+            return self.enc.relation({**self.columns(pos, src), **self.columns(nxt, dst)})
+        return self.cached(("cell_step", pos, nxt), build)
 
     # -- movers ------------------------------------------------------------------
 
     def adjacent(self, src: Cell, dst: Cell) -> Any:
         """Return the BDD of a mover's possible moves ``src -> dst`` (self-loop when stuck)."""
-        return self._cached(("adjacent", src, dst), lambda: self.enc.relation(
-            {**self._cols(src, self._move_src), **self._cols(dst, self._move_dst)}))
+        return self.cached(("adjacent", src, dst), lambda: self.enc.relation(
+            {**self.columns(src, self._move_src), **self.columns(dst, self._move_dst)}))
 
     def move_probability(self, src: Cell, dst: Cell) -> ADD:
         """Return the ADD of a mover's move probability ``P(src -> dst)`` (SEMANTICS.md s.2)."""
-        return self._cached(("move_p", src, dst), lambda: self.enc.add_relation(
-            {**self._cols(src, self._move_src), **self._cols(dst, self._move_dst)},
+        return self.cached(("move_p", src, dst), lambda: self.enc.add_relation(
+            {**self.columns(src, self._move_src), **self.columns(dst, self._move_dst)},
             1.0 / self._move_deg[self._move_src]))
 
     def inverse_degree(self, cell: Cell) -> ADD:
         """Return the ADD ``1 / (number of move targets)`` over free cells, 0 elsewhere."""
         F = self.world.grid.n_free
-        return self._cached(("inv_deg", cell), lambda: self.enc.add_relation(
-            self._cols(cell, np.arange(F)), 1.0 / self._move_deg))
+        return self.cached(("inv_deg", cell), lambda: self.enc.add_relation(
+            self.columns(cell, np.arange(F)), 1.0 / self._move_deg))
 
     # -- visibility --------------------------------------------------------------
 
     def visible(self, robot: Cell, mover: Cell) -> Any:
         """Return the BDD of ``mover`` visible from ``robot`` (both free cells, section 4)."""
-        return self._cached(("visible", robot, mover), lambda: self.enc.relation(
-            {**self._cols(robot, self._vis_p), **self._cols(mover, self._vis_c)}))
+        return self.cached(("visible", robot, mover), lambda: self.enc.relation(
+            {**self.columns(robot, self._vis_p), **self.columns(mover, self._vis_c)}))
 
     def hidden(self, robot: Cell, mover: Cell) -> Any:
         """Return the BDD of free ``mover`` cells invisible from free ``robot`` cells."""
         def build() -> Any:
             return self.free(robot) & self.free(mover) & ~self.visible(robot, mover)
-        return self._cached(("hidden", robot, mover), build)
+        return self.cached(("hidden", robot, mover), build)
 
     def visible_count(self, robot: Cell, src: Cell, tmp: Cell) -> ADD:
         """Return the ADD: how many move targets of a mover on ``src`` ``robot`` sees.
@@ -164,17 +166,17 @@ class WorldRelations:
         def build() -> ADD:
             a = self.enc.to_add(self.adjacent(src, tmp) & self.visible(robot, tmp))
             return a.exist(self.enc.bits(*tmp))
-        return self._cached(("vis_count", robot, src, tmp), build)
+        return self.cached(("vis_count", robot, src, tmp), build)
 
     def can_hide(self, robot: Cell, src: Cell, tmp: Cell) -> Any:
         """Return the BDD of ``(robot, src)``: a mover on ``src`` can move to a cell hidden from ``robot``."""
         def build() -> Any:
             hidden_target = self.adjacent(src, tmp) & ~self.visible(robot, tmp)
             return self.free(robot) & self.enc.exist(tmp, hidden_target)
-        return self._cached(("can_hide", robot, src, tmp), build)
+        return self.cached(("can_hide", robot, src, tmp), build)
 
     def can_appear(self, robot: Cell, src: Cell, tmp: Cell) -> Any:
         """Return the BDD of ``(robot, src)``: a mover on ``src`` can move to a cell visible from ``robot``."""
         def build() -> Any:
             return self.enc.exist(tmp, self.adjacent(src, tmp) & self.visible(robot, tmp))
-        return self._cached(("can_appear", robot, src, tmp), build)
+        return self.cached(("can_appear", robot, src, tmp), build)

@@ -58,7 +58,7 @@ class CellTables:
         q = np.asarray(p, dtype=np.int64) * self.n_cells + np.asarray(c, dtype=np.int64)
         if self.visible_bits is not None:
             # one word per pair instead of a binary search through all visible pairs
-            return ((self.visible_bits[q >> 6] >> (q & 63).astype(np.uint64)) & np.uint64(1)).astype(bool)
+            return BitRank.test(self.visible_bits, q)
         pos = np.searchsorted(self.visible_keys, q)
         pos = np.minimum(pos, self.visible_keys.size - 1)
         return self.visible_keys[pos] == q
@@ -115,19 +115,12 @@ def cell_tables(world: World) -> CellTables:
         boundary_cells=bnd.indices.astype(np.int64),
         visible_ptr=np.searchsorted(visible_keys, np.arange(F + 1, dtype=np.int64) * F).astype(np.int64),
         visible_cells=visible_keys % F if F else visible_keys,
-        visible_bits=_pair_bits(visible_keys, F * F) if F * F <= _BITS_LIMIT else None,
+        visible_bits=BitRank.words_of_sorted(visible_keys, F * F) if F * F <= _BITS_LIMIT else None,
     )
 
 
 _BITS_LIMIT = 1 << 33
 """Largest ``F * F`` for which `CellTables.visible_bits` is kept (1 GB of bits)."""
-
-
-def _pair_bits(keys: np.ndarray, size: int) -> np.ndarray:
-    """Return uint64 words with the bits of the sorted ``keys`` (in ``range(size)``) set."""
-    words = BitRank.words_for(size)
-    BitRank.set_sorted(words, keys)
-    return words
 
 
 def expand_csr(ptr: np.ndarray, values: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
