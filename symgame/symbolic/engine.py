@@ -25,6 +25,19 @@ def node_counts(model: SymbolicModel) -> dict[str, int]:
     return {"add_nodes": int(model.transitions.dag_size()), "bdd_nodes": int(model.reachable.dag_size)}
 
 
+def _chain(phase: str, build, progress: Progress, tolerance: float) -> ModelResult:
+    """Return the result of a chain built and evaluated symbolically (phases ``build/solve <phase>``)."""
+    with progress.phase(f"build {phase}"):
+        chain = build()
+        counts = model_counts(chain)
+    with progress.phase(f"solve {phase}"):
+        values = evaluate_chain(chain, tolerance=tolerance * 1e-2)
+    return ModelResult(
+        states=counts.states, choices=None, transitions=counts.transitions, value=float(values.initial_value),
+        build_seconds=progress.times[f"build {phase}"], solve_seconds=progress.times[f"solve {phase}"],
+        details={"iterations": int(values.iterations), **node_counts(chain)})
+
+
 class SymbolicEngine:
     """Build every model as BDDs/ADDs and solve it with MTBDD value iteration."""
 
@@ -51,15 +64,8 @@ class SymbolicEngine:
         )
         result.strategy = sol.strategy
         if options.lift:
-            with progress.phase("build lifted"):
-                lifted = build_lifted_chain(sw, sol.strategy, options.refinement)
-                lc = model_counts(lifted)
-            with progress.phase("solve lifted"):
-                lv = evaluate_chain(lifted, tolerance=options.tolerance * 1e-2)
-            result.lifted = ModelResult(
-                states=lc.states, choices=None, transitions=lc.transitions, value=float(lv.initial_value),
-                build_seconds=progress.times["build lifted"], solve_seconds=progress.times["solve lifted"],
-                details={"iterations": int(lv.iterations), **node_counts(lifted)})
+            result.lifted = _chain("lifted", lambda: build_lifted_chain(sw, sol.strategy, options.refinement),
+                                   progress, options.tolerance)
         if options.mdp:
             with progress.phase("build mdp"):
                 mdp = build_world_mdp(sw)
@@ -71,15 +77,8 @@ class SymbolicEngine:
                 build_seconds=progress.times["build mdp"], solve_seconds=progress.times["solve mdp"],
                 details={"iterations": int(ms.iterations), **node_counts(mdp)})
         if options.naive:
-            with progress.phase("build naive"):
-                naive = build_naive_chain(sw, naive_actions(world))
-                nc = model_counts(naive)
-            with progress.phase("solve naive"):
-                nv = evaluate_chain(naive, tolerance=options.tolerance * 1e-2)
-            result.naive = ModelResult(
-                states=nc.states, choices=None, transitions=nc.transitions, value=float(nv.initial_value),
-                build_seconds=progress.times["build naive"], solve_seconds=progress.times["solve naive"],
-                details=node_counts(naive))
+            result.naive = _chain("naive", lambda: build_naive_chain(sw, naive_actions(world)), progress,
+                                  options.tolerance)
         result.times = dict(progress.times)
         check_bounds(result, tolerance=max(1e-6, 100 * options.tolerance))
         return result

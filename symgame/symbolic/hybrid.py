@@ -113,6 +113,24 @@ class HybridEngine:
         self.order = order
         self.conversion_limit = conversion_limit
 
+    def _chain(self, phase: str, what: str, build, progress: Progress, tolerance: float) -> ModelResult:
+        """Return the result of a chain: built symbolically, converted (within the limit), solved numerically.
+
+        ``phase`` names the progress phases ``build <phase>`` and ``solve <phase>``.
+        """
+        with progress.phase(f"build {phase}"):
+            chain = build()
+            counts = model_counts(chain)
+            _convertible(what, counts.transitions, self.conversion_limit)
+            view = chain_to_sparse(chain)
+        with progress.phase(f"solve {phase}"):
+            values = reach_probabilities(view.game, tolerance=tolerance * 1e-2, method="gauss-seidel")
+        return ModelResult(
+            states=counts.states, choices=None, transitions=counts.transitions,
+            value=float(values[view.game.initial]),
+            build_seconds=progress.times[f"build {phase}"], solve_seconds=progress.times[f"solve {phase}"],
+            details=_nodes(chain))
+
     def solve(self, scenario: Scenario, options: SolveOptions, progress: Progress) -> SolveResult:
         """Return game, lifted, MDP and naive results for ``scenario``."""
         prepared = prepare_game(scenario, options, progress, self.order, MAX_KEY_BITS)
@@ -140,17 +158,8 @@ class HybridEngine:
         result.strategy = SymbolicStrategy(bdd=sigma, sw=sw, states=view.states, actions=actions,
                                            refinement=options.refinement)
         if options.lift:
-            with progress.phase("build lifted"):
-                lifted = build_lifted_chain(sw, sigma, options.refinement)
-                lc = model_counts(lifted)
-                _convertible("lifted chain", lc.transitions, self.conversion_limit)
-                lview = chain_to_sparse(lifted)
-            with progress.phase("solve lifted"):
-                lv = reach_probabilities(lview.game, tolerance=options.tolerance * 1e-2, method="gauss-seidel")
-            result.lifted = ModelResult(
-                states=lc.states, choices=None, transitions=lc.transitions, value=float(lv[lview.game.initial]),
-                build_seconds=progress.times["build lifted"], solve_seconds=progress.times["solve lifted"],
-                details=_nodes(lifted))
+            result.lifted = self._chain("lifted", "lifted chain", lambda: build_lifted_chain(sw, sigma, options.refinement),
+                                        progress, options.tolerance)
         mview = None
         if options.mdp:
             with progress.phase("build mdp"):
@@ -170,16 +179,8 @@ class HybridEngine:
                 build_seconds=progress.times["build mdp"], solve_seconds=progress.times["solve mdp"],
                 details={"iterations": int(ms.iterations), **_nodes(mdp)})
         if options.naive:
-            with progress.phase("build naive"):
-                naive = build_naive_chain(sw, naive_actions(world))
-                nc = model_counts(naive)
-                nview = chain_to_sparse(naive)
-            with progress.phase("solve naive"):
-                nv = reach_probabilities(nview.game, tolerance=options.tolerance * 1e-2, method="gauss-seidel")
-            result.naive = ModelResult(
-                states=nc.states, choices=None, transitions=nc.transitions, value=float(nv[nview.game.initial]),
-                build_seconds=progress.times["build naive"], solve_seconds=progress.times["solve naive"],
-                details=_nodes(naive))
+            result.naive = self._chain("naive", "naive chain", lambda: build_naive_chain(sw, naive_actions(world)),
+                                       progress, options.tolerance)
         result.times = dict(progress.times)
         check_bounds(result, tolerance=max(1e-6, 100 * options.tolerance))
         return result
