@@ -28,6 +28,7 @@ from symgame.explicit.game import build_abstract_game
 from symgame.explicit.mdp import build_world_mdp
 from symgame.export import ExportError
 from symgame.export.expr import cells_expr, lookup_tree
+from symgame.export.game import SmgCounts, predicted_counts
 from symgame.export.prism import FORMATS, export, lifted_dtmc, synthesise
 from symgame.export.world import WorldText, mover_vars
 from symgame.model import Cell, Heading, Mover, Refinement, Robot, Scenario
@@ -379,26 +380,130 @@ def test_lifted_dtmc_builds(name: str, refinement: Refinement) -> None:
     assert model.nr_choices == model.nr_states
 
 
-@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP])
-@pytest.mark.parametrize("name", list(SCENARIOS))
-def test_smg_players_and_blocks(name: str, refinement: Refinement) -> None:
-    """The SMG builds; its Player-1 states are exactly the explicit game's blocks."""
-    scenario = SCENARIOS[name]
-    model, _ = storm_model(export(scenario, "prism-smg", SolveOptions(refinement=refinement)))
+# --- the abstract game (prism-smg) ---------------------------------------------------------------
+
+
+def storm_smg_counts(text: str) -> SmgCounts:
+    """Return the sizes of the SMG that Storm builds from ``text``, as `SmgCounts`."""
+    model, _ = storm_model(text)
     assert model.model_type == ModelType.SMG
     players = np.array([model.get_player_of_state(s) for s in range(model.nr_states)])
-    assert set(players.tolist()) == {0, 1}
-    assert players[model.initial_states[0]] == 0  # a block at R's turn
+    assert set(players.tolist()) <= {0, 1}
+    assert players[model.initial_states[0]] == 0  # the initial block is at R's turn
+    selectors = model.labeling.get_states("selector").get_number_of_set_bits()
+    return SmgCounts(states=model.nr_states, choices=model.nr_choices, transitions=model.nr_transitions,
+                     blocks=model.nr_states - selectors, selectors=selectors,
+                     player1=int((players == 0).sum()), player2=int((players == 1).sum()))
+
+
+@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP])
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_smg_counts(name: str, refinement: Refinement) -> None:
+    """Storm's SMG of the export has the states, choices, transitions and players that
+    `predicted_counts` derives from the explicit engine's solved game."""
+    scenario = SCENARIOS[name]
+    got = storm_smg_counts(export(scenario, "prism-smg", SolveOptions(refinement=refinement)))
+    assert got == predicted_counts(scenario, refinement)
     world = build_world(scenario)
-    abstract = build_abstract_game(world, cell_tables(world), refinement)
-    assert int((players == 0).sum()) == abstract.n_blocks
+    assert got.blocks == build_abstract_game(world, cell_tables(world), refinement).n_blocks
 
 
-def test_export_smg_two_movers_text() -> None:
-    """With two movers the SMG resolves both far movers at R's forward step, in order."""
-    text = export(SCENARIOS["two-movers-3x3"], "prism-smg", SolveOptions())
-    assert "[pick1]" in text and "[pick2]" in text
-    assert "k1!=2" in text  # mover 2 is resolved after mover 1
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(small_worlds(max_size=5))
+def test_smg_counts_random(scenario: Scenario) -> None:
+    """The same on random worlds up to 5x5, with obstacles and cameras."""
+    for refinement in (Refinement.NONE, Refinement.ONE_STEP):
+        text = export(scenario, "prism-smg", SolveOptions(refinement=refinement))
+        assert storm_smg_counts(text) == predicted_counts(scenario, refinement)
+
+
+def test_smg_counts_two_movers_4x4() -> None:
+    """Two far movers resolved together: the selector's choices are the product of theirs."""
+    scenario = make(4, 4, movers=((3, 3), (0, 3)), view_range=1)
+    got = storm_smg_counts(export(scenario, "prism-smg", SolveOptions()))
+    assert got.selectors > 0
+    assert got == predicted_counts(scenario)
+
+
+_FORMULA = re.compile(r"^formula (\w+) = (.*?);(?: //.*)?$", re.M)
+
+
+def smg_formulas(text: str) -> dict[str, str]:
+    """Return the formulas of an exported file by name."""
+    return dict(_FORMULA.findall(text))
+
+
+def check_smg_formulas(scenario: Scenario) -> None:
+    """Assert that the smg's reveal formulas match visibility computed cell by cell here.
+
+    For R at cell ``p`` facing ``h`` with the cell ``q`` ahead: ``new_X_Y`` = (X, Y) hidden
+    from ``p`` and visible from ``q``; ``fwd_hides`` = some cell hidden from both;
+    ``fwd_split`` = a far mover has two or more outcomes (appear at a new cell / stay
+    hidden); ``ahead1`` = mover 1's cell visible from ``q``. For R at ``p``: ``rim_X_Y`` =
+    (X, Y) hidden with a visible free neighbour, ``deep`` = some hidden cell has none,
+    ``see_X_Y`` = (X, Y) visible.
+    """
+    world = build_world(scenario)
+    grid = world.grid
+    text = export(scenario, "prism-smg", SolveOptions())
+    formulas = {name: evaluator(expr) for name, expr in smg_formulas(text).items()}
+    visible = world.visible.toarray()
+    cells = [grid.cell(i) for i in range(grid.n_free)]
+    nbrs = [[int(n) for n in grid.neighbours[c] if n >= 0] for c in range(grid.n_free)]
+
+    def holds(prefix: str, c: int, **env) -> bool:
+        name = f"{prefix}_{cells[c][0]}_{cells[c][1]}"
+        return bool(formulas[name](**env)) if name in formulas else False
+
+    for p, (px, py) in enumerate(cells):
+        hidden = [c for c in range(grid.n_free) if not visible[p, c]]
+        rim = [c for c in hidden if any(visible[p, n] for n in nbrs[c])]
+        assert bool(formulas["deep"](x=px, y=py)) == (len(rim) < len(hidden))
+        for c in range(grid.n_free):
+            assert holds("rim", c, x=px, y=py) == (c in rim), (p, c)
+            see = formulas.get(f"see_{cells[c][0]}_{cells[c][1]}")
+            if see is not None:
+                assert bool(see(x=px, y=py)) == visible[p, c]
+        for h in range(4):
+            q = int(grid.neighbours[p, h])
+            if q < 0:
+                continue  # R cannot step forward: the formulas are don't-care here
+            new = [c for c in hidden if visible[q, c]]
+            env = {"x": px, "y": py, "h": h}
+            for c in range(grid.n_free):
+                assert holds("new", c, **env) == (c in new), (p, h, c)
+                mx, my = cells[c]
+                assert bool(formulas["ahead1"](mx1=mx, my1=my, **env)) == visible[q, c]
+            stays = len(hidden) > len(new)
+            assert bool(formulas["fwd_hides"](**env)) == stays
+            assert bool(formulas["fwd_split"](**env)) == (len(new) + stays >= 2)
+
+
+@pytest.mark.parametrize("name", ["sc1-4x4", "obstacle-camera-4x4"])
+def test_smg_formulas(name: str) -> None:
+    """The smg's reveal formulas are exact on the fixed scenarios."""
+    check_smg_formulas(SCENARIOS[name])
+
+
+@settings(max_examples=15, deadline=None)
+@given(small_worlds())
+def test_smg_formulas_random(scenario: Scenario) -> None:
+    """The smg's reveal formulas are exact on random small worlds."""
+    check_smg_formulas(scenario)
+
+
+def test_smg_text_is_exact_and_symbolic() -> None:
+    """Probabilities are exact fractions, and the file has commands per cell, not per state."""
+    scenario = make(6, 6, obstacles={(2, 2), (3, 3)}, movers=((5, 5), (0, 5)), view_range=2)
+    text = export(scenario, "prism-smg", SolveOptions())
+    assert not re.search(r"\d\.\d", text)  # no decimals anywhere
+    probabilities = set(re.findall(r"(?<![\w.])(\d+/\d+):", text))
+    assert probabilities and probabilities <= {"1/2", "1/3", "1/4"}
+    commands = [line for line in text.splitlines() if line.startswith("  [")]
+    free = 36 - 2
+    assert len(commands) <= 2 * (2 * free + 12) + 12  # per mover: cells it moves from or appears at
+    assert len(commands) < predicted_counts(scenario).states / 10
+    assert "[reveal]" in text and "[move2]" in text
 
 
 # --- errors, the CLI, speed --------------------------------------------------------------------
@@ -433,21 +538,24 @@ def test_cli_export(tmp_path: Path) -> None:
 
 
 def test_export_10x10_is_fast() -> None:
-    """A 10x10 world with obstacles and a camera exports in under a second per format."""
+    """A 10x10 world with obstacles and a camera exports in under a second per format.
+
+    CPU time, not wall time: the tests share the machine with other jobs.
+    """
     rng = np.random.default_rng(7)
     cells = [(x, y) for y in range(10) for x in range(10)]
     picks = rng.choice(len(cells), size=12, replace=False)
     obstacles = {cells[i] for i in picks} - {(0, 0), (9, 9), (0, 1), (1, 0), (8, 9), (9, 8)}
     scenario = make(10, 10, obstacles=obstacles, cameras={(5, 0)} - obstacles or set())
     for fmt in ("prism-mdp", "prism-pomdp", "prism-smg"):
-        start = time.perf_counter()
+        start = time.process_time()
         text = export(scenario, fmt, SolveOptions())
-        assert time.perf_counter() - start < 1.0, fmt
+        assert time.process_time() - start < 1.0, fmt
         assert len(text) < 200_000, fmt
     strategy, _ = synthesise(scenario, SolveOptions())
-    start = time.perf_counter()
+    start = time.process_time()
     text = lifted_dtmc(scenario, strategy)
-    assert time.perf_counter() - start < 1.0
+    assert time.process_time() - start < 1.0
     assert len(text) < 300_000
     storm_program(text)
 

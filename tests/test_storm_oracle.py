@@ -31,11 +31,12 @@ import pytest
 import scipy.sparse as sp
 import stormpy
 from hypothesis import HealthCheck, given, settings
-from test_export_prism import SC1_3, SC1_4, SCENARIOS, make, small_worlds, storm_model
+from test_export_prism import SC1_3, SC1_4, SCENARIOS, make, small_worlds, storm_model, storm_smg_counts
 
 from symgame.explicit.engine import ExplicitEngine, observation_strategy
+from symgame.export.game import predicted_counts
 from symgame.export.prism import export, lifted_dtmc
-from symgame.model import Refinement, Scenario
+from symgame.model import Heading, Refinement, Scenario
 from symgame.progress import Progress
 from symgame.solver import SolveOptions, SolveResult
 
@@ -272,3 +273,67 @@ def test_sc1_4x4_game_matches_semantics() -> None:
     assert game_value(export(SC1_4, "prism-smg", SolveOptions())) == pytest.approx(0.955596, abs=TOL)
     assert storm_value(export(SC1_4, "prism-dtmc", SolveOptions()), CHAIN_PROPERTY, exact=True) == pytest.approx(
         result.lifted.value, abs=TOL)
+
+
+# --- model sizes: the compact smg and the lifted chain (issue: compact exports) -----------------
+
+
+def test_game_forced_reveal() -> None:
+    """A step whose only outcome reveals the far mover needs no selector state.
+
+    4x1 corridor, view range 2: from (0, 0) only (3, 0) is hidden, and the step to (1, 0)
+    makes it visible, so the far mover must appear there.
+    """
+    scenario = make(4, 1, start=(0, 0), heading=Heading.E, goal=(3, 0), movers=((3, 0),), view_range=2)
+    text = export(scenario, "prism-smg", SolveOptions())
+    assert "[fwd] !sel & k1=2 & new_3_0 ->" in text
+    assert storm_smg_counts(text) == predicted_counts(scenario)
+    assert game_value(text) == pytest.approx(explicit(scenario).game.value, abs=TOL)
+
+
+@pytest.mark.slow
+def test_game_sc1_10x10() -> None:
+    """SC1 10x10: the export has the solved game's size, far below the paper's game
+    (Player-1 plus Player-2 states), and the game value."""
+    scenario = make(10, 10)
+    text = export(scenario, "prism-smg", SolveOptions())
+    got = storm_smg_counts(text)
+    assert got == predicted_counts(scenario)
+    result = explicit(scenario)
+    paper_states = result.game.details["player1_states"] + result.game.details["player2_states"]
+    assert got.states <= paper_states
+    assert got.states < 1.02 * got.blocks  # selector states are few
+    assert game_value(text) == pytest.approx(result.game.value, abs=TOL)
+
+
+def concrete_counts(result: SolveResult) -> tuple[int, int]:
+    """Return the states and transitions of symgame's lifted chain with its memory left out.
+
+    A lifted state is ``(concrete state, memory)``, the memory the least significant
+    digits of its key (`symgame.explicit.lifting`); the exported chain has concrete states.
+    """
+    from symgame.explicit.lifting import FAR
+
+    lifted = result.strategy.lifted
+    space = result.strategy.abstract.space
+    concrete = lifted.keys // (FAR + space.n_info) ** space.n_movers
+    _, ids = np.unique(concrete, return_inverse=True)
+    matrix = lifted.chain.matrix.tocoo()
+    src = lifted.chain.row_start.searchsorted(matrix.row, side="right") - 1
+    pairs = np.unique(ids[src].astype(np.int64) * ids.size + ids[matrix.col])
+    return int(ids.max()) + 1, int(pairs.size)
+
+
+@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP])
+@pytest.mark.parametrize("name", list(SCENARIOS) + ["corridor-4x8"])
+def test_lifted_dtmc_counts(name: str, refinement: Refinement) -> None:
+    """The exported chain is never larger than symgame's lifted chain: its states are the
+    lifted states without the one-step memory (fewer where the memory differs)."""
+    scenario = SCENARIOS.get(name) or make(4, 8, start=(0, 0), heading=Heading.S, view_range=3)
+    result = explicit(scenario, refinement)
+    model, _ = storm_model(lifted_text(scenario, result))
+    assert (model.nr_states, model.nr_transitions) == concrete_counts(result)
+    assert model.nr_states <= result.lifted.states
+    assert model.nr_transitions <= result.lifted.transitions
+    if name == "corridor-4x8" and refinement is Refinement.ONE_STEP:
+        assert model.nr_states < result.lifted.states  # states that differ only in the memory

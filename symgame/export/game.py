@@ -1,165 +1,444 @@
-"""The abstract game as a PRISM-games ``smg`` (SEMANTICS.md sections 6 and 7).
+"""The abstract game as a compact PRISM-games ``smg`` (docs/semantics.md sections 6 and 7).
 
-Paper Definition "Abstract PG" (section 4.2 "Toolchain": one process for R, one for the
-movers, a far-away value), encoded literally: the adversary picks a concrete hidden cell
-for every far mover, then the action runs on that concrete state, then the outcome is
-abstracted again. Variables, besides R's ``x``, ``y``, ``h``:
+Paper Definition "Abstract PG" with the refinement none or one-step, encoded so that the
+PRISM model has exactly the states of the game symgame solves (`symgame.explicit.game`):
+its blocks, plus one selector state per forward step of R on which the adversary has a real
+choice. Player 2's choices are commands of that state, not states of their own, and
+concrete states that lead to the same blocks are one command, as in the solved game.
 
-* ``t`` the turn (0 = R, ``j`` = mover ``j``), ``ph`` the phase of a round (below), ``a``
-  R's chosen movement while it is pending (0 fwd, 1 left, 2 right);
-* per mover ``j``: ``k{j}`` its status, 0 = visible, 1 = known but invisible (one-step
-  refinement: lost from view by R's own move), 2 = far, 3 = far but resolved to a concrete
-  cell by the adversary (only inside a round); ``mx{j}``, ``my{j}`` its cell, reset to
-  (0, 0) when far so that equal blocks are equal states.
+Variables, besides R's ``x``, ``y``, ``h`` and the turn ``t`` (0 = R, ``j`` = mover ``j``):
+per mover ``j`` its status ``k{j}`` (0 visible, 1 known but invisible: one-step, R lost
+sight of it by its own move; 2 far; 3 pending: far, R has just chosen ``fwd`` and the
+adversary has not yet said where the mover turns out to be) and its cell ``mx{j}``,
+``my{j}`` (reset to (0, 0) when far or pending, so that equal blocks are equal states).
 
-A round (phases ``ph``):
+Per round:
 
-0. a block (Player 1, player ``p1``): at R's turn R picks ``[fwd]``, ``[left]`` or
-   ``[right]``; at mover ``j``'s turn the single action ``[move{j}]``; goal and collision
-   blocks only have ``[stay]``;
-1. resolution (Player 2, ``p2``): ``[pick{j}]`` sets a far mover's cell to any free cell
-   that is invisible from R's cell (one command per cell); at R's turn every far mover is
-   resolved in order, and only for ``fwd`` (a turn keeps R's cell, so a far mover stays
-   far whatever its cell); at mover ``j``'s turn only mover ``j``, if it is far;
-2. execution (deterministic or random, ``p2``): ``[exec_r]`` R's movement, ``[exec{j}]``
-   mover ``j``'s uniform move from its (now concrete) cell;
-3. abstraction (deterministic, ``p2``): ``[norm_r]`` / ``[norm{j}]`` recompute the statuses
-   from the new positions (visible iff seen from R's cell; a visible mover that R loses by
-   its own move becomes known (one-step) or far) and pass the turn.
+* R's turn, a block owned by ``p1``: ``[left]``, ``[right]`` (nothing is revealed: the
+  statuses stay) and ``[fwd]``. A forward step decides, for each far mover, between
+  "appears at a cell that the step makes visible" (``new_X_Y``) and "stays hidden"
+  (``fwd_hides``); each visible mover stays visible or is lost (``ahead{j}``: seen from the
+  cell ahead). Where some far mover has two or more outcomes (``fwd_split``), ``[fwd]`` marks
+  every far mover pending and the selector state (``p2``) resolves them with ``[reveal]``:
+  one command per outcome and mover, which PRISM composes into one choice per combination,
+  and R moves then. Otherwise ``[fwd]`` does it all in one step.
+* mover ``j``'s turn, a block owned by ``p2`` with action ``[move{j}]``: a visible or known
+  mover moves from its cell; for a far mover the adversary picks a hidden cell next to a
+  visible one (``rim_X_Y``, one command per cell, the mover moves from there) or "stays far"
+  (``deep``: some hidden cell has no visible neighbour, every move from it stays hidden).
+  Every landing cell is classified at once (``see_X_Y``: visible from R's cell).
 
-The game value for ``<<p1>> Pmax=? [ !"collision" U "goal" ]`` equals the value of
-`symgame.explicit.game.build_abstract_game`: phase-0 states are exactly its blocks, the
-adversary's picks are exactly the concrete states of a far block, and phases 1-3 only
-add states with one choice or with choices of the minimiser that the explicit engine
-merges when they have equal outcomes. Labels hold in phase 0 only.
+Goal and collision blocks (a visible mover on R's cell) only have ``[stay]``. The value of
+``<<p1>> Pmax=? [ !"collision" U "goal" ]`` is the game value; `predicted_counts` gives the
+model's size from the explicit game, which Storm's build of the file reproduces (tested).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
 from symgame.export import ExportError
-from symgame.export.expr import conjoin, disjoin
+from symgame.export.expr import cells_expr, conjoin, disjoin
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Refinement, Scenario
-from symgame.world import build_world
+from symgame.world import World, build_world
 
 PROPERTY = '<<p1>> Pmax=? [ !"collision" U "goal" ]'
 """The game property (PRISM-games rPATL); Player 2 minimises."""
 
-VISIBLE, KNOWN, FAR, RESOLVED = 0, 1, 2, 3
+VISIBLE, KNOWN, FAR, PENDING = 0, 1, 2, 3
+"""The values of a mover's status variable ``k{j}``."""
+
+REFINEMENTS = (Refinement.NONE, Refinement.ONE_STEP)
+"""The refinements the smg export encodes (their far blocks carry no history)."""
+
+
+def _sparse_keys(m: sp.csr_array, n: int) -> np.ndarray:
+    """Return the sorted keys ``row * n + col`` of the stored non-zeros of ``m``."""
+    coo = m.tocoo()
+    keep = coo.data != 0
+    return np.sort(coo.row[keep].astype(np.int64) * n + coo.col[keep])
+
+
+@dataclass(frozen=True, eq=False)
+class RevealTables:
+    """What R learns per position, over free cells (docs/semantics.md sections 4 and 6).
+
+    ``q`` is R's cell, ``c`` a mover's cell; "hidden" means not visible from ``q``.
+    """
+
+    world: World
+
+    @property
+    def n_cells(self) -> int:
+        """Return the number of free cells."""
+        return self.world.grid.n_free
+
+    @cached_property
+    def visible_keys(self) -> np.ndarray:
+        """Return the sorted keys ``q * F + c`` of the visible pairs."""
+        return _sparse_keys(self.world.visible, self.n_cells)
+
+    @cached_property
+    def n_hidden(self) -> np.ndarray:
+        """Return the number of hidden free cells per R cell."""
+        return self.n_cells - np.bincount(self.visible_keys // self.n_cells, minlength=self.n_cells)
+
+    @cached_property
+    def fwd_ok(self) -> np.ndarray:
+        """Return the bool ``(F, 4)``: R at cell ``q`` facing ``h`` can step forward."""
+        return self.world.grid.neighbours >= 0
+
+    def _is_visible(self, keys: np.ndarray) -> np.ndarray:
+        """Return whether the pairs ``q * F + c`` are visible."""
+        vk = self.visible_keys
+        pos = np.minimum(np.searchsorted(vk, keys), max(vk.size - 1, 0))
+        return (vk.size > 0) & (vk[pos] == keys)
+
+    @cached_property
+    def newly(self) -> list[np.ndarray]:
+        """Return per heading ``h`` the sorted keys ``q * F + c``: ``c`` is hidden from ``q``
+        and visible from the cell ahead of ``q`` (``vis(q') \\ vis(q)``)."""
+        F = self.n_cells
+        out = []
+        for h in range(4):
+            ahead = self.world.grid.neighbours[:, h]
+            q = np.flatnonzero(ahead >= 0)
+            step = sp.csr_array((np.ones(q.size), (q, ahead[q])), shape=(F, F))
+            keys = _sparse_keys(step @ self.world.visible, F)  # row q: vis(q')
+            out.append(keys[~self._is_visible(keys)])
+        return out
+
+    @cached_property
+    def n_new(self) -> np.ndarray:
+        """Return the ``(F, 4)`` number of cells that R's step from ``q`` along ``h`` makes visible."""
+        return np.stack([np.bincount(k // self.n_cells, minlength=self.n_cells) for k in self.newly], axis=1)
+
+    @cached_property
+    def hides(self) -> np.ndarray:
+        """Return the ``(F, 4)`` "some cell hidden from ``q`` stays hidden after the step"."""
+        return self.fwd_ok & (self.n_hidden[:, None] > self.n_new)
+
+    @cached_property
+    def outcomes(self) -> np.ndarray:
+        """Return the ``(F, 4)`` number of outcomes of a far mover at R's step (0 where no step)."""
+        return np.where(self.fwd_ok, self.n_new + self.hides, 0)
+
+    @cached_property
+    def rim(self) -> np.ndarray:
+        """Return the sorted keys ``q * F + c``: ``c`` is hidden from ``q`` and has a free
+        neighbour visible from ``q`` (a far mover on ``c`` may appear in one move)."""
+        F = self.n_cells
+        nb = self.world.grid.neighbours
+        src, d = np.nonzero(nb >= 0)
+        adjacency = sp.csr_array((np.ones(src.size), (nb[src, d], src)), shape=(F, F))  # [n, c]: n next to c
+        keys = _sparse_keys(self.world.visible @ adjacency, F)  # row q: cells next to a visible cell
+        return keys[~self._is_visible(keys)]
+
+    @cached_property
+    def deep(self) -> np.ndarray:
+        """Return per R cell "some hidden cell has no visible free neighbour"."""
+        return self.n_hidden > np.bincount(self.rim // self.n_cells, minlength=self.n_cells)
+
+
+@dataclass(frozen=True)
+class SmgCounts:
+    """Sizes of the PRISM model that `abstract_game` writes (as Storm or PRISM-games build it)."""
+
+    states: int
+    choices: int
+    transitions: int
+    blocks: int
+    """The game's Player-1 states (symgame's blocks)."""
+    selectors: int
+    """States where the adversary resolves far movers after R's forward step."""
+    player1: int
+    """States owned by ``p1``: blocks at R's turn, and goal and collision blocks."""
+    player2: int
+    """States owned by ``p2``: selectors and the other blocks at a mover's turn."""
+
+
+def predicted_counts(scenario: Scenario, refinement: Refinement = Refinement.ONE_STEP) -> SmgCounts:
+    """Return the size of ``scenario``'s smg export: that of the game symgame solves.
+
+    The explicit engine's stored game (`symgame.explicit.game.build_abstract_game`) has the
+    blocks plus a Player-2 state per (block, movement) with several outcomes; the file
+    encodes each of them as one PRISM state, each stored row as one choice and each
+    successor of a row as one transition.
+    """
+    from symgame.explicit.game import build_abstract_game, is_absorbing
+    from symgame.world.cells import cell_tables
+
+    _check(refinement)
+    world = build_world(scenario)
+    abstract = build_abstract_game(world, cell_tables(world), refinement)
+    game = abstract.game
+    p, t, status = abstract.space.decode(abstract.block_keys)
+    goal, collision = is_absorbing(world, abstract.space, p, status)
+    mover_turn = int(((t > 0) & ~(goal | collision)).sum())
+    selectors = game.n_states - abstract.n_blocks
+    return SmgCounts(
+        states=game.n_states, choices=game.n_choices, transitions=game.n_transitions,
+        blocks=abstract.n_blocks, selectors=selectors,
+        player1=abstract.n_blocks - mover_turn, player2=selectors + mover_turn,
+    )
+
+
+def _check(refinement: Refinement) -> None:
+    """Raise `ExportError` unless the smg export encodes ``refinement``."""
+    if refinement not in REFINEMENTS:
+        raise ExportError(f"prism-smg export supports the refinements "
+                          f"{', '.join(r.value for r in REFINEMENTS)}, not {refinement.value!r}")
+
+
+class _GameText:
+    """The formulas and commands of one scenario's smg (output formatting, per cell)."""
+
+    def __init__(self, world: World, one_step: bool) -> None:
+        self.wt = WorldText(world)
+        self.world = world
+        self.grid = world.grid
+        self.rt = RevealTables(world)
+        self.one_step = one_step
+        self.formulas: list[str] = []
+        self._see: dict[int, str] = {}
+
+    def name(self, prefix: str, c: int) -> str:
+        """Return the formula name ``prefix_X_Y`` of free cell ``c``."""
+        cx, cy = self.grid.cell(c)
+        return f"{prefix}_{cx}_{cy}"
+
+    def r_cells(self, want: np.ndarray, care: np.ndarray) -> str:
+        """Return an expression over R's ``x``, ``y``: true on the wanted free cells.
+
+        ``want``, ``care`` are bool per free cell; only the box around the wanted cells is
+        examined (cells outside it are not wanted).
+        """
+        if not want.any():
+            return "false"
+        xy = self.grid.free_cells[want]
+        x0, y0 = xy.min(axis=0)
+        x1, y1 = xy.max(axis=0)
+        w = self.wt.cell_mask(np.flatnonzero(want))[y0:y1 + 1, x0:x1 + 1]
+        c = self.wt.cell_mask(np.flatnonzero(care))[y0:y1 + 1, x0:x1 + 1]
+        return cells_expr(w, c, "x", "y", origin=(int(x0), int(y0)), grid=(self.grid.width, self.grid.height))
+
+    def r_positions(self, want: np.ndarray) -> str:
+        """Return an expression over ``x``, ``y``, ``h`` true on the wanted ``(F, 4)`` positions
+        (positions where R cannot step forward are don't-care)."""
+        ok = self.rt.fwd_ok
+        return disjoin(*(conjoin(f"h={h}", self.r_cells(want[:, h] & ok[:, h], ok[:, h])) for h in range(4)
+                         if (want[:, h] & ok[:, h]).any()))
+
+    def see(self, c: int) -> str:
+        """Return the name of "free cell ``c`` is visible from R's cell" (or true / false)."""
+        if c not in self._see:
+            expr = self.wt.seen_expr(c)
+            if expr in ("true", "false"):
+                self._see[c] = expr
+            else:
+                self._see[c] = self.name("see", c)
+                cx, cy = self.grid.cell(c)
+                self.formulas.append(f"formula {self._see[c]} = {expr}; // ({cx}, {cy}) visible from R's cell")
+        return self._see[c]
+
+    def land(self, j: int, c: int) -> str:
+        """Return mover ``j``'s update "lands on cell ``c``": visible there, or far."""
+        k = f"k{j}"
+        mx, my = mover_vars(j)
+        cx, cy = self.grid.cell(c)
+        s = self.see(c)
+        if s == "true":
+            return f"({k}'={VISIBLE})&({mx}'={cx})&({my}'={cy})"
+        if s == "false":
+            return f"({k}'={FAR})&({mx}'=0)&({my}'=0)"
+        return f"({k}'=({s}?{VISIBLE}:{FAR}))&({mx}'=({s}?{cx}:0))&({my}'=({s}?{cy}:0))"
+
+    def move_from(self, j: int, c: int) -> str:
+        """Return mover ``j``'s uniform move from cell ``c`` (docs/semantics.md section 2)."""
+        nb = self.grid.neighbours[c]
+        nb = nb[nb >= 0]
+        if nb.size == 0:
+            return self.land(j, c)  # no free neighbour: it stays put
+        p = "1" if nb.size == 1 else f"1/{nb.size}"
+        return " + ".join(f"{p}:{self.land(j, int(n))}" for n in nb)
+
+    def appear(self, j: int, c: int) -> str:
+        """Return mover ``j``'s update "is visible on cell ``c``"."""
+        mx, my = mover_vars(j)
+        cx, cy = self.grid.cell(c)
+        return f"(k{j}'={VISIBLE})&({mx}'={cx})&({my}'={cy})"
+
+    def lost_update(self, j: int) -> str:
+        """Return visible mover ``j``'s update at R's step: still seen from the cell ahead, or lost."""
+        k = f"k{j}"
+        mx, my = mover_vars(j)
+        if self.one_step:  # lost: known at its cell until it moves (docs/semantics.md section 7)
+            return f"({k}'=(ahead{j}?{VISIBLE}:{KNOWN}))"
+        return f"({k}'=(ahead{j}?{VISIBLE}:{FAR}))&({mx}'=(ahead{j}?{mx}:0))&({my}'=(ahead{j}?{my}:0))"
+
+    @cached_property
+    def new_cells(self) -> dict[int, str]:
+        """Return the formula name ``new_X_Y`` per cell that some forward step makes visible."""
+        F = self.rt.n_cells
+        names: dict[int, str] = {}
+        by_cell: dict[int, np.ndarray] = {}
+        for h, keys in enumerate(self.rt.newly):
+            q, c = keys // F, keys % F
+            order = np.argsort(c, kind="stable")
+            q, c = q[order], c[order]
+            starts = np.flatnonzero(np.r_[True, c[1:] != c[:-1]]) if c.size else np.array([], np.int64)
+            for s, e in zip(starts, np.r_[starts[1:], c.size]):
+                mask = by_cell.setdefault(int(c[s]), np.zeros((F, 4), dtype=bool))
+                mask[q[s:e], h] = True
+        for c in sorted(by_cell):
+            names[c] = self.name("new", c)
+            cx, cy = self.grid.cell(c)
+            self.formulas.append(f"formula {names[c]} = {self.r_positions(by_cell[c])}; "
+                                 f"// R's step ahead makes ({cx}, {cy}) visible")
+        return names
+
+    @cached_property
+    def forced_cells(self) -> list[int]:
+        """Return the cells where a far mover must appear at some step: the step makes
+        exactly one cell visible and no hidden cell stays hidden (its only outcome)."""
+        F = self.rt.n_cells
+        forced = self.rt.fwd_ok & (self.rt.outcomes == 1) & ~self.rt.hides
+        cells = [keys[forced[keys // F, h]] % F for h, keys in enumerate(self.rt.newly)]
+        return sorted(set(np.concatenate(cells).tolist()))
+
+    @cached_property
+    def rim_cells(self) -> dict[int, str]:
+        """Return the formula name ``rim_X_Y`` per cell that is a rim cell for some R cell."""
+        F = self.rt.n_cells
+        q, c = self.rt.rim // F, self.rt.rim % F
+        order = np.argsort(c, kind="stable")
+        q, c = q[order], c[order]
+        names: dict[int, str] = {}
+        ones = np.ones(F, dtype=bool)
+        starts = np.flatnonzero(np.r_[True, c[1:] != c[:-1]]) if c.size else np.array([], np.int64)
+        for s, e in zip(starts, np.r_[starts[1:], c.size]):
+            cell = int(c[s])
+            want = np.zeros(F, dtype=bool)
+            want[q[s:e]] = True
+            names[cell] = self.name("rim", cell)
+            cx, cy = self.grid.cell(cell)
+            self.formulas.append(f"formula {names[cell]} = {self.r_cells(want, ones)}; "
+                                 f"// R cells from which ({cx}, {cy}) is hidden next to a visible cell")
+        return names
 
 
 def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_STEP) -> str:
     """Return the abstract game of ``scenario`` (refinement none or one-step) as a PRISM smg."""
-    if refinement not in (Refinement.NONE, Refinement.ONE_STEP):
-        raise ExportError(f"prism-smg export supports the refinements none, one-step, not {refinement.value!r}")
+    _check(refinement)
     world = build_world(scenario)
-    wt = WorldText(world)
+    g = _GameText(world, refinement is Refinement.ONE_STEP)
+    wt, rt = g.wt, g.rt
     n = wt.n_movers
-    grid = world.grid
-    one_step = refinement is Refinement.ONE_STEP
-    lost = KNOWN if one_step else FAR
+    movers = range(1, n + 1)
+    ones = np.ones(rt.n_cells, dtype=bool)
 
     notes = [
-        f"The abstract game of SEMANTICS.md section 6, refinement {refinement.value}.",
-        "Player p1 = R (maximises), player p2 = the adversary resolving hidden movers (minimises).",
-        "Phases ph: 0 block (p1 decides), 1 p2 picks concrete cells of far movers,",
-        "2 the action runs, 3 statuses are recomputed. Mover status k_j: 0 visible,",
-        "1 known but invisible, 2 far, 3 far but resolved by p2 (within a round).",
+        f"The abstract game of docs/semantics.md section 6, refinement {refinement.value}: one PRISM",
+        "state per block of the game symgame solves, and one selector state per forward step",
+        "of R on which the adversary has a choice. Player p1 = R (maximises), player p2 = the",
+        "adversary (minimises), who also owns the movers' turns. Mover status k_j: 0 visible,",
+        "1 known but invisible, 2 far, 3 pending (far, R has chosen fwd, p2 resolves it).",
         f"Check with: {PROPERTY}",
     ]
     lines = ["smg", "", *header(scenario, "prism-smg", notes), ""]
-    p1_actions = ["fwd", "left", "right", "stay"] + [f"move{j}" for j in range(1, n + 1)]
-    p2_actions = ["exec_r", "norm_r"] + [f"{a}{j}" for j in range(1, n + 1) for a in ("pick", "exec", "norm")]
-    lines.append("player p1")
-    lines.append("  " + ", ".join(f"[{a}]" for a in p1_actions))
-    lines.append("endplayer")
-    lines.append("player p2")
-    lines.append("  " + ", ".join(f"[{a}]" for a in p2_actions))
-    lines.append("endplayer")
-    lines.append("")
+    lines += ["player p1", "  [fwd], [left], [right], [stay]", "endplayer",
+              "player p2", "  " + ", ".join(["[reveal]"] + [f"[move{j}]" for j in movers]), "endplayer", ""]
 
-    for j in range(1, n + 1):
-        lines.append(f"formula vis{j} = {wt.vis_expr(j)}; // mover {j}'s cell visible from R's cell")
-    lines.append(f"formula at_goal = {wt.goal_expr()};")
-    lines.append(f"formula crash = {wt.collision_expr(extra={j: f'k{j}={VISIBLE}' for j in range(1, n + 1)})};"
-                 " // a visible mover on R's cell")
-    lines.append("formula done = at_goal | crash;")
-    fwd_ok = disjoin(*(conjoin(f"h={h}", wt.fwd_expr(h)) for h in range(4)))
-    lines.append(f"formula fwd_ok = {fwd_ok};")
-    far_any = " | ".join(f"k{j}={FAR}" for j in range(1, n + 1))
-    lines.append(f"formula any_far = {far_any};")
-    lines.append("")
+    # --- formulas: R's position ---
+    body: list[str] = []
+    body.append(f"formula at_goal = {wt.goal_expr()}; // R's cell is a goal cell")
+    body.append("formula pending = " + " | ".join(f"k{j}={PENDING}" for j in movers) + "; // a selector state")
+    body.append("formula crash = !pending & (" + wt.collision_expr(extra={j: f"k{j}={VISIBLE}" for j in movers})
+                + "); // a visible mover on R's cell")
+    body.append("formula done = !pending & (at_goal | crash); // goal and collision blocks are absorbing")
+    body.append("formula fwd_ok = " + disjoin(*(conjoin(f"h={h}", wt.fwd_expr(h)) for h in range(4)))
+                + "; // the cell ahead of R is free")
+    body.append("formula any_far = " + " | ".join(f"k{j}={FAR}" for j in movers) + ";")
+    body.append(f"formula fwd_split = {g.r_positions(rt.outcomes >= 2)}; "
+                "// R's step ahead gives a far mover two or more outcomes")
+    body.append("formula sel = any_far & fwd_split; // [fwd] goes to a selector state")
+    body.append(f"formula fwd_hides = {g.r_positions(rt.hides)}; // some hidden cell stays hidden after the step")
+    body.append(f"formula deep = {g.r_cells(rt.deep, ones)}; "
+                "// some hidden cell has no visible neighbour: a far mover there stays far")
+    for j in movers:
+        body.append(f"formula ahead{j} = {wt.ahead_vis_expr(j)}; // mover {j}'s cell seen from the cell ahead of R")
+    new_cells = g.new_cells
+    rim_cells = g.rim_cells
+    forced_cells = g.forced_cells
 
-    # --- control: turn, phase, pending movement ---
-    lines += [
+    # --- control: the turn ---
+    control = [
         "module control",
         f"  t : [0..{n}] init 0; // whose turn: 0 = R, j = mover j",
-        "  ph : [0..3] init 0; // 0 block, 1 resolve, 2 execute, 3 abstract",
-        "  a : [0..2] init 0; // R's pending movement: 0 fwd, 1 left, 2 right",
-        "  [fwd] ph=0 & t=0 & !done & fwd_ok -> (a'=0) & (ph'=(any_far ? 1 : 2));",
-        "  [left] ph=0 & t=0 & !done -> (a'=1) & (ph'=2);",
-        "  [right] ph=0 & t=0 & !done -> (a'=2) & (ph'=2);",
-        "  [stay] ph=0 & done -> true;",
+        "  [fwd] t=0 & !done & !pending & fwd_ok -> (t'=(sel ? 0 : 1));",
+        "  [left] t=0 & !done & !pending -> (t'=1);",
+        "  [right] t=0 & !done & !pending -> (t'=1);",
+        "  [reveal] pending -> (t'=1);",
     ]
-    for j in range(1, n + 1):
-        lines.append(f"  [move{j}] ph=0 & t={j} & !done -> (ph'=(k{j}={FAR} ? 1 : 2));")
-    for j in range(1, n + 1):
-        later = " | ".join(f"k{i}={FAR}" for i in range(j + 1, n + 1)) or "false"
-        lines.append(f"  [pick{j}] ph=1 -> (ph'=((t=0 & ({later})) ? 1 : 2));")
-    lines.append("  [exec_r] ph=2 & t=0 -> (ph'=3);")
-    for j in range(1, n + 1):
-        lines.append(f"  [exec{j}] ph=2 & t={j} -> (ph'=3);")
-    lines.append("  [norm_r] ph=3 & t=0 -> (ph'=0) & (t'=1) & (a'=0);")
-    for j in range(1, n + 1):
-        lines.append(f"  [norm{j}] ph=3 & t={j} -> (ph'=0) & (t'={(j + 1) % (n + 1)});")
-    lines.append("endmodule")
-    lines.append("")
+    for j in movers:
+        control.append(f"  [move{j}] t={j} & !done -> (t'={(j + 1) % (n + 1)});")
+    control += ["  [stay] done -> true;", "endmodule"]
 
-    # --- R ---
-    lines += ["module robot", *wt.robot_decl()]
+    # --- R: it moves at [fwd], or at [reveal] once p2 has resolved the far movers ---
+    robot = ["module robot", *wt.robot_decl()]
     for h in range(4):
         if wt.fwd_expr(h) != "false":
-            lines.append(f"  [exec_r] a=0 & h={h} -> {wt.fwd_update(h)};")
-    lines.append(f"  [exec_r] a=1 -> {wt.turn_updates()['left']};")
-    lines.append(f"  [exec_r] a=2 -> {wt.turn_updates()['right']};")
-    lines.append("endmodule")
+            robot.append(f"  [fwd] !sel & h={h} -> {wt.fwd_update(h)};")
+    robot.append("  [fwd] sel -> true;")
+    for h in range(4):
+        if wt.fwd_expr(h) != "false":
+            robot.append(f"  [reveal] h={h} -> {wt.fwd_update(h)};")
+    robot.append(f"  [left] true -> {wt.turn_updates()['left']};")
+    robot.append(f"  [right] true -> {wt.turn_updates()['right']};")
+    robot.append("endmodule")
 
-    # --- movers ---
+    mover_lines: list[str] = []
     s = scenario
+    grid = world.grid
     r_cell = s.robot.start
-    for j in range(1, n + 1):
+    for j in movers:
         mover = s.movers[j - 1]
         mx, my = mover_vars(j)
         k = f"k{j}"
         start_visible = bool(world.visible[[grid.index(r_cell)], [grid.index(mover.start)]][0])
-        init = mover.start if start_visible else (0, 0)
-        lines.append("")
-        lines.append(f"module mover{j} // {mover.name}")
-        lines += wt.mover_decl(j, init)
-        lines.append(f"  {k} : [0..3] init {VISIBLE if start_visible else FAR}; "
-                     "// 0 visible, 1 known but invisible, 2 far, 3 far resolved by p2")
-        earlier = "".join(f" & k{i}!={FAR}" for i in range(1, j))
-        turn_pick = f"(t={j} | (t=0 & a=0{earlier}))"
-        # keeps [pick{j}] in this module's alphabet even if no cell is ever hidden
-        lines.append(f"  [pick{j}] false -> true;")
-        for c in range(grid.n_free):  # one adversary choice per cell: the paper's Player-2 states
-            seen = wt.seen_expr(c)
-            if seen == "true":
-                continue  # a camera cell is never hidden
+        out = ["", f"module mover{j} // {mover.name}", *wt.mover_decl(j, mover.start if start_visible else (0, 0))]
+        out.append(f"  {k} : [0..3] init {VISIBLE if start_visible else FAR}; "
+                   "// 0 visible, 1 known but invisible, 2 far, 3 pending")
+        out.append("  // R's step ahead without a choice for p2")
+        out.append(f"  [fwd] !sel & {k}={VISIBLE} -> {g.lost_update(j)};")
+        out.append(f"  [fwd] !sel & {k}={FAR} & fwd_hides -> true;")
+        for c in forced_cells:
+            out.append(f"  [fwd] !sel & {k}={FAR} & {new_cells[c]} -> {g.appear(j, c)};")
+        out.append("  // ... with a choice: far movers become pending, p2 resolves them")
+        out.append(f"  [fwd] sel & {k}={VISIBLE} -> true;")
+        out.append(f"  [fwd] sel & {k}={FAR} -> ({k}'={PENDING});")
+        out.append(f"  [reveal] {k}={VISIBLE} -> {g.lost_update(j)};")
+        out.append(f"  [reveal] {k}={PENDING} & fwd_hides -> ({k}'={FAR});")
+        for c, name in new_cells.items():
+            out.append(f"  [reveal] {k}={PENDING} & {name} -> {g.appear(j, c)};")
+        out.append("  // its own turn: it moves from its cell; if far, from a cell p2 picks")
+        out.append(f"  [move{j}] {k}={FAR} & deep -> true;")
+        for c in range(grid.n_free):
             cx, cy = grid.cell(c)
-            hidden = "true" if seen == "false" else f"!({seen})"
-            lines.append(f"  [pick{j}] {k}={FAR} & {turn_pick} & {hidden} -> "
-                         f"({mx}'={cx}) & ({my}'={cy}) & ({k}'={RESOLVED});")
-        for guard, dist in wt.mover_moves(j):
-            lines.append(f"  [exec{j}] {guard} -> {dist};")
-        # after R's move: seen -> visible; a visible mover lost from view -> known (one-step) or far
-        new_k = f"{k}={FAR} ? {FAR} : (vis{j} ? {VISIBLE} : ({k}={VISIBLE} ? {lost} : {FAR}))"
-        keep = f"{k}!={FAR} & (vis{j} | {k}={VISIBLE})" if one_step else f"{k}!={FAR} & vis{j}"
-        lines.append(f"  [norm_r] true -> ({k}'=({new_k})) & ({mx}'=(({keep}) ? {mx} : 0)) & ({my}'=(({keep}) ? {my} : 0));")
-        lines.append(f"  [norm{j}] true -> ({k}'=(vis{j} ? {VISIBLE} : {FAR})) & ({mx}'=(vis{j} ? {mx} : 0)) & ({my}'=(vis{j} ? {my} : 0));")
-        lines.append("endmodule")
+            guard = f"{k}!={FAR} & {mx}={cx} & {my}={cy}"
+            if c in rim_cells:
+                guard = f"({guard}) | ({k}={FAR} & {rim_cells[c]})"
+            out.append(f"  [move{j}] {guard} -> {g.move_from(j, c)};")
+        out.append("endmodule")
+        mover_lines += out
 
-    lines.append("")
-    lines.append('label "goal" = ph=0 & at_goal;')
-    lines.append('label "collision" = ph=0 & crash;')
+    # the per-cell formulas were collected while writing the commands; they go first
+    lines += g.formulas + body + [""] + control + [""] + robot + mover_lines
+    lines += ["", 'label "goal" = !pending & at_goal;', 'label "collision" = crash;',
+              'label "selector" = pending; // p2 resolves far movers after R\'s step']
     return "\n".join(lines) + "\n"

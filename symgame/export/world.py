@@ -165,7 +165,15 @@ class WorldText:
 
         Only the view window of ``p`` is examined. With ``cameras_matter`` false, camera
         cells are don't-care (the caller adds them); obstacles are always don't-care.
+        Memoised: the smg asks for the window of every cell ahead of R, once per heading.
         """
+        key = ("window", p, xv, yv, cameras_matter)
+        if key not in self._memo:
+            self._memo[key] = self._window_text(p, xv, yv, cameras_matter=cameras_matter)
+        return self._memo[key]
+
+    def _window_text(self, p: int, xv: str, yv: str, *, cameras_matter: bool) -> str:
+        """Return `_window_expr` (not memoised)."""
         grid = self.world.grid
         px, py = (int(v) for v in grid.free_cells[p])
         x0, y0, x1, y1 = self._window(px, py)
@@ -232,6 +240,25 @@ class WorldText:
             px, py = (int(v) for v in grid.free_cells[p])
             table[(px, py)] = self._window_expr(p, mx, my, cameras_matter=False)
         return disjoin(self.camera_expr(mx, my), lookup_tree(table, ("x", "y")))
+
+    def ahead_vis_expr(self, j: int) -> str:
+        """Return "mover ``j``'s cell is visible from the cell ahead of R" (before R's step).
+
+        A lookup on R's position ``x``, ``y``, ``h`` like `vis_expr`, defined where R can step
+        forward (elsewhere don't-care), or a camera cell.
+        """
+        mx, my = mover_vars(j)
+        grid = self.world.grid
+        table = {}
+        for p in range(grid.n_free):  # output formatting: one expression per R position
+            px, py = (int(v) for v in grid.free_cells[p])
+            for h in range(4):
+                q = int(grid.neighbours[p, h])
+                if q >= 0:
+                    table[(px, py, h)] = self._window_expr(q, mx, my, cameras_matter=False)
+        if not table:
+            return "false"
+        return disjoin(self.camera_expr(mx, my), lookup_tree(table, ("x", "y", "h")))
 
     @cached_property
     def _seen_by(self):
