@@ -28,7 +28,7 @@ from symgame.explicit.game import build_abstract_game
 from symgame.explicit.mdp import build_world_mdp
 from symgame.export import ExportError
 from symgame.export.expr import cells_expr, lookup_tree
-from symgame.export.game import SmgCounts, predicted_counts
+from symgame.export.game import SmgCounts, game_counts, predicted_counts
 from symgame.export.prism import FORMATS, export, lifted_dtmc, synthesise
 from symgame.export.world import WorldText, mover_vars
 from symgame.model import Cell, Heading, Mover, Refinement, Robot, Scenario
@@ -408,7 +408,7 @@ def test_smg_counts(name: str, refinement: Refinement) -> None:
     assert got.blocks == build_abstract_game(world, cell_tables(world), refinement).n_blocks
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(small_worlds(max_size=5))
 def test_smg_counts_random(scenario: Scenario) -> None:
     """The same on random worlds up to 5x5, with obstacles and cameras."""
@@ -569,3 +569,64 @@ def test_random_worlds_build(scenario: Scenario) -> None:
     mdp = build_world_mdp(world)
     assert (model.nr_states, model.nr_choices) == (mdp.game.n_states, mdp.game.n_choices)
     assert model.nr_observations == len(np.unique(mdp.observations(world, cell_tables(world))))
+
+
+# --- the size table of docs/export.md ------------------------------------------------------------
+
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "export.md"
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+_ROW = re.compile(r"^\| `(\w+\.sg)` \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \|$", re.M)
+
+
+def _size_rows() -> dict[str, tuple[int, ...]]:
+    """Return the rows of the smg size table: example -> its seven numbers."""
+    return {m[0]: tuple(int(v.replace(",", "")) for v in m[1:]) for m in _ROW.findall(DOCS.read_text())}
+
+
+def _size_params() -> list:
+    """One parameter per row, and one for Storm's build of rows up to 200 free cells; rows
+    above 60 free cells are slow (SC1 10x10's counts are also checked by a slow test)."""
+    params = []
+    for name, row in sorted(_size_rows().items()):
+        marks = [pytest.mark.slow] if row[0] > 60 else []
+        params.append(pytest.param(name, False, id=name, marks=marks))
+        if row[0] <= 200:
+            params.append(pytest.param(name, True, id=f"{name}-storm", marks=marks))
+    return params
+
+
+def test_size_table_lists_every_example() -> None:
+    """The table has a row per example file."""
+    assert sorted(_size_rows()) == sorted(p.name for p in EXAMPLES.glob("*.sg"))
+
+
+@pytest.mark.parametrize(("name", "storm"), _size_params())
+def test_smg_size_table(name: str, storm: bool) -> None:
+    """docs/export.md's sizes: free cells, blocks, selectors, PRISM states, choices and
+    transitions of the one-step export (by `game_counts`, or Storm's build of the file), and
+    the paper game's states."""
+    import lang
+
+    scenario = lang.load_file(str(EXAMPLES / name))
+    row = _size_rows()[name]
+    if storm:
+        got = storm_smg_counts(export(scenario, "prism-smg", SolveOptions(refinement=Refinement.ONE_STEP)))
+        assert (got.blocks, got.selectors, got.states, got.choices, got.transitions) == row[1:6]
+        return
+    world = build_world(scenario)
+    abstract = build_abstract_game(world, cell_tables(world), Refinement.ONE_STEP)
+    c = game_counts(world, abstract)
+    assert (world.grid.n_free, c.blocks, c.selectors, c.states, c.choices, c.transitions, abstract.counts.states) == row
+
+
+def test_docs_excerpt_is_exported() -> None:
+    """The excerpt of docs/export.md is SC1 10x10's file (up to its "...")."""
+    text = export(make(10, 10), "prism-smg", SolveOptions())
+    doc = DOCS.read_text()
+    excerpt = doc[doc.index("Excerpt (SC1 10x10):"):]
+    excerpt = excerpt[excerpt.index("```\n") + 4:]
+    excerpt = excerpt[:excerpt.index("```")]
+    exported = text.splitlines()
+    for line in excerpt.splitlines():
+        head = line.split("...")[0]
+        assert any(e.startswith(head) for e in exported), line

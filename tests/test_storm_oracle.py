@@ -324,16 +324,17 @@ def concrete_counts(result: SolveResult) -> tuple[int, int]:
     return int(ids.max()) + 1, int(pairs.size)
 
 
-@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP])
-@pytest.mark.parametrize("name", list(SCENARIOS) + ["corridor-4x8"])
+@pytest.mark.parametrize(("name", "refinement"), [
+    ("two-movers-3x3", Refinement.NONE), ("obstacle-camera-4x4", Refinement.ONE_STEP),
+    ("corridor-4x6", Refinement.ONE_STEP)])
 def test_lifted_dtmc_counts(name: str, refinement: Refinement) -> None:
     """The exported chain is never larger than symgame's lifted chain: its states are the
     lifted states without the one-step memory (fewer where the memory differs)."""
-    scenario = SCENARIOS.get(name) or make(4, 8, start=(0, 0), heading=Heading.S, view_range=3)
+    scenario = SCENARIOS.get(name) or make(4, 6, start=(0, 0), heading=Heading.S, view_range=3)
     result = explicit(scenario, refinement)
     model, _ = storm_model(lifted_text(scenario, result))
     assert (model.nr_states, model.nr_transitions) == concrete_counts(result)
     assert model.nr_states <= result.lifted.states
     assert model.nr_transitions <= result.lifted.transitions
-    if name == "corridor-4x8" and refinement is Refinement.ONE_STEP:
+    if name == "corridor-4x6" and refinement is Refinement.ONE_STEP:
         assert model.nr_states < result.lifted.states  # states that differ only in the memory

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -46,6 +47,9 @@ from symgame.export.expr import cells_expr, conjoin, disjoin
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Refinement, Scenario
 from symgame.world import World, build_world
+
+if TYPE_CHECKING:
+    from symgame.explicit.game import AbstractGame
 
 PROPERTY = '<<p1>> Pmax=? [ !"collision" U "goal" ]'
 """The game property (PRISM-games rPATL); Player 2 minimises."""
@@ -96,8 +100,10 @@ class RevealTables:
     def _is_visible(self, keys: np.ndarray) -> np.ndarray:
         """Return whether the pairs ``q * F + c`` are visible."""
         vk = self.visible_keys
-        pos = np.minimum(np.searchsorted(vk, keys), max(vk.size - 1, 0))
-        return (vk.size > 0) & (vk[pos] == keys)
+        if vk.size == 0:
+            return np.zeros(keys.shape, dtype=bool)
+        pos = np.minimum(np.searchsorted(vk, keys), vk.size - 1)
+        return vk[pos] == keys
 
     @cached_property
     def newly(self) -> list[np.ndarray]:
@@ -170,16 +176,22 @@ def predicted_counts(scenario: Scenario, refinement: Refinement = Refinement.ONE
     encodes each of them as one PRISM state, each stored row as one choice and each
     successor of a row as one transition.
     """
-    from symgame.explicit.game import build_abstract_game, is_absorbing
+    from symgame.explicit.game import build_abstract_game
     from symgame.world.cells import cell_tables
 
     _check(refinement)
     world = build_world(scenario)
-    abstract = build_abstract_game(world, cell_tables(world), refinement)
+    return game_counts(world, build_abstract_game(world, cell_tables(world), refinement))
+
+
+def game_counts(world: World, abstract: AbstractGame) -> SmgCounts:
+    """Return `predicted_counts` of an abstract game already built for ``world``."""
+    from symgame.explicit.game import is_absorbing
+
     game = abstract.game
     p, t, status = abstract.space.decode(abstract.block_keys)
     goal, collision = is_absorbing(world, abstract.space, p, status)
-    mover_turn = int(((t > 0) & ~(goal | collision)).sum())
+    mover_turn = int(((t > 0) & ~(goal | collision)).sum())  # owned by p2 ([move{j}])
     selectors = game.n_states - abstract.n_blocks
     return SmgCounts(
         states=game.n_states, choices=game.n_choices, transitions=game.n_transitions,
@@ -212,27 +224,34 @@ class _GameText:
         cx, cy = self.grid.cell(c)
         return f"{prefix}_{cx}_{cy}"
 
-    def r_cells(self, want: np.ndarray, care: np.ndarray) -> str:
-        """Return an expression over R's ``x``, ``y``: true on the wanted free cells.
+    @cached_property
+    def step_care(self) -> list[np.ndarray]:
+        """Return per heading the ``[y, x]`` mask of R cells that can step forward."""
+        return [self.wt.cell_mask(np.flatnonzero(self.rt.fwd_ok[:, h])) for h in range(4)]
 
-        ``want``, ``care`` are bool per free cell; only the box around the wanted cells is
-        examined (cells outside it are not wanted).
+    def r_cells(self, cells: np.ndarray, care: np.ndarray) -> str:
+        """Return an expression over R's ``x``, ``y``: true on the free cells ``cells`` (indices).
+
+        ``care`` is the ``[y, x]`` mask of the cells that matter; only the box around
+        ``cells`` is examined (cells outside it are not wanted).
         """
-        if not want.any():
+        if cells.size == 0:
             return "false"
-        xy = self.grid.free_cells[want]
-        x0, y0 = xy.min(axis=0)
-        x1, y1 = xy.max(axis=0)
-        w = self.wt.cell_mask(np.flatnonzero(want))[y0:y1 + 1, x0:x1 + 1]
-        c = self.wt.cell_mask(np.flatnonzero(care))[y0:y1 + 1, x0:x1 + 1]
-        return cells_expr(w, c, "x", "y", origin=(int(x0), int(y0)), grid=(self.grid.width, self.grid.height))
+        xy = self.grid.free_cells[cells]
+        (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+        want = np.zeros((y1 - y0 + 1, x1 - x0 + 1), dtype=bool)
+        want[xy[:, 1] - y0, xy[:, 0] - x0] = True
+        return cells_expr(want, care[y0:y1 + 1, x0:x1 + 1], "x", "y", origin=(int(x0), int(y0)),
+                          grid=(self.grid.width, self.grid.height))
 
-    def r_positions(self, want: np.ndarray) -> str:
-        """Return an expression over ``x``, ``y``, ``h`` true on the wanted ``(F, 4)`` positions
-        (positions where R cannot step forward are don't-care)."""
-        ok = self.rt.fwd_ok
-        return disjoin(*(conjoin(f"h={h}", self.r_cells(want[:, h] & ok[:, h], ok[:, h])) for h in range(4)
-                         if (want[:, h] & ok[:, h]).any()))
+    def r_positions(self, cells: list[np.ndarray]) -> str:
+        """Return an expression over ``x``, ``y``, ``h`` true where R is on ``cells[h]`` facing
+        ``h`` (positions where R cannot step forward are don't-care)."""
+        return disjoin(*(conjoin(f"h={h}", self.r_cells(c, self.step_care[h])) for h, c in enumerate(cells) if c.size))
+
+    def r_where(self, want: np.ndarray) -> str:
+        """Return `r_positions` of the ``(F, 4)`` bool mask ``want``."""
+        return self.r_positions([np.flatnonzero(want[:, h] & self.rt.fwd_ok[:, h]) for h in range(4)])
 
     def see(self, c: int) -> str:
         """Return the name of "free cell ``c`` is visible from R's cell" (or true / false)."""
@@ -285,20 +304,19 @@ class _GameText:
     def new_cells(self) -> dict[int, str]:
         """Return the formula name ``new_X_Y`` per cell that some forward step makes visible."""
         F = self.rt.n_cells
+        q = np.concatenate([k // F for k in self.rt.newly])
+        c = np.concatenate([k % F for k in self.rt.newly])
+        h = np.concatenate([np.full(k.size, d) for d, k in enumerate(self.rt.newly)])
+        order = np.lexsort((q, h, c))
+        q, c, h = q[order], c[order], h[order]
         names: dict[int, str] = {}
-        by_cell: dict[int, np.ndarray] = {}
-        for h, keys in enumerate(self.rt.newly):
-            q, c = keys // F, keys % F
-            order = np.argsort(c, kind="stable")
-            q, c = q[order], c[order]
-            starts = np.flatnonzero(np.r_[True, c[1:] != c[:-1]]) if c.size else np.array([], np.int64)
-            for s, e in zip(starts, np.r_[starts[1:], c.size]):
-                mask = by_cell.setdefault(int(c[s]), np.zeros((F, 4), dtype=bool))
-                mask[q[s:e], h] = True
-        for c in sorted(by_cell):
-            names[c] = self.name("new", c)
-            cx, cy = self.grid.cell(c)
-            self.formulas.append(f"formula {names[c]} = {self.r_positions(by_cell[c])}; "
+        bounds = np.flatnonzero(np.r_[True, c[1:] != c[:-1], True]) if c.size else np.array([0])
+        for s, e in zip(bounds[:-1], bounds[1:]):  # output formatting: one formula per cell
+            cell = int(c[s])
+            names[cell] = self.name("new", cell)
+            cx, cy = self.grid.cell(cell)
+            per_heading = [q[s:e][h[s:e] == d] for d in range(4)]
+            self.formulas.append(f"formula {names[cell]} = {self.r_positions(per_heading)}; "
                                  f"// R's step ahead makes ({cx}, {cy}) visible")
         return names
 
@@ -316,18 +334,15 @@ class _GameText:
         """Return the formula name ``rim_X_Y`` per cell that is a rim cell for some R cell."""
         F = self.rt.n_cells
         q, c = self.rt.rim // F, self.rt.rim % F
-        order = np.argsort(c, kind="stable")
+        order = np.lexsort((q, c))
         q, c = q[order], c[order]
         names: dict[int, str] = {}
-        ones = np.ones(F, dtype=bool)
-        starts = np.flatnonzero(np.r_[True, c[1:] != c[:-1]]) if c.size else np.array([], np.int64)
-        for s, e in zip(starts, np.r_[starts[1:], c.size]):
+        bounds = np.flatnonzero(np.r_[True, c[1:] != c[:-1], True]) if c.size else np.array([0])
+        for s, e in zip(bounds[:-1], bounds[1:]):  # output formatting: one formula per cell
             cell = int(c[s])
-            want = np.zeros(F, dtype=bool)
-            want[q[s:e]] = True
             names[cell] = self.name("rim", cell)
             cx, cy = self.grid.cell(cell)
-            self.formulas.append(f"formula {names[cell]} = {self.r_cells(want, ones)}; "
+            self.formulas.append(f"formula {names[cell]} = {self.r_cells(q[s:e], self.wt.free)}; "
                                  f"// R cells from which ({cx}, {cy}) is hidden next to a visible cell")
         return names
 
@@ -340,7 +355,6 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
     wt, rt = g.wt, g.rt
     n = wt.n_movers
     movers = range(1, n + 1)
-    ones = np.ones(rt.n_cells, dtype=bool)
 
     notes = [
         f"The abstract game of docs/semantics.md section 6, refinement {refinement.value}: one PRISM",
@@ -364,11 +378,11 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
     body.append("formula fwd_ok = " + disjoin(*(conjoin(f"h={h}", wt.fwd_expr(h)) for h in range(4)))
                 + "; // the cell ahead of R is free")
     body.append("formula any_far = " + " | ".join(f"k{j}={FAR}" for j in movers) + ";")
-    body.append(f"formula fwd_split = {g.r_positions(rt.outcomes >= 2)}; "
+    body.append(f"formula fwd_split = {g.r_where(rt.outcomes >= 2)}; "
                 "// R's step ahead gives a far mover two or more outcomes")
     body.append("formula sel = any_far & fwd_split; // [fwd] goes to a selector state")
-    body.append(f"formula fwd_hides = {g.r_positions(rt.hides)}; // some hidden cell stays hidden after the step")
-    body.append(f"formula deep = {g.r_cells(rt.deep, ones)}; "
+    body.append(f"formula fwd_hides = {g.r_where(rt.hides)}; // some hidden cell stays hidden after the step")
+    body.append(f"formula deep = {g.r_cells(np.flatnonzero(rt.deep), wt.free)}; "
                 "// some hidden cell has no visible neighbour: a far mover there stays far")
     for j in movers:
         body.append(f"formula ahead{j} = {wt.ahead_vis_expr(j)}; // mover {j}'s cell seen from the cell ahead of R")
@@ -417,6 +431,8 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
         out.append("  // R's step ahead without a choice for p2")
         out.append(f"  [fwd] !sel & {k}={VISIBLE} -> {g.lost_update(j)};")
         out.append(f"  [fwd] !sel & {k}={FAR} & fwd_hides -> true;")
+        if forced_cells:
+            out.append("  // ... where the step reveals the only hidden cell, the far mover is there")
         for c in forced_cells:
             out.append(f"  [fwd] !sel & {k}={FAR} & {new_cells[c]} -> {g.appear(j, c)};")
         out.append("  // ... with a choice: far movers become pending, p2 resolves them")
