@@ -417,14 +417,6 @@ def test_smg_counts_random(scenario: Scenario) -> None:
         assert storm_smg_counts(text) == predicted_counts(scenario, refinement)
 
 
-def test_smg_counts_two_movers_4x4() -> None:
-    """Two far movers resolved together: the selector's choices are the product of theirs."""
-    scenario = make(4, 4, movers=((3, 3), (0, 3)), view_range=1)
-    got = storm_smg_counts(export(scenario, "prism-smg", SolveOptions()))
-    assert got.selectors > 0
-    assert got == predicted_counts(scenario)
-
-
 _FORMULA = re.compile(r"^formula (\w+) = (.*?);(?: //.*)?$", re.M)
 
 

@@ -338,3 +338,14 @@ def test_lifted_dtmc_counts(name: str, refinement: Refinement) -> None:
     assert model.nr_transitions <= result.lifted.transitions
     if name == "corridor-4x6" and refinement is Refinement.ONE_STEP:
         assert model.nr_states < result.lifted.states  # states that differ only in the memory
+
+
+def test_game_two_movers_with_selectors() -> None:
+    """Two movers hidden at once: the selectors' composed choices (one per combination of
+    the movers' outcomes) give the predicted size and the game value."""
+    scenario = make(4, 4, movers=((3, 3), (0, 3)), view_range=1)
+    text = export(scenario, "prism-smg", SolveOptions())
+    counts = storm_smg_counts(text)
+    assert counts.selectors > 0
+    assert counts == predicted_counts(scenario)
+    assert game_value(text) == pytest.approx(explicit(scenario).game.value, abs=TOL)
