@@ -567,7 +567,8 @@ def test_random_worlds_build(scenario: Scenario) -> None:
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "export.md"
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-_ROW = re.compile(r"^\| `(\w+\.sg)` \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \| ([\d,]+) \|$", re.M)
+_ROW = re.compile(r"^\| `(\w+\.sg)` " + r"\| ([\d,]+) " * 7 + r"\|$", re.M)
+"""A row of the size table: the example, then seven numbers."""
 
 
 def _size_rows() -> dict[str, tuple[int, ...]]:
