@@ -15,7 +15,7 @@ import traceback
 from collections.abc import Sequence
 
 import lang
-from symgame import __version__
+from symgame import __version__, shield_cmd
 from symgame.model import Refinement, Scenario
 from symgame.progress import Progress
 from symgame.controller import ControllerError
@@ -127,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "world POMDP.")
     p.add_argument("controller", help="controller JSON file")
     p.add_argument("--json", action="store_true")
+    shield_cmd.add_parser(sub)
     return parser
 
 
@@ -341,7 +342,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 _COMMANDS = {"check": cmd_check, "solve": cmd_solve, "strategy": cmd_strategy, "export": cmd_export,
-             "synthesize": cmd_synthesize, "evaluate": cmd_evaluate}
+             "synthesize": cmd_synthesize, "evaluate": cmd_evaluate, "shield": shield_cmd.cmd_shield}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -22,6 +22,25 @@ def naive_actions(world: World) -> np.ndarray:
     """
     succ = world.robot.succ
     P = world.robot.n_positions
+    dist = robot_distances(world)
+    action = np.full(P, 1, dtype=np.int64)
+    chosen = np.zeros(P, dtype=bool)
+    for m in range(3):
+        ok = succ[:, m] >= 0
+        better = ok & ~chosen & (dist > 0) & (dist[np.where(ok, succ[:, m], 0)] == dist - 1)
+        action[better] = m
+        chosen |= better
+    return action
+
+
+def robot_distances(world: World) -> np.ndarray:
+    """Return per R position the number of movements to a goal position ignoring movers (-1: none).
+
+    BFS distances in R's world graph, the ones of the naive baseline and of the shield's
+    progress rule (`symgame.explicit.shield`).
+    """
+    succ = world.robot.succ
+    P = world.robot.n_positions
     dist = np.full(P, -1, dtype=np.int64)
     dist[world.robot.goal] = 0
     frontier = world.robot.goal.copy()
@@ -36,11 +55,4 @@ def naive_actions(world: World) -> np.ndarray:
         new = into & (dist < 0)
         dist[new] = level
         frontier = new
-    action = np.full(P, 1, dtype=np.int64)
-    chosen = np.zeros(P, dtype=bool)
-    for m in range(3):
-        ok = succ[:, m] >= 0
-        better = ok & ~chosen & (dist > 0) & (dist[np.where(ok, succ[:, m], 0)] == dist - 1)
-        action[better] = m
-        chosen |= better
-    return action
+    return dist

@@ -1,0 +1,265 @@
+"""Gymnasium environments: the world POMDP of a scenario, and the same behind a shield.
+
+`ScenarioEnv` simulates the true world POMDP of docs/semantics.md section 5: R moves
+(section 2), then each mover in turn moves by its movement model from its true cell; the
+episode ends on goal or collision (section 3: reaching the goal counts even on a mover's
+cell, and R's move is judged before any mover moves). R observes its pose and, per mover,
+the cell where it sees it or "far" (section 4). `ShieldedEnv` wraps it with a
+`symgame.shield.Shield`: a movement the shield does not allow is replaced by the best
+allowed one.
+
+Spaces (``W x H`` grid, ``n`` movers)::
+
+    action_space      = Discrete(3)                       # 0 fwd, 1 left, 2 right
+    observation_space = Dict(robot=MultiDiscrete([W, H, 4]),       # x, y, heading (0 N .. 3 W)
+                             movers=MultiDiscrete([W*H + 1] * n))  # y*W + x, or W*H = far
+
+Reward 1 on reaching the goal, else 0. A ``fwd`` into a wall or off the grid leaves R in
+place (the game never offers it; ``info["action_mask"]`` marks the enabled movements).
+``info`` holds the true positions (``robot``, ``movers``), ``is_success``,
+``action_mask`` and ``trace``, the observations (`symgame.controller.Observation`) after
+R's move and after each mover's move, which a shield with a history refinement needs.
+
+Registered as ``symgame/Scenario-v0``: ``gymnasium.make("symgame/Scenario-v0",
+path_or_scenario="examples/tiny_3x3.sg")`` after ``import symgame.env``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError:  # pragma: no cover - exercised in a subprocess by the tests
+    raise ImportError("symgame.env needs gymnasium: pip install 'symgame[gym]'") from None
+
+from symgame.controller import Observation
+from symgame.frames import TILE, draw_frame
+from symgame.model import Heading, Scenario
+from symgame.shield import Shield, ShieldError
+
+ENV_ID = "symgame/Scenario-v0"
+
+DENSE_VISIBILITY_CELLS = 4096
+"""Up to this many free cells the environment keeps visibility as a dense (F, F) table (16 MB)."""
+
+
+def _load(path_or_scenario: str | Path | Scenario, constants: Mapping[str, int | str] | None) -> Scenario:
+    if isinstance(path_or_scenario, Scenario):
+        return path_or_scenario
+    import lang
+
+    text = str(path_or_scenario)
+    if "\n" in text or ";" in text and not Path(text).exists():
+        return lang.load_string(text, "<scenario>", constants)  # scenario text, e.g. a shield's embedded one
+    return lang.load_file(path_or_scenario, constants)
+
+
+class ScenarioEnv(gymnasium.Env):
+    """The world POMDP of a scenario as a Gymnasium environment (module docstring)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, path_or_scenario: str | Path | Scenario, constants: Mapping[str, int | str] | None = None,
+                 max_steps: int = 1000, render_mode: str | None = None) -> None:
+        from symgame.world import build_world
+        from symgame.world.cells import cell_tables
+
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r}: expected None or one of {self.metadata['render_modes']}")
+        if max_steps < 1:
+            raise ValueError(f"max_steps {max_steps}: expected a positive number of steps")
+        self.scenario = _load(path_or_scenario, constants)
+        self.world = build_world(self.scenario)
+        self.tables = cell_tables(self.world)
+        self.max_steps = int(max_steps)
+        self.render_mode = render_mode
+        W, H, n = self.scenario.width, self.scenario.height, len(self.scenario.movers)
+        self.action_space = spaces.Discrete(3)
+        self.observation_space = spaces.Dict({
+            "robot": spaces.MultiDiscrete(np.array([W, H, 4], dtype=np.int64)),
+            "movers": spaces.MultiDiscrete(np.full(n, W * H + 1, dtype=np.int64)),
+        })
+        grid = self.world.grid
+        self._xy = grid.free_cells.astype(np.int64)
+        trans = self.world.mover.transition
+        self._m_ptr, self._m_idx, self._m_cdf = trans.indptr, trans.indices, np.zeros(trans.data.size)
+        for c in range(grid.n_free):  # cumulative move probabilities per cell, for sampling by searchsorted
+            lo, hi = trans.indptr[c], trans.indptr[c + 1]
+            self._m_cdf[lo:hi] = np.cumsum(trans.data[lo:hi])
+        self._obstacles = ~np.zeros((H, W), dtype=bool)
+        self._obstacles[self._xy[:, 1], self._xy[:, 0]] = False
+        self._goals = np.zeros((H, W), dtype=bool)
+        for x, y in self.scenario.robot.goals:
+            self._goals[y, x] = True
+        # a dense visibility table for small worlds: one lookup per step instead of a search
+        F = grid.n_free
+        self._vis = self.world.visible.toarray().astype(bool) if F <= DENSE_VISIBILITY_CELLS else None
+        self._pos = self.world.robot.initial
+        self._cells = np.array(self.world.mover.initial, dtype=np.int64)
+        self._steps = 0
+        self._done = False
+
+    # --- state and observations ---------------------------------------------------------
+    def _rcell(self) -> int:
+        return int(self.world.robot.cell[self._pos])
+
+    def _visible(self) -> np.ndarray:
+        if self._vis is not None:
+            return self._vis[self._rcell(), self._cells]
+        return self.tables.visible(np.full(self._cells.size, self._rcell()), self._cells)
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        W, H = self.scenario.width, self.scenario.height
+        xy = self._xy[self._cells]
+        codes = np.where(self._visible(), xy[:, 1] * W + xy[:, 0], W * H)
+        x, y = self._xy[self._rcell()]
+        return {"robot": np.array([x, y, self.world.robot.heading[self._pos]], dtype=np.int64),
+                "movers": codes.astype(np.int64)}
+
+    def observation(self, turn: int = 0) -> Observation:
+        """Return R's current observation as a `symgame.controller.Observation` (``turn``: whose move is next)."""
+        x, y = self._xy[self._rcell()]
+        vis = self._visible()
+        movers = tuple((int(self._xy[c, 0]), int(self._xy[c, 1])) if v else "far" for c, v in zip(self._cells, vis))
+        return Observation(robot=(int(x), int(y), Heading(int(self.world.robot.heading[self._pos])).name),
+                           turn=turn, movers=movers)
+
+    def action_mask(self) -> np.ndarray:
+        """Return which of the 3 movements are enabled in R's current position."""
+        return (self.world.robot.succ[self._pos] >= 0).astype(np.int8)
+
+    def _info(self, trace: list[Observation], success: bool) -> dict[str, Any]:
+        rx, ry = self._xy[self._rcell()]
+        return {"robot": (int(rx), int(ry), Heading(int(self.world.robot.heading[self._pos])).name),
+                "movers": [(int(self._xy[c, 0]), int(self._xy[c, 1])) for c in self._cells],
+                "is_success": success, "action_mask": self.action_mask(), "trace": trace}
+
+    def _absorbing(self) -> tuple[bool, bool]:
+        rcell = self._rcell()
+        return bool(self.world.robot.goal[self._pos]), bool(np.any(self._cells == rcell))
+
+    # --- the Gymnasium interface ----------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode at the scenario's initial state; return ``(observation, info)``."""
+        super().reset(seed=seed)
+        self._pos = self.world.robot.initial
+        self._cells = np.array(self.world.mover.initial, dtype=np.int64)
+        self._steps = 0
+        self._done = False
+        return self._obs(), self._info([self.observation()], False)
+
+    def step(self, action: int):
+        """Let R take ``action``, then every mover move; return the Gymnasium 5-tuple."""
+        if not self.action_space.contains(action):
+            raise ValueError(f"action {action!r}: expected 0 (fwd), 1 (left) or 2 (right)")
+        if self._done:
+            raise RuntimeError("the episode has ended: call reset()")
+        nxt = int(self.world.robot.succ[self._pos, int(action)])
+        if nxt >= 0:
+            self._pos = nxt
+        n = self._cells.size
+        trace = [self.observation(turn=1 % (n + 1))]
+        goal, collision = self._absorbing()
+        if not (goal or collision):
+            for i in range(n):  # each mover in turn, from its true cell (section 2)
+                c = int(self._cells[i])
+                lo, hi = self._m_ptr[c], self._m_ptr[c + 1]
+                u = self.np_random.random()
+                k = min(int(np.searchsorted(self._m_cdf[lo:hi], u, side="right")), hi - lo - 1)
+                self._cells[i] = self._m_idx[lo + k]
+                trace.append(self.observation(turn=(i + 2) % (n + 1)))
+                goal, collision = self._absorbing()
+                if collision:
+                    break
+        self._steps += 1
+        terminated = goal or collision
+        truncated = not terminated and self._steps >= self.max_steps
+        self._done = terminated or truncated
+        return self._obs(), float(goal), terminated, truncated, self._info(trace, goal)
+
+    def render(self) -> np.ndarray | None:
+        """Return the current frame as an RGB array (``render_mode="rgb_array"``), else None."""
+        if self.render_mode != "rgb_array":
+            return None
+        W, H = self.scenario.width, self.scenario.height
+        seen = np.zeros((H, W), dtype=bool)
+        row = np.flatnonzero(self.tables.visible(np.full(self.world.grid.n_free, self._rcell()),
+                                                 np.arange(self.world.grid.n_free)))
+        seen[self._xy[row, 1], self._xy[row, 0]] = True
+        x, y = self._xy[self._rcell()]
+        movers = [(int(self._xy[c, 0]), int(self._xy[c, 1]), bool(v)) for c, v in zip(self._cells, self._visible())]
+        return draw_frame(W, H, self._obstacles, self._goals, seen,
+                          (int(x), int(y), int(self.world.robot.heading[self._pos])), movers)
+
+
+class ShieldedEnv(gymnasium.Wrapper):
+    """A `ScenarioEnv` behind a `symgame.shield.Shield`: disallowed movements are replaced.
+
+    ``info["shield"]`` tells, each step, the ``requested`` and the executed ``action``,
+    whether it was ``replaced``, the ``allowed`` set it was checked against and whether
+    that set was a ``fallback`` (no movement reached the threshold there);
+    ``info["action_mask"]`` is the allowed set at the next step. Every agent in this
+    environment reaches the goal with probability at least ``shield.guaranteed``.
+    """
+
+    def __init__(self, env: ScenarioEnv, shield: Shield) -> None:
+        super().__init__(env)
+        import lang
+
+        base = env.unwrapped
+        if not isinstance(base, ScenarioEnv):
+            raise TypeError(f"ShieldedEnv wraps a ScenarioEnv, not {type(base).__name__}")
+        if shield.tables.scenario and lang.format_scenario(base.scenario) != shield.tables.scenario:
+            raise ShieldError("the shield was built for another scenario than the environment's")
+        self.shield = shield
+        self._last: dict[str, np.ndarray] | None = None
+        self._allowed: frozenset[int] = frozenset()
+        self._fallback = False
+
+    @staticmethod
+    def from_scenario(path_or_scenario: str | Path | Scenario, threshold: float,
+                      constants: Mapping[str, int | str] | None = None, refinement: str | None = None,
+                      max_steps: int = 1000, render_mode: str | None = None, rule: str = "route") -> "ShieldedEnv":
+        """Return a `ScenarioEnv` of the scenario behind a freshly built shield for ``threshold``."""
+        env = ScenarioEnv(path_or_scenario, constants=constants, max_steps=max_steps, render_mode=render_mode)
+        shield = Shield.from_scenario(env.scenario, threshold, refinement=refinement, rule=rule)
+        return ShieldedEnv(env, shield)
+
+    def _mask(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        # the allowed set of the next step, kept for it: one shield look-up per step
+        self._allowed = self.shield.allowed(obs)
+        self._fallback = self.shield.fallback
+        mask = np.zeros(3, dtype=np.int8)
+        mask[sorted(self._allowed)] = 1
+        return mask
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Reset the environment and the shield."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.shield.reset()
+        self._last = obs
+        info["action_mask"] = self._mask(obs)
+        return obs, info
+
+    def step(self, action: int):
+        """Replace ``action`` by the best allowed movement if the shield forbids it, then step."""
+        if self._last is None:
+            raise RuntimeError("call reset() first")
+        allowed, fallback = self._allowed, self._fallback
+        chosen = int(action) if int(action) in allowed else self.shield.best(self._last)
+        obs, reward, terminated, truncated, info = self.env.step(chosen)
+        info["shield"] = {"requested": int(action), "action": chosen, "replaced": chosen != int(action),
+                          "allowed": sorted(allowed), "fallback": fallback}
+        self._last = obs
+        if not terminated:
+            self.shield.update(obs, chosen, trace=info["trace"])
+            info["action_mask"] = self._mask(obs)
+        return obs, reward, terminated, truncated, info
+
+
+gymnasium.register(id=ENV_ID, entry_point="symgame.env:ScenarioEnv")
