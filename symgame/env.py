@@ -99,6 +99,12 @@ class ScenarioEnv(gymnasium.Env):
         # a dense visibility table for small worlds: one lookup per step instead of a search
         F = grid.n_free
         self._vis = self.world.visible.toarray().astype(bool) if F <= DENSE_VISIBILITY_CELLS else None
+        # per-step look-ups as Python lists: a step touches a handful of scalars
+        self._cell_xy = [(int(x), int(y)) for x, y in self._xy]
+        self._pos_cell = self.world.robot.cell.tolist()
+        self._pos_head = [Heading(int(h)).name for h in self.world.robot.heading]
+        self._pos_goal = self.world.robot.goal.tolist()
+        self._succ = self.world.robot.succ.tolist()
         self._pos = self.world.robot.initial
         self._cells = np.array(self.world.mover.initial, dtype=np.int64)
         self._steps = 0
@@ -106,7 +112,7 @@ class ScenarioEnv(gymnasium.Env):
 
     # --- state and observations ---------------------------------------------------------
     def _rcell(self) -> int:
-        return int(self.world.robot.cell[self._pos])
+        return self._pos_cell[self._pos]
 
     def _visible(self) -> np.ndarray:
         if self._vis is not None:
@@ -123,25 +129,22 @@ class ScenarioEnv(gymnasium.Env):
 
     def observation(self, turn: int = 0) -> Observation:
         """Return R's current observation as a `symgame.controller.Observation` (``turn``: whose move is next)."""
-        x, y = self._xy[self._rcell()]
-        vis = self._visible()
-        movers = tuple((int(self._xy[c, 0]), int(self._xy[c, 1])) if v else "far" for c, v in zip(self._cells, vis))
-        return Observation(robot=(int(x), int(y), Heading(int(self.world.robot.heading[self._pos])).name),
-                           turn=turn, movers=movers)
+        x, y = self._cell_xy[self._rcell()]
+        movers = tuple(self._cell_xy[c] if v else "far" for c, v in zip(self._cells.tolist(), self._visible().tolist()))
+        return Observation(robot=(x, y, self._pos_head[self._pos]), turn=turn, movers=movers)
 
     def action_mask(self) -> np.ndarray:
         """Return which of the 3 movements are enabled in R's current position."""
-        return (self.world.robot.succ[self._pos] >= 0).astype(np.int8)
+        return np.array([s >= 0 for s in self._succ[self._pos]], dtype=np.int8)
 
     def _info(self, trace: list[Observation], success: bool) -> dict[str, Any]:
-        rx, ry = self._xy[self._rcell()]
-        return {"robot": (int(rx), int(ry), Heading(int(self.world.robot.heading[self._pos])).name),
-                "movers": [(int(self._xy[c, 0]), int(self._xy[c, 1])) for c in self._cells],
+        return {"robot": self._cell_xy[self._rcell()] + (self._pos_head[self._pos],),
+                "movers": [self._cell_xy[c] for c in self._cells.tolist()],
                 "is_success": success, "action_mask": self.action_mask(), "trace": trace}
 
     def _absorbing(self) -> tuple[bool, bool]:
         rcell = self._rcell()
-        return bool(self.world.robot.goal[self._pos]), bool(np.any(self._cells == rcell))
+        return self._pos_goal[self._pos], rcell in self._cells.tolist()
 
     # --- the Gymnasium interface ----------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -155,11 +158,11 @@ class ScenarioEnv(gymnasium.Env):
 
     def step(self, action: int):
         """Let R take ``action``, then every mover move; return the Gymnasium 5-tuple."""
-        if not self.action_space.contains(action):
+        if not isinstance(action, (int, np.integer)) or not 0 <= action < 3:
             raise ValueError(f"action {action!r}: expected 0 (fwd), 1 (left) or 2 (right)")
         if self._done:
             raise RuntimeError("the episode has ended: call reset()")
-        nxt = int(self.world.robot.succ[self._pos, int(action)])
+        nxt = self._succ[self._pos][int(action)]
         if nxt >= 0:
             self._pos = nxt
         n = self._cells.size
@@ -217,7 +220,7 @@ class ShieldedEnv(gymnasium.Wrapper):
         if shield.tables.scenario and lang.format_scenario(base.scenario) != shield.tables.scenario:
             raise ShieldError("the shield was built for another scenario than the environment's")
         self.shield = shield
-        self._last: dict[str, np.ndarray] | None = None
+        self._last: Observation | None = None  # R's observation now, as the shield reads it
         self._allowed: frozenset[int] = frozenset()
         self._fallback = False
 
@@ -230,7 +233,7 @@ class ShieldedEnv(gymnasium.Wrapper):
         shield = Shield.from_scenario(env.scenario, threshold, refinement=refinement, rule=rule)
         return ShieldedEnv(env, shield)
 
-    def _mask(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+    def _mask(self, obs: Observation) -> np.ndarray:
         # the allowed set of the next step, kept for it: one shield look-up per step
         self._allowed = self.shield.allowed(obs)
         self._fallback = self.shield.fallback
@@ -242,8 +245,8 @@ class ShieldedEnv(gymnasium.Wrapper):
         """Reset the environment and the shield."""
         obs, info = self.env.reset(seed=seed, options=options)
         self.shield.reset()
-        self._last = obs
-        info["action_mask"] = self._mask(obs)
+        self._last = info["trace"][-1]
+        info["action_mask"] = self._mask(self._last)
         return obs, info
 
     def step(self, action: int):
@@ -255,10 +258,10 @@ class ShieldedEnv(gymnasium.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(chosen)
         info["shield"] = {"requested": int(action), "action": chosen, "replaced": chosen != int(action),
                           "allowed": sorted(allowed), "fallback": fallback}
-        self._last = obs
+        self._last = info["trace"][-1]
         if not terminated:
-            self.shield.update(obs, chosen, trace=info["trace"])
-            info["action_mask"] = self._mask(obs)
+            self.shield.update(self._last, chosen, trace=info["trace"])
+            info["action_mask"] = self._mask(self._last)
         return obs, reward, terminated, truncated, info
 
 

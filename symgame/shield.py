@@ -162,6 +162,11 @@ class Shield:
         self._dec = {name: getattr(tables, name)[order] for name in
                      ("decisions", "decision_allowed", "decision_strategy", "decision_value", "decision_worst")}
         self._dec_mem = self._dec["decisions"][:, 0]
+        mems = np.arange(tables.block_observation.size)
+        self._dec_lo = np.searchsorted(self._dec_mem, mems).tolist()
+        self._dec_hi = np.searchsorted(self._dec_mem, mems, side="right").tolist()
+        self._allowed_cache: dict[int, frozenset[int]] = {}  # filled as memories are visited
+        self._obs_of = tables.block_observation.tolist()
         ru = tables.robot_update
         key = (ru[:, 0] * n_act + ru[:, 1]) * n_obs + ru[:, 2]
         order = np.argsort(key, kind="stable")
@@ -236,15 +241,14 @@ class Shield:
 
     def _check(self, observation: Observation | Mapping[str, Any]) -> Observation:
         o = _as_observation(observation, self.tables.width, self.tables.height)
-        expected = self.tables.observations[int(self.tables.block_observation[self.memory])]
+        expected = self.tables.observations[self._obs_of[self.memory]]
         if o != expected:
             raise ShieldError(f"observation {o} does not fit the shield's memory (it expects {expected}): "
                               f"call reset() at the start and update() after every step")
         return o
 
     def _decisions(self) -> slice:
-        lo, hi = np.searchsorted(self._dec_mem, [self.memory, self.memory + 1])
-        return slice(int(lo), int(hi))
+        return slice(self._dec_lo[self.memory], self._dec_hi[self.memory])
 
     def allowed(self, observation: Observation | Mapping[str, Any]) -> frozenset[int]:
         """Return the movements (indices into ``tables.movements``) allowed at R's turn now.
@@ -254,10 +258,13 @@ class Shield:
         Empty only when there is nothing to decide (goal or collision).
         """
         self._check(observation)
-        s = self._decisions()
         self.fallback = bool(self._fallback[self.memory])
-        acts = self._dec["decisions"][s, 1][self._dec["decision_allowed"][s]]
-        return frozenset(int(a) for a in acts)
+        out = self._allowed_cache.get(self.memory)
+        if out is None:
+            s = self._decisions()
+            out = frozenset(self._dec["decisions"][s, 1][self._dec["decision_allowed"][s]].tolist())
+            self._allowed_cache[self.memory] = out
+        return out
 
     def values(self, observation: Observation | Mapping[str, Any]) -> dict[int, tuple[float, float, bool]]:
         """Return per enabled movement ``(game value, worst-case value, allowed)`` at R's turn now."""

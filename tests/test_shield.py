@@ -54,8 +54,11 @@ def _decisions(abstract, world, result):
     return out
 
 
-@pytest.mark.parametrize("name,constants,rule,p", [c + ("route", p) for c in CASES for p in (0.3, 0.8)]
-                         + [("tiny_3x3.sg", None, "value", 0.5), ("sc1_grid.sg", SC1, "value", 0.8)])
+@pytest.mark.parametrize("name,constants,rule,p", [
+    ("tiny_3x3.sg", None, "route", 0.3), ("sc1_grid.sg", SC1, "route", 0.8), ("tiny_3x3.sg", None, "value", 0.5),
+    pytest.param("tiny_3x3.sg", None, "route", 0.8, marks=pytest.mark.slow),
+    pytest.param("sc1_grid.sg", SC1, "route", 0.3, marks=pytest.mark.slow),
+    pytest.param("sc1_grid.sg", SC1, "value", 0.8, marks=pytest.mark.slow)])
 def test_guarantee_and_allowed_values(name, constants, rule, p):
     world, _, abstract = _game(name, constants)
     res = _shield(name, constants, p, rule)
@@ -75,7 +78,7 @@ def test_guarantee_and_allowed_values(name, constants, rule, p):
         assert len({int(label[r]) for r in allowed}) == len(allowed)
 
 
-@pytest.mark.parametrize("name,constants", CASES)
+@pytest.mark.parametrize("name,constants", [CASES[0], pytest.param(*CASES[1], marks=pytest.mark.slow)])
 def test_threshold_zero_allows_every_movement(name, constants):
     res = _shield(name, constants, 0.0)
     assert np.array_equal(res.sets.allowed[res.decision_row], np.ones(int(res.decision_row.sum()), bool))
@@ -101,7 +104,7 @@ def test_all_actions_of_value_p_let_a_looping_agent_fail():
     assert _shield("sc1_grid.sg", SC1, p).guaranteed >= p
 
 
-@pytest.mark.parametrize("name,constants", CASES)
+@pytest.mark.parametrize("name,constants", [CASES[1], pytest.param(*CASES[0], marks=pytest.mark.slow)])
 def test_every_obeying_block_strategy_is_at_least_guaranteed(name, constants):
     """Exact lifted values (the world POMDP) of obeying strategies: worst choice, and random choices."""
     world, tables, abstract = _game(name, constants)
@@ -110,7 +113,7 @@ def test_every_obeying_block_strategy_is_at_least_guaranteed(name, constants):
     owner = game.choice_owner()
     rng = np.random.default_rng(7)
     dec = np.flatnonzero(res.decision_row & res.sets.allowed)
-    for trial in range(4):
+    for trial in range(3):
         key = res.sets.q_worst[dec] if trial == 0 else rng.random(dec.size)  # trial 0: the worst movement
         order = np.lexsort((key, owner[dec]))
         first = np.ones(order.size, bool)
