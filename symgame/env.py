@@ -53,9 +53,6 @@ def _load(path_or_scenario: str | Path | Scenario, constants: Mapping[str, int |
         return path_or_scenario
     import lang
 
-    text = str(path_or_scenario)
-    if "\n" in text or ";" in text and not Path(text).exists():
-        return lang.load_string(text, "<scenario>", constants)  # scenario text, e.g. a shield's embedded one
     return lang.load_file(path_or_scenario, constants)
 
 

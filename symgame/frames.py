@@ -1,8 +1,8 @@
 """RGB frames of a world state, drawn with numpy only (for ``render_mode="rgb_array"``).
 
 A small stand-in drawing in the MiniGrid style: one square tile per cell with a thin grid
-line, grey walls for static obstacles, a green goal, the cells R sees now lightened (docs/
-semantics.md section 4), movers as discs (pale when R does not see them) and R as a
+line, grey walls for static obstacles, a green goal, the cells R sees now lightened
+(docs/semantics.md section 4), movers as discs (pale when R does not see them) and R as a
 triangle pointing along its heading (section 1: N is towards row 0).
 """
 

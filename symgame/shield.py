@@ -204,9 +204,8 @@ class Shield:
 
     def save(self, path: str | Path) -> None:
         """Write the shield as ``symgame-shield/1`` JSON."""
-        with open(path, "w") as fh:
-            json.dump(self.tables.to_json(), fh)
-            fh.write("\n")
+        # json.dumps uses the C encoder, json.dump to a file does not
+        Path(path).write_text(json.dumps(self.tables.to_json(), separators=(",", ":")) + "\n")
 
     @staticmethod
     def load(path: str | Path) -> "Shield":
