@@ -163,7 +163,7 @@ def test_shield_guarantee_more_examples(path, p, constants, refinement):
     assert clopper_pearson(k, n)[1] >= env.shield.guaranteed, (k / n, env.shield.guaranteed)
     bare = ScenarioEnv(path, constants=dict(constants), max_steps=400)
     k0 = run(bare, uniform, 300, seed=4)
-    assert clopper_pearson(k0, 300)[1] < env.shield.guaranteed - 0.2
+    assert clopper_pearson(k0, 300)[1] < clopper_pearson(k, n)[0] - 0.2, (k0 / 300, k / n)
 
 
 def test_rgb_frame():
