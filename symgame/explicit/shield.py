@@ -19,7 +19,11 @@ game restricted to ``A``, and the minimum over ``A`` is below all of them).
 
 The allowed sets are the fixpoint of `shield_sets` for an internal threshold ``tau``:
 
-1. ``A_0(b) = {a : Q_V(b, a) >= tau}`` with ``V`` the game value;
+1. ``A_0(b) = {a : Q_V(b, a) >= tau} & C(b)``, plus ``sigma(b)``, with ``V`` the game
+   value; the start rule picks ``C``: ``value`` every movement, ``route`` (the default)
+   the movements that shorten R's route to the goal (`route_rows`: they form no cycle,
+   where ``value`` lets nearly every block lie on a cycle of turns, so that its fixpoint
+   keeps little more than ``sigma``);
 2. solve the game above for ``A_k``, giving ``W_k``;
 3. ``A_{k+1}(b) = {a in A_k(b) : Q_{W_k}(b, a) >= tau}``; where this is empty, the
    fallback ``{sigma(b)}``, the game strategy's own movement (a best one, and it
