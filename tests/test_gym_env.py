@@ -186,3 +186,16 @@ def test_missing_gymnasium_names_the_extra():
     code = "import sys; sys.modules['gymnasium'] = None\nimport symgame.env"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode != 0 and "pip install 'symgame[gym]'" in proc.stderr.splitlines()[-1]
+
+
+def test_two_movers_shielded():
+    """Two movers: the trace has three observations and the shield follows it; the guarantee holds."""
+    scen = lang.load_string("grid 3 x 3; robot at (0, 0) facing E; goal (2, 2); mover A at (2, 2); "
+                            "mover B at (0, 2); view 1;")
+    env = ShieldedEnv.from_scenario(scen, 0.2, max_steps=200)
+    _, info = env.reset(seed=0)
+    _, _, term, _, info = env.step(int(np.flatnonzero(info["action_mask"])[0]))
+    assert term or len(info["trace"]) == 3
+    n = 150
+    k = run(env, uniform, n, seed=5)
+    assert clopper_pearson(k, n)[1] >= env.shield.guaranteed > 0
