@@ -38,7 +38,7 @@ except ImportError:  # pragma: no cover - exercised in a subprocess by the tests
     raise ImportError("symgame.env needs gymnasium: pip install 'symgame[gym]'") from None
 
 from symgame.controller import Observation
-from symgame.frames import TILE, draw_frame
+from symgame.frames import draw_frame
 from symgame.model import Heading, Scenario
 from symgame.shield import Shield, ShieldError
 

@@ -20,7 +20,7 @@ from symgame.explicit.engine import ExplicitEngine, observation_strategy
 from symgame.frames import TILE, _triangle
 from symgame.progress import Progress
 from symgame.solver import SolveOptions
-from symgame.shield import Shield, observation_from_gym
+from symgame.shield import observation_from_gym
 
 TINY = ROOT / "examples/tiny_3x3.sg"
 SC1 = ROOT / "examples/sc1_grid.sg"
