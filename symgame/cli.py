@@ -8,6 +8,7 @@ options, unsupported requests, a model above an engine's size limit); 3 an inter
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -127,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "world POMDP.")
     p.add_argument("controller", help="controller JSON file")
     p.add_argument("--json", action="store_true")
+    for module in _EXTRA_COMMANDS.values():  # commands kept in their own modules
+        importlib.import_module(module).add_parser(sub)
     return parser
 
 
@@ -343,12 +346,17 @@ def cmd_export(args: argparse.Namespace) -> int:
 _COMMANDS = {"check": cmd_check, "solve": cmd_solve, "strategy": cmd_strategy, "export": cmd_export,
              "synthesize": cmd_synthesize, "evaluate": cmd_evaluate}
 
+_EXTRA_COMMANDS = {"render": "symgame.viz.render", "simulate": "symgame.simulate", "paper": "symgame.paper"}
+"""Commands implemented in their own modules: each has ``add_parser(sub)`` and ``run(args)``."""
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``symgame`` command; return its exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if args.command in _EXTRA_COMMANDS:
+            return importlib.import_module(_EXTRA_COMMANDS[args.command]).run(args)
         return _COMMANDS[args.command](args)
     except lang.LanguageError as err:
         print(err.format(), file=sys.stderr)

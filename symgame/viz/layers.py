@@ -1,0 +1,97 @@
+"""What the pictures show, computed from the explicit engine (no drawing here, no matplotlib).
+
+`solve_for_pictures` builds and solves the abstract game of docs/semantics.md sections 6
+and 7 and keeps what `symgame solve` throws away: the value of every block. From it,
+`value_map` gives the game's lower value per R cell (best heading, every mover far away)
+and `strategy_arrows` R's move per cell and heading in the "no mover seen" block (for the
+none and one-step refinements this is the whole memoryless strategy at those
+observations; for the others it is the move in the least informed far memory, the
+history a mover has when it starts out of view).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from symgame.explicit.explore import index_of_keys
+from symgame.explicit.game import AbstractGame, build_abstract_game
+from symgame.explicit.lifting import block_actions
+from symgame.model import Refinement, Scenario
+from symgame.solving import solve_game
+from symgame.viz.frame import ARROW_NONE, TURN
+from symgame.world import World, build_world
+from symgame.world.cells import CellTables, cell_tables
+from symgame.world.graphs import FWD, LEFT
+from symgame.world.history import make_history
+
+
+@dataclass(eq=False)
+class SolvedGame:
+    """The solved explicit game: its blocks' values and the optimal action per block."""
+
+    world: World
+    tables: CellTables
+    abstract: AbstractGame
+    block_values: np.ndarray
+    actions: np.ndarray
+
+    @property
+    def value(self) -> float:
+        """Return the game value of the initial block."""
+        return float(self.block_values[self.abstract.game.initial])
+
+
+def solve_for_pictures(scenario: Scenario, refinement: Refinement, history_cap: int | None = None,
+                       tolerance: float = 1e-8) -> SolvedGame:
+    """Return the explicit abstract game of ``scenario`` under ``refinement``, solved."""
+    world = build_world(scenario)
+    tables = cell_tables(world)
+    extra = {} if history_cap is None else {"history_cap": history_cap}
+    abstract = build_abstract_game(world, tables, refinement, **extra)
+    sol = solve_game(abstract.game, tolerance=tolerance, method="gauss-seidel")
+    actions = block_actions(abstract, sol.player1_strategy)
+    return SolvedGame(world, tables, abstract, np.asarray(sol.values[: abstract.n_blocks]), actions)
+
+
+def far_blocks(solved: SolvedGame) -> np.ndarray:
+    """Return, per R position ``p = cell * 4 + heading``, the block at R's turn with every mover far
+    (least informed history), or -1 when the game never reaches it."""
+    world, space = solved.world, solved.abstract.space
+    history = solved.abstract.history or make_history(world, solved.tables, solved.abstract.refinement)
+    p = np.arange(world.robot.n_positions, dtype=np.int64)
+    cell = world.robot.cell[p]
+    info = np.array([history.initial_info(int(c)) for c in range(world.grid.n_free)], dtype=np.int64)[cell]
+    status = np.repeat((space.far + info)[:, None], space.n_movers, axis=1)
+    keys = space.encode(p, np.zeros(p.size, np.int64), status)
+    return index_of_keys(solved.abstract.block_keys, keys)
+
+
+def value_map(solved: SolvedGame) -> np.ndarray:
+    """Return ``(height, width)``: the best value over headings of R's far blocks, NaN where none."""
+    world = solved.world
+    blocks = far_blocks(solved).reshape(-1, 4)  # (cell, heading)
+    v = np.where(blocks >= 0, solved.block_values[np.maximum(blocks, 0)], -np.inf).max(axis=1)
+    out = np.full((world.scenario.height, world.scenario.width), np.nan)
+    xy = world.grid.free_cells
+    out[xy[:, 1], xy[:, 0]] = np.where(np.isfinite(v), v, np.nan)
+    return out
+
+
+def strategy_arrows(solved: SolvedGame) -> np.ndarray:
+    """Return ``(height, width, 4)`` arrow codes (`symgame.viz.frame`) of R's move in its far blocks."""
+    world = solved.world
+    blocks = far_blocks(solved)
+    p = np.arange(world.robot.n_positions)
+    heading = world.robot.heading[p]
+    ok = (blocks >= 0) & ~world.robot.goal[p]
+    act = np.where(ok, solved.actions[np.maximum(blocks, 0)], -1)
+    # fwd keeps the heading; left turns to heading - 1, right to heading + 1 (mod 4)
+    turned = np.where(act == LEFT, (heading - 1) % 4, (heading + 1) % 4)
+    code = np.where(act == FWD, heading, np.where(act > FWD, TURN + turned, ARROW_NONE))
+    code = np.where(act < 0, ARROW_NONE, code)
+    out = np.full((world.scenario.height, world.scenario.width, 4), ARROW_NONE, dtype=np.int64)
+    xy = world.grid.free_cells[world.robot.cell[p]]
+    out[xy[:, 1], xy[:, 0], heading] = code
+    return out
