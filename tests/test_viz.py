@@ -1,0 +1,159 @@
+"""Pixel checks of `symgame render` and its frame renderer, read back from the image arrays.
+
+The expected facts come from the scenario and from the strategy table of the explicit
+engine (`observation_strategy`), not from the drawing code: the goal and obstacle cells
+have their colours, the view shades exactly the cells the semantics makes visible (checked
+on cells chosen by hand), and each arrow's head lies on the side of the strategy's move.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lang
+from symgame.explicit.engine import ExplicitEngine, observation_strategy
+from symgame.model import Heading, Refinement
+from symgame.progress import Progress
+from symgame.solver import SolveOptions
+from symgame.viz import frame as fr
+from symgame.viz.layers import solve_for_pictures, strategy_arrows, value_map
+from symgame.world import build_world
+
+ROOT = Path(__file__).resolve().parent.parent
+EX = ROOT / "examples"
+PX = 60
+
+
+def _pixel(img: np.ndarray, x: int, y: int, u: float = 0.5, v: float = 0.5) -> tuple[int, ...]:
+    return tuple(int(c) for c in img[int((y + v) * PX), int((x + u) * PX)])
+
+
+def test_goal_and_obstacle_cells_have_their_colours():
+    scenario = lang.load_file(EX / "sc4_rooms.sg")
+    img = fr.draw_frame(build_world(scenario), cell_px=PX, mover_starts=False)
+    assert img.shape == (20 * PX, 10 * PX, 3) and img.dtype == np.uint8
+    gx, gy = next(iter(scenario.robot.goals))
+    assert _pixel(img, gx, gy, 0.2, 0.2) == fr.GOAL
+    assert _pixel(img, 0, 10) == fr.OBSTACLE  # the wall across row 10
+    assert _pixel(img, 4, 10) == fr.FREE  # the doorway
+    assert _pixel(img, 5, 5) == fr.FREE
+
+
+def test_view_shades_only_visible_cells():
+    scenario = lang.load_file(EX / "sc4_rooms.sg")
+    img = fr.draw_frame(build_world(scenario), cell_px=PX, view=fr.Pose(4, 8, int(Heading.S)), mover_starts=False)
+    # in range and in line of sight, through the doorway
+    for cell in [(4, 11), (5, 11), (1, 5), (7, 9)]:
+        assert _pixel(img, *cell, 0.2, 0.2) == fr.VIEW, cell
+    # (1, 11): the segment from (4, 8) crosses the wall cell (2, 10); (8, 8): 4 columns away, out of range;
+    # (4, 4): 4 rows away
+    for cell in [(1, 11), (0, 11), (8, 8), (4, 4), (9, 19)]:
+        assert _pixel(img, *cell, 0.2, 0.2) != fr.VIEW, cell
+
+
+def _arrow_direction(img: np.ndarray, x: int, y: int, slot: int) -> tuple[int | None, tuple[int, ...] | None]:
+    """Read the arrow of heading slot ``slot`` of cell (x, y): its direction and colour."""
+    found = []
+    cx, cy = 0.5 + 0.25 * Heading(slot).delta[0], 0.5 + 0.25 * Heading(slot).delta[1]
+    for d in range(4):
+        dx, dy = Heading(d).delta
+        nx, ny = -dy, dx
+        head = [_pixel(img, x, y, cx + 0.04 * dx + s * 0.06 * nx, cy + 0.04 * dy + s * 0.06 * ny) for s in (1, -1)]
+        tail = [_pixel(img, x, y, cx - 0.04 * dx + s * 0.06 * nx, cy - 0.04 * dy + s * 0.06 * ny) for s in (1, -1)]
+        if all(p != fr.FREE for p in head) and all(p == fr.FREE for p in tail):
+            found.append((d, head[0]))
+    if len(found) != 1:
+        return None, None
+    return found[0]
+
+
+def test_arrows_point_the_strategy_way():
+    scenario = lang.load_file(EX / "sc1_grid.sg", {"W": "5", "H": "5"})
+    result = ExplicitEngine().solve(scenario, SolveOptions(lift=False, mdp=False, naive=False), Progress(None))
+    table = observation_strategy(result.strategy).table
+    solved = solve_for_pictures(scenario, Refinement.ONE_STEP)
+    img = fr.draw_frame(solved.world, cell_px=PX, arrows=strategy_arrows(solved), mover_starts=False,
+                        robot=fr.Pose(4, 4, 0))  # R drawn on the goal, out of the arrows' way
+    checked = 0
+    for (robot, movers), action in table.items():
+        if movers != ("far",):
+            continue
+        x, y, h = robot
+        slot = int(Heading[h])
+        want = {"fwd": slot, "left": (slot - 1) % 4, "right": (slot + 1) % 4}[action]
+        got, colour = _arrow_direction(img, x, y, slot)
+        assert got == want, (robot, action, got)
+        assert colour == (fr.ARROW_FWD if action == "fwd" else fr.ARROW_TURN)
+        checked += 1
+    assert checked >= 40  # most of the 24 x 4 far decisions are reachable
+
+
+def test_value_map_holds_the_game_values():
+    scenario = lang.load_file(EX / "sc1_grid.sg", {"W": "6", "H": "6"})
+    game = ExplicitEngine().solve(scenario, SolveOptions(lift=False, mdp=False, naive=False), Progress(None)).game
+    solved = solve_for_pictures(scenario, Refinement.ONE_STEP)
+    values = value_map(solved)
+    # R starts at (0, 0) facing E with the mover out of view: that far block is the initial one,
+    # and the map shows the best heading, so at least the game value
+    assert values[0, 0] >= game.value - 1e-9
+    finite = values[np.isfinite(values)]
+    assert finite.size >= 30 and np.all((finite >= 0) & (finite <= 1 + 1e-9))
+    lo, hi = 0.5, 1.0
+    img = fr.draw_frame(solved.world, cell_px=PX, values=values, value_range=(lo, hi), mover_starts=False,
+                        robot=fr.Pose(5, 5, 0))
+    for y in range(6):
+        for x in range(6):
+            if (x, y) == (5, 5):
+                continue
+            v = values[y, x]
+            expect = fr.NO_VALUE if np.isnan(v) else tuple(int(c) for c in fr.VALUE_RAMP[int(round((v - lo) / (hi - lo) * 255))])
+            assert _pixel(img, x, y, 0.2, 0.8) == expect, (x, y, v)
+
+
+def test_render_command_writes_png_and_svg(tmp_path):
+    from symgame.cli import main
+
+    png = tmp_path / "sc4.png"
+    assert main(["render", str(EX / "sc4_rooms_cameras.sg"), "-o", str(png), "--view", "4,8,S", "--strategy",
+                 "--values"]) == 0
+    import matplotlib.image as mpimg
+
+    pic = (mpimg.imread(png)[:, :, :3] * 255).round().astype(np.uint8)
+    colours = {tuple(c) for c in pic.reshape(-1, 3)[:: 7]}
+    assert fr.OBSTACLE in colours and fr.GOAL in colours and fr.CAMERA in colours
+    svg = tmp_path / "sc1.svg"
+    assert main(["render", str(EX / "sc1_grid.sg"), "-o", str(svg)]) == 0
+    assert svg.read_text().lstrip().startswith("<?xml")
+
+
+def _run(*argv: str, env_path: str | None = None) -> subprocess.CompletedProcess:
+    import os
+
+    env = dict(os.environ)
+    if env_path:
+        env["PYTHONPATH"] = env_path + os.pathsep + env["PYTHONPATH"]
+    return subprocess.run([sys.executable, "-m", "symgame.cli", *argv], capture_output=True, text=True, env=env,
+                          cwd=ROOT)
+
+
+def test_bad_render_input_is_exit_2(tmp_path):
+    r = _run("render", "examples/sc4_rooms.sg", "-o", str(tmp_path / "x.png"), "--view", "0,10,N")
+    assert r.returncode == 2 and "not a free cell" in r.stderr and "Traceback" not in r.stderr
+    r = _run("render", "examples/sc4_rooms.sg", "-o", str(tmp_path / "x.jpg"))
+    assert r.returncode == 2 and ".png or .svg" in r.stderr
+
+
+def test_missing_viz_extra_is_named(tmp_path):
+    # a matplotlib that cannot be imported, first on the path
+    (tmp_path / "matplotlib").mkdir()
+    (tmp_path / "matplotlib" / "__init__.py").write_text("raise ImportError('blocked for the test')\n")
+    r = _run("render", "examples/tiny_3x3.sg", "-o", str(tmp_path / "x.png"), env_path=str(tmp_path))
+    assert r.returncode == 2
+    assert "pip install 'symgame[viz]'" in r.stderr and "Traceback" not in r.stderr
+    r = _run("check", "examples/tiny_3x3.sg", env_path=str(tmp_path))
+    assert r.returncode == 0  # the other commands do not need the extra
