@@ -128,15 +128,17 @@ def _n(m: dict | None, key: str) -> str:
     return "-" if m is None or m.get(key) is None else f"{m[key]:,}"
 
 
-def markdown(rows: list[dict], quick: bool, seconds: float) -> str:
-    """Return the markdown report of ``rows``."""
+def markdown(rows: list[dict], quick: bool, seconds: float, load: float | None = None) -> str:
+    """Return the markdown report of ``rows`` (``load``: the machine's 1-minute load average at the start)."""
     lines = ["# symgame: the paper's experiments (SC1-SC5)", "",
              f"{'Quick run (small sizes)' if quick else 'Full run'} of `symgame paper`, {len(rows)} cases, "
              f"{seconds:.0f} s in all. Each case is one `symgame solve --json` in a fresh process (explicit "
              f"engine); times are that process's, memory its peak resident set. Values: game = guaranteed "
              f"lower bound, lifted = exact safety of the game's strategy on the POMDP, MDP = fully observable "
              f"upper bound (built up to {MDP_MAX_CELLS} cells), naive = shortest route ignoring the mover. "
-             f"States, choices and transitions are the game's (docs/counting.md).", "",
+             f"States, choices and transitions are the game's (docs/counting.md)."
+             + ("" if load is None else f" Load average of the machine ({os.cpu_count()} cores) when the run "
+                f"started: {load:.1f}; times grow with the load, values and sizes do not."), "",
              "| case | refinement | game | lifted | MDP | naive | states | choices | transitions | "
              "game build s | game solve s | wall s | peak MB |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -173,16 +175,34 @@ def plots(rows: list[dict], out: Path) -> None:
     styles = {"game": ("o-", "0.0"), "lifted": ("s--", "0.35"), "mdp": ("^:", "0.55"), "naive": ("x-.", "0.7")}
     for ax, model in zip(axes[0], models):
         mine = [r for r in ok if r["model"] == model]
-        for refinement in sorted({r["refinement"] for r in mine}):
+        refinements = sorted({r["refinement"] for r in mine})
+        categorical = len({r["size"] for r in mine}) == 1  # one grid, several variants (SC3 seeds, SC4 cameras)
+        labels = [r["case"].removeprefix(model).strip() for r in mine]
+        for k, refinement in enumerate(refinements):
             sel = sorted((r for r in mine if r["refinement"] == refinement), key=lambda r: r["size"])
             for key, (style, colour) in styles.items():
-                pts = [(r["size"], r["solve"][key]["value"]) for r in sel if r["solve"].get(key)]
-                if pts:
-                    xs, ys = zip(*pts)
-                    label = key if len({r["refinement"] for r in mine}) == 1 else f"{key} ({refinement})"
-                    ax.plot(xs, ys, style, color=colour, label=label, markersize=4)
+                pts = [((mine.index(r) if categorical else r["size"]), r["solve"][key]["value"])
+                       for r in sel if r["solve"].get(key)]
+                if not pts:
+                    continue
+                xs, ys = zip(*pts)
+                label = key if len(refinements) == 1 else f"{key} ({refinement})"
+                fmt = style[0] if categorical else style
+                ax.plot(xs, ys, fmt, color=colour, label=label, markersize=5 if k == 0 else 7,
+                        fillstyle="full" if k == 0 else "none", linewidth=1.2 if k == 0 else 0.8)
+        if categorical:
+            ax.set_xticks(range(len(mine)))
+            ax.set_xticklabels(labels, fontsize=7, rotation=20)
+            ax.set_xlim(-0.5, len(mine) - 0.5)
+            ax.set_xlabel(f"variant ({mine[0]['size']} cells)")
+        else:
+            ax.set_xscale("log")
+            sizes = sorted({r["size"] for r in mine})
+            ax.set_xticks(sizes)
+            ax.set_xticklabels([str(v) for v in sizes], fontsize=6, rotation=45)
+            ax.minorticks_off()
+            ax.set_xlabel("grid cells (W x H, log scale)")
         ax.set_title(model)
-        ax.set_xlabel("grid cells (W x H)")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6)
@@ -223,6 +243,8 @@ def add_parser(sub) -> None:
     p.add_argument("--quick", action="store_true", help="small sizes only")
     p.add_argument("--only", default=None, metavar="TEXT", help="only the cases whose name contains TEXT, e.g. SC1")
     p.add_argument("--timeout", type=float, default=900.0, help="stop a case after this many seconds (default 900)")
+    p.add_argument("--replot", action="store_true",
+                   help="run nothing: rewrite the report and plots from the paper.json already in --out")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -230,11 +252,24 @@ def run(args: argparse.Namespace) -> int:
     from symgame.viz import require
 
     require("matplotlib")
+    if not EXAMPLES.is_dir():
+        raise UnsupportedError(f"symgame paper runs the example scenarios of a source checkout, and there is no "
+                               f"examples/ folder beside this symgame ({EXAMPLES.parent}): run it from a checkout")
     cases = [c for c in CASES if (c.quick or not args.quick) and (args.only is None or args.only in c.label)]
     if not cases:
         raise UnsupportedError(f"--only {args.only!r}: no case matches; cases: {', '.join(c.label for c in CASES)}")
     out = Path(args.out)
+    if args.replot:
+        try:
+            doc = json.loads((out / "paper.json").read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise UnsupportedError(f"--replot: cannot read {out / 'paper.json'}: {err}") from None
+        (out / "paper.md").write_text(markdown(doc["rows"], doc["quick"], doc["seconds"], doc.get("load")))
+        plots(doc["rows"], out)
+        print(f"rewrote {out / 'paper.md'}, {out / 'values.png'}, {out / 'cost.png'} from {out / 'paper.json'}")
+        return 0
     out.mkdir(parents=True, exist_ok=True)
+    load = os.getloadavg()[0]
     start = time.perf_counter()
     rows = []
     for case in cases:
@@ -248,8 +283,9 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(f"{case.label:<26} {case.refinement:<10} {row['error']}", flush=True)
     seconds = time.perf_counter() - start
-    (out / "paper.json").write_text(json.dumps({"quick": args.quick, "seconds": seconds, "rows": rows}, indent=1) + "\n")
-    (out / "paper.md").write_text(markdown(rows, args.quick, seconds))
+    doc = {"quick": args.quick, "seconds": seconds, "load": load, "rows": rows}
+    (out / "paper.json").write_text(json.dumps(doc, indent=1) + "\n")
+    (out / "paper.md").write_text(markdown(rows, args.quick, seconds, load))
     plots(rows, out)
     print(f"wrote {out / 'paper.md'}, {out / 'paper.json'}, {out / 'values.png'}, {out / 'cost.png'} "
           f"({seconds:.0f} s)")
