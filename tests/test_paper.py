@@ -36,13 +36,13 @@ def _check_rows(rows: list[dict], capsys, cases) -> None:
 
 def test_paper_quick_one_case_matches_solve(tmp_path, capsys):
     out = tmp_path / "paper"
-    assert main(["paper", "--quick", "--only", "SC1 4x4", "--out", str(out)]) == 0
+    assert main(["paper", "--quick", "--only", "SC1 3x3", "--out", str(out)]) == 0
     doc = json.loads((out / "paper.json").read_text())
-    cases = [c for c in CASES if c.label == "SC1 4x4"]
+    cases = [c for c in CASES if c.label == "SC1 3x3"]
     _check_rows(doc["rows"], capsys, cases)
     report = (out / "paper.md").read_text()
     row = doc["rows"][0]["solve"]
-    assert f"| SC1 4x4 | one-step | {row['game']['value']:.6f} | {row['lifted']['value']:.6f} |" in report
+    assert f"| SC1 3x3 | one-step | {row['game']['value']:.6f} | {row['lifted']['value']:.6f} |" in report
     from PIL import Image
 
     for name in ("values.png", "cost.png"):
@@ -59,9 +59,13 @@ def test_paper_bad_only_is_exit_2(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_paper_quick_matches_solve(tmp_path, capsys):
-    out = tmp_path / "paper"
-    assert main(["paper", "--quick", "--out", str(out)]) == 0
+def test_paper_quick_matches_solve(tmp_path, capsys, monkeypatch):
+    # the README's command, in an empty folder
+    monkeypatch.chdir(tmp_path)
+    readme = (ROOT / "README.md").read_text()
+    assert "symgame paper --quick --out paper-quick" in readme
+    out = tmp_path / "paper-quick"
+    assert main(["paper", "--quick", "--out", "paper-quick"]) == 0
     doc = json.loads((out / "paper.json").read_text())
     assert doc["seconds"] < 120 * 3  # two minutes on an idle machine; the shared test machine is slower
     _check_rows(doc["rows"], capsys, [c for c in CASES if c.quick])

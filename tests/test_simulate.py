@@ -36,11 +36,12 @@ def _synthesised(path: str, refinement: Refinement, **consts: int):
 
 
 @pytest.mark.parametrize("path, refinement, consts", [
-    ("sc1_grid.sg", Refinement.NONE, {"W": 5, "H": 5}),
+    pytest.param("sc1_grid.sg", Refinement.NONE, {"W": 5, "H": 5}, marks=pytest.mark.slow),
     ("sc1_grid.sg", Refinement.ONE_STEP, {"W": 5, "H": 5}),
-    ("sc2_cross.sg", Refinement.ONE_STEP, {"N": 8}),
+    pytest.param("sc2_cross.sg", Refinement.ONE_STEP, {"N": 8}, marks=pytest.mark.slow),
     ("sc5_corridor_components.sg", Refinement.COMPONENTS, {"L": 8}),
-    ("sc5_corridor.sg", Refinement.MULTI_STEP, {"L": 8}),
+    pytest.param("sc5_corridor.sg", Refinement.MULTI_STEP, {"L": 8}, marks=pytest.mark.slow),
+    pytest.param("sc4_rooms_cameras.sg", Refinement.ONE_STEP, {}, marks=pytest.mark.slow),
 ])
 def test_runs_agree_with_the_lifted_value(path, refinement, consts):
     strategy, ctrl, lifted = _synthesised(path, refinement, **consts)

@@ -119,15 +119,15 @@ def test_render_command_writes_png_and_svg(tmp_path):
     from symgame.cli import main
 
     png = tmp_path / "sc4.png"
-    assert main(["render", str(EX / "sc4_rooms_cameras.sg"), "-o", str(png), "--view", "4,8,S", "--strategy",
-                 "--values"]) == 0
+    assert main(["render", str(EX / "sc4_rooms_cameras.sg"), "-o", str(png), "--view", "4,8,S"]) == 0
     import matplotlib.image as mpimg
 
     pic = (mpimg.imread(png)[:, :, :3] * 255).round().astype(np.uint8)
     colours = {tuple(c) for c in pic.reshape(-1, 3)[:: 7]}
     assert fr.OBSTACLE in colours and fr.GOAL in colours and fr.CAMERA in colours
     svg = tmp_path / "sc1.svg"
-    assert main(["render", str(EX / "sc1_grid.sg"), "-o", str(svg)]) == 0
+    assert main(["render", str(EX / "sc1_grid.sg"), "-c", "W=6", "-c", "H=6", "-o", str(svg), "--values",
+                 "--strategy"]) == 0
     assert svg.read_text().lstrip().startswith("<?xml")
 
 
@@ -141,11 +141,16 @@ def _run(*argv: str, env_path: str | None = None) -> subprocess.CompletedProcess
                           cwd=ROOT)
 
 
-def test_bad_render_input_is_exit_2(tmp_path):
-    r = _run("render", "examples/sc4_rooms.sg", "-o", str(tmp_path / "x.png"), "--view", "0,10,N")
-    assert r.returncode == 2 and "not a free cell" in r.stderr and "Traceback" not in r.stderr
-    r = _run("render", "examples/sc4_rooms.sg", "-o", str(tmp_path / "x.jpg"))
-    assert r.returncode == 2 and ".png or .svg" in r.stderr
+def test_bad_render_input_is_exit_2(tmp_path, capsys):
+    from symgame.cli import main
+
+    sc4 = str(EX / "sc4_rooms.sg")
+    assert main(["render", sc4, "-o", str(tmp_path / "x.png"), "--view", "0,10,N"]) == 2
+    assert "not a free cell" in capsys.readouterr().err
+    assert main(["render", sc4, "-o", str(tmp_path / "x.png"), "--view", "1,1,Q"]) == 2
+    assert "HEADING one of N, E, S, W" in capsys.readouterr().err
+    assert main(["render", sc4, "-o", str(tmp_path / "x.jpg")]) == 2
+    assert ".png or .svg" in capsys.readouterr().err
 
 
 def test_missing_viz_extra_is_named(tmp_path):

@@ -117,7 +117,7 @@ def save_figure(img: np.ndarray, scenario: Scenario, path: str | Path, title: st
         fig.colorbar(sm, ax=ax, fraction=0.046, pad=0.04, label="game value (lower bound)")
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8, frameon=False)
     fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, bbox_inches="tight", pad_inches=0.15)  # keep the legend below the axes in the picture
     plt.close(fig)
 
 
