@@ -32,7 +32,6 @@ import numpy as np
 
 from symgame.controller import ControllerError, ControllerTables
 from symgame.errors import UnsupportedError
-from symgame.model import Heading
 from symgame.world import World
 from symgame.world.cells import CellTables
 
@@ -404,7 +403,3 @@ def format_summary(doc: dict) -> str:
         lines.append(f"wrote {doc['gif']['path']}: run {doc['gif']['run']}, {doc['gif']['frames']} frames")
     return "\n".join(lines)
 
-
-def heading_name(h: int) -> str:
-    """Return the letter of heading ``h``."""
-    return Heading(int(h)).name

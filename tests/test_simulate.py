@@ -66,7 +66,7 @@ def _always_forward(scenario) -> ControllerTables:
                             memory_size=1, update={(0, o): 0 for o in range(len(obs))}, action={0: 0})
 
 
-def test_forward_into_the_wall_never_reaches_the_goal(tmp_path):
+def test_forward_into_the_wall_never_reaches_the_goal(tmp_path, capsys):
     scenario = lang.load_file(EX / "sc1_grid.sg", {"W": "5", "H": "5"})
     ctrl = _always_forward(scenario)
     world = build_world(scenario)
@@ -78,10 +78,13 @@ def test_forward_into_the_wall_never_reaches_the_goal(tmp_path):
     doc = ctrl.to_json()
     doc["scenario"] = lang.format_scenario(scenario)
     path.write_text(json.dumps(doc))
-    out = tmp_path / "out.json"
     code = main(["simulate", str(EX / "sc1_grid.sg"), "-c", "W=5", "-c", "H=5", "--controller", str(path),
                  "--runs", "500", "--seed", "3", "--max-steps", "100", "--json"])
     assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["successes"] == 0 and doc["blocked_moves"] > 0
+    # a controller taking disabled movements has no exact value to compare with
+    assert doc["lifted_value"] is None and doc["consistent"] is None
 
 
 def test_same_seed_same_runs():

@@ -113,10 +113,11 @@ def write_gif(path: str | Path, world: World, tables: CellTables, trace, strateg
         elif i == 0:
             status = "start"
         elif t == 1 % (n + 1):
-            status = "after R's move"
+            status = "after R moved"
         else:
-            status = f"after {names[(t - 2) % (n + 1)]}'s move"
-        lines = (f"move {moves}: {status}", "disc: mover  blue: memory's belief  yellow: R's view")
+            status = f"after {names[(t - 2) % (n + 1)]} moved"
+        # no apostrophes: the default bitmap font draws them as a faint dot
+        lines = (f"move {moves} of R: {status}", "disc: mover   blue: belief of the memory   yellow: seen by R")
         full = Image.new("RGB", (img.shape[1], img.shape[0] + 30), (255, 255, 255))
         full.paste(Image.fromarray(img), (0, 0))
         draw = ImageDraw.Draw(full)
