@@ -63,7 +63,7 @@ def compile_controller(world: World, ctrl: ControllerTables) -> CompiledControll
 
     try:
         keys = np.array([_key_of_observation(world, o) for o in ctrl.observations], dtype=np.int64)
-    except (WorldError, KeyError, ValueError) as err:
+    except (WorldError, KeyError, ValueError, IndexError, TypeError) as err:
         raise ControllerError(f"the controller's observations do not fit this scenario: {err}") from None
     order = np.argsort(keys, kind="stable")
     n_obs = len(ctrl.observations)
