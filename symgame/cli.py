@@ -1,4 +1,4 @@
-"""The ``symgame`` command line: check, solve, synthesize, strategy, evaluate and export.
+"""The ``symgame`` command line: check, solve, synthesize, strategy, evaluate, export, render, simulate, paper.
 
 Exit status: 0 success; 2 bad input (scenario errors as ``file:line:col: message``, bad
 options, unsupported requests, a model above an engine's size limit); 3 an internal error
