@@ -1,4 +1,4 @@
-"""The ``symgame`` command line: check, solve, synthesize, strategy, evaluate and export.
+"""The ``symgame`` command line: check, solve, synthesize, strategy, evaluate, export, render, simulate, paper.
 
 Exit status: 0 success; 2 bad input (scenario errors as ``file:line:col: message``, bad
 options, unsupported requests, a model above an engine's size limit); 3 an internal error
@@ -8,6 +8,7 @@ options, unsupported requests, a model above an engine's size limit); 3 an inter
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -15,7 +16,7 @@ import traceback
 from collections.abc import Sequence
 
 import lang
-from symgame import __version__, shield_cmd
+from symgame import __version__
 from symgame.model import Refinement, Scenario
 from symgame.progress import Progress
 from symgame.controller import ControllerError
@@ -127,7 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "world POMDP.")
     p.add_argument("controller", help="controller JSON file")
     p.add_argument("--json", action="store_true")
-    shield_cmd.add_parser(sub)
+    for module in _EXTRA_COMMANDS.values():  # commands kept in their own modules
+        importlib.import_module(module).add_parser(sub)
     return parser
 
 
@@ -342,7 +344,11 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 _COMMANDS = {"check": cmd_check, "solve": cmd_solve, "strategy": cmd_strategy, "export": cmd_export,
-             "synthesize": cmd_synthesize, "evaluate": cmd_evaluate, "shield": shield_cmd.cmd_shield}
+             "synthesize": cmd_synthesize, "evaluate": cmd_evaluate}
+
+_EXTRA_COMMANDS = {"render": "symgame.viz.render", "simulate": "symgame.simulate", "paper": "symgame.paper",
+                   "shield": "symgame.shield_cmd"}
+"""Commands implemented in their own modules: each has ``add_parser(sub)`` and ``run(args)``."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -350,6 +356,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if args.command in _EXTRA_COMMANDS:
+            return importlib.import_module(_EXTRA_COMMANDS[args.command]).run(args)
         return _COMMANDS[args.command](args)
     except lang.LanguageError as err:
         print(err.format(), file=sys.stderr)

@@ -39,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tolerance", type=float, default=1e-8)
 
 
-def cmd_shield(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """Run ``symgame shield``."""
     import lang
     from symgame.cli import _parse_constants
