@@ -20,6 +20,11 @@ place (the game never offers it; ``info["action_mask"]`` marks the enabled movem
 ``action_mask`` and ``trace``, the observations (`symgame.controller.Observation`) after
 R's move and after each mover's move, which a shield with a history refinement needs.
 
+``render_mode="rgb_array"``: `render` returns the frame of `symgame.viz.frame.draw_frame`
+(numpy only, no matplotlib), the picture `symgame render --view` and `simulate --gif`
+draw: the true world, R with its heading, the cells R sees from there lightened (section
+4, the world's visibility relation) and each mover where it really is.
+
 Registered as ``symgame/Scenario-v0``: ``gymnasium.make("symgame/Scenario-v0",
 path_or_scenario="examples/tiny_3x3.sg")`` after ``import symgame.env``.
 """
@@ -38,11 +43,14 @@ except ImportError:  # pragma: no cover - exercised in a subprocess by the tests
     raise ImportError("symgame.env needs gymnasium: pip install 'symgame[gym]'") from None
 
 from symgame.controller import Observation
-from symgame.frames import draw_frame
 from symgame.model import Heading, Scenario
 from symgame.shield import Shield, ShieldError
+from symgame.viz import frame as fr
 
 ENV_ID = "symgame/Scenario-v0"
+
+MAX_CELL_PX = 32
+"""Default pixels per cell of the frames (MiniGrid's tile size), fewer on grids of more than 25 rows or columns."""
 
 DENSE_VISIBILITY_CELLS = 4096
 """Up to this many free cells the environment keeps visibility as a dense (F, F) table (16 MB)."""
@@ -62,7 +70,7 @@ class ScenarioEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, path_or_scenario: str | Path | Scenario, constants: Mapping[str, int | str] | None = None,
-                 max_steps: int = 1000, render_mode: str | None = None) -> None:
+                 max_steps: int = 1000, render_mode: str | None = None, cell_px: int | None = None) -> None:
         from symgame.world import build_world
         from symgame.world.cells import cell_tables
 
@@ -70,12 +78,16 @@ class ScenarioEnv(gymnasium.Env):
             raise ValueError(f"render_mode {render_mode!r}: expected None or one of {self.metadata['render_modes']}")
         if max_steps < 1:
             raise ValueError(f"max_steps {max_steps}: expected a positive number of steps")
+        if cell_px is not None and (isinstance(cell_px, bool) or not isinstance(cell_px, (int, np.integer)) or cell_px < 2):
+            raise ValueError(f"cell_px {cell_px!r}: expected a whole number of pixels per cell, at least 2")
         self.scenario = _load(path_or_scenario, constants)
         self.world = build_world(self.scenario)
         self.tables = cell_tables(self.world)
         self.max_steps = int(max_steps)
         self.render_mode = render_mode
         W, H, n = self.scenario.width, self.scenario.height, len(self.scenario.movers)
+        # a frame stays near 800 pixels wide on large grids (the default of `symgame render`)
+        self.cell_px = int(cell_px) if cell_px is not None else min(MAX_CELL_PX, fr.default_cell_px(W, H))
         self.action_space = spaces.Discrete(3)
         self.observation_space = spaces.Dict({
             "robot": spaces.MultiDiscrete(np.array([W, H, 4], dtype=np.int64)),
@@ -88,11 +100,6 @@ class ScenarioEnv(gymnasium.Env):
         for c in range(grid.n_free):  # cumulative move probabilities per cell, for sampling by searchsorted
             lo, hi = trans.indptr[c], trans.indptr[c + 1]
             self._m_cdf[lo:hi] = np.cumsum(trans.data[lo:hi])
-        self._obstacles = ~np.zeros((H, W), dtype=bool)
-        self._obstacles[self._xy[:, 1], self._xy[:, 0]] = False
-        self._goals = np.zeros((H, W), dtype=bool)
-        for x, y in self.scenario.robot.goals:
-            self._goals[y, x] = True
         # a dense visibility table for small worlds: one lookup per step instead of a search
         F = grid.n_free
         self._vis = self.world.visible.toarray().astype(bool) if F <= DENSE_VISIBILITY_CELLS else None
@@ -183,18 +190,15 @@ class ScenarioEnv(gymnasium.Env):
         return self._obs(), float(goal), terminated, truncated, self._info(trace, goal)
 
     def render(self) -> np.ndarray | None:
-        """Return the current frame as an RGB array (``render_mode="rgb_array"``), else None."""
+        """Return the current frame, an ``(H * cell_px, W * cell_px, 3)`` uint8 array, with
+        ``render_mode="rgb_array"``; else None (module docstring: what it shows)."""
         if self.render_mode != "rgb_array":
             return None
-        W, H = self.scenario.width, self.scenario.height
-        seen = np.zeros((H, W), dtype=bool)
-        row = np.flatnonzero(self.tables.visible(np.full(self.world.grid.n_free, self._rcell()),
-                                                 np.arange(self.world.grid.n_free)))
-        seen[self._xy[row, 1], self._xy[row, 0]] = True
-        x, y = self._xy[self._rcell()]
-        movers = [(int(self._xy[c, 0]), int(self._xy[c, 1]), bool(v)) for c, v in zip(self._cells, self._visible())]
-        return draw_frame(W, H, self._obstacles, self._goals, seen,
-                          (int(x), int(y), int(self.world.robot.heading[self._pos])), movers)
+        x, y = self._cell_xy[self._rcell()]
+        pose = fr.Pose(x, y, int(self.world.robot.heading[self._pos]))
+        movers = tuple(self._cell_xy[c] for c in self._cells.tolist())
+        return fr.draw_frame(self.world, cell_px=self.cell_px, view=pose, robot=pose, movers=movers,
+                             mover_starts=False)
 
 
 class ShieldedEnv(gymnasium.Wrapper):

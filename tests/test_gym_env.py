@@ -17,10 +17,10 @@ import lang
 from conftest import ROOT
 from symgame.env import ENV_ID, ScenarioEnv, ShieldedEnv
 from symgame.explicit.engine import ExplicitEngine, observation_strategy
-from symgame.frames import TILE, _triangle
 from symgame.progress import Progress
 from symgame.solver import SolveOptions
 from symgame.shield import observation_from_gym
+from symgame.viz import frame as fr
 
 TINY = ROOT / "examples/tiny_3x3.sg"
 SC1 = ROOT / "examples/sc1_grid.sg"
@@ -166,20 +166,67 @@ def test_shield_guarantee_more_examples(path, p, constants, refinement):
     assert clopper_pearson(k0, 300)[1] < clopper_pearson(k, n)[0] - 0.2, (k0 / 300, k / n)
 
 
-def test_rgb_frame():
-    env = ScenarioEnv(SC1, constants={"W": 5, "H": 4}, render_mode="rgb_array")
-    env.reset(seed=0)
+def _tile(img: np.ndarray, px: int, x: int, y: int) -> np.ndarray:
+    """Return the ``(px, px, 3)`` pixels of cell ``(x, y)`` (geometry of symgame.viz.frame)."""
+    return img[y * px:(y + 1) * px, x * px:(x + 1) * px]
+
+
+def test_rgb_frame_shows_robot_movers_and_view():
+    env = ScenarioEnv(SC1, constants={"W": 6, "H": 5}, render_mode="rgb_array", cell_px=20)
+    _, info = env.reset(seed=0)
+    for a in (0, 2, 0):  # fwd, turn right to S, fwd: R at (1, 1) facing S
+        _, _, term, _, info = env.step(a)
+        assert not term
     img = env.render()
-    assert img.shape == (4 * TILE, 5 * TILE, 3) and img.dtype == np.uint8
-    tile = lambda x, y: img[y * TILE:(y + 1) * TILE, x * TILE:(x + 1) * TILE].reshape(-1, 3)
-    red = lambda t: int(((t[:, 0] > 200) & (t[:, 1] < 80)).sum())
-    assert red(tile(0, 0)) > 20 and red(tile(2, 2)) == 0  # the robot's triangle
-    assert (tile(4, 3)[:, 1] > 150).sum() > 20  # the goal tile is green (the mover, hidden, is on it)
-    assert tile(1, 1).mean() > tile(4, 0).mean()  # seen (range 3) is lighter than unseen
+    assert img.shape == (5 * 20, 6 * 20, 3) and img.dtype == np.uint8
+    x, y, h = info["robot"]
+    heading = "NESW".index(h)
+    # R's cell: exactly the triangle of its heading in R's colour, and no other heading's
+    robot = np.all(_tile(img, 20, x, y) == fr.ROBOT, axis=-1)
+    assert np.array_equal(robot, fr.robot_mask(20, heading))
+    assert not np.array_equal(robot, fr.robot_mask(20, (heading + 1) % 4))
+    # the mover where it really is: a disc at its cell's centre
+    mx, my = info["movers"][0]
+    assert (mx, my) != (x, y) and tuple(img[fr.cell_pixel(20, mx, my)]) == fr.MOVER
+    # seen and unseen cells, by the relation the observations use (not the one the picture reads)
+    world = env.world
+    F = world.grid.n_free
+    seen = env.tables.visible(np.full(F, world.grid.index((x, y))), np.arange(F))
+    goals = set(env.scenario.robot.goals)
+    colours = {}
+    for c, (cx, cy) in enumerate(world.grid.free_cells.tolist()):
+        if (cx, cy) in goals or (cx, cy) in ((x, y), (mx, my)):
+            continue
+        colours[bool(seen[c])] = tuple(img[fr.cell_pixel(20, cx, cy, 0.15, 0.15)])
+        assert colours[bool(seen[c])] == (fr.VIEW if seen[c] else fr.FREE), (cx, cy)
+    assert set(colours) == {True, False}  # both kinds were checked
     assert ScenarioEnv(TINY).render() is None
-    # the triangle points along the heading: its tip row/column has few pixels
-    e, n = _triangle(1), _triangle(0)
-    assert e[:, TILE - 6].sum() < e[:, 5].sum() and n[5, :].sum() < n[TILE - 6, :].sum()
+
+
+def test_frame_size_and_bad_cell_px():
+    assert ScenarioEnv(TINY, render_mode="rgb_array").render().shape == (3 * 32, 3 * 32, 3)  # MiniGrid's 32
+    big = ScenarioEnv(SC1, constants={"W": 50, "H": 20}, render_mode="rgb_array")
+    big.reset(seed=0)
+    assert big.render().shape == (20 * 16, 50 * 16, 3)  # cells shrink to keep the frame 800 wide
+    with pytest.raises(ValueError, match="cell_px"):
+        ScenarioEnv(TINY, cell_px=0)
+
+
+def test_frames_need_no_matplotlib(tmp_path):
+    # matplotlib and pillow that cannot be imported, first on the path (the gym extra has neither)
+    for name in ("matplotlib", "PIL"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "__init__.py").write_text("raise ImportError('blocked for the test')\n")
+    code = ("import sys\n"
+            f"sys.path.insert(0, {str(tmp_path)!r})\n"
+            "try:\n    import matplotlib\nexcept ImportError:\n    pass\nelse:\n    raise SystemExit('not blocked')\n"
+            "from symgame.env import ScenarioEnv\n"
+            f"env = ScenarioEnv({str(TINY)!r}, render_mode='rgb_array', cell_px=10); env.reset(seed=0)\n"
+            "img = env.render()\n"
+            "print(img.shape, img.dtype, 'matplotlib' in sys.modules and sys.modules['matplotlib'] is not None)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["(30,", "30,", "3)", "uint8", "False"]
 
 
 def test_missing_gymnasium_names_the_extra():

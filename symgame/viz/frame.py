@@ -1,12 +1,13 @@
 """One picture of the world as an ``H x W x 3`` uint8 array, drawn with numpy alone.
 
-This is the pixel layer of `symgame render` and of the animated runs of `symgame simulate`,
-written so that a Gymnasium-style ``render(mode="rgb_array")`` can return `draw_frame`'s
-array as it is. It draws the world of docs/semantics.md sections 1-4 (grid, static
-obstacles, goal, cameras, regions, R's pose, the movers) and optional layers: the cells
-visible from a pose (section 4, taken from the world layer's visibility relation, never
-recomputed here), a value per cell (a heat map), R's move per cell and heading (arrows),
-and what a controller's memory believes about a hidden mover (section 7's blocks).
+This is the pixel layer of `symgame render`, of the animated runs of `symgame simulate`
+and of the frames of `symgame.env.ScenarioEnv` (``render_mode="rgb_array"`` returns
+`draw_frame`'s array as it is), so it must import without matplotlib. It draws the world
+of docs/semantics.md sections 1-4 (grid, static obstacles, goal, cameras, regions, R's
+pose, the movers) and optional layers: the cells visible from a pose (section 4, taken
+from the world layer's visibility relation, never recomputed here), a value per cell (a
+heat map), R's move per cell and heading (arrows), and what a controller's memory
+believes about a hidden mover (section 7's blocks).
 
 Geometry, which the pixel tests rely on: cell ``(x, y)`` is the square of ``cell_px``
 pixels whose top-left pixel is ``(y * cell_px, x * cell_px)`` (row, column); heading ``N``
