@@ -78,8 +78,8 @@ def _bfs(s: Scenario, start) -> dict:
 class _Rules:
     """The far memory of one refinement, cell by cell."""
 
-    def __init__(self, s: Scenario, refinement: str, vis, history_cap):
-        self.s, self.kind, self.vis = s, refinement, vis
+    def __init__(self, s: Scenario, refinement: str, vis, history_cap, loose: bool = False):
+        self.s, self.kind, self.vis, self.loose = s, refinement, vis, loose
         self.free = _free(s)
         self.one_step = refinement != "none"
         if refinement == "multi-step":
@@ -165,27 +165,36 @@ class _Rules:
         if st[1] == "ms":
             return ("far", "ms", st[2], st[3] + 1) if st[3] + 1 < self.cap else FAR
         if st[1] == "reg":
-            grown = set(st[2])
+            # the regions of the hidden cells one move from a hidden cell of a possible region;
+            # the loose rule also keeps every region that was possible
+            grown = set(st[2]) if self.loose else set()
             for c in self.free:
                 if self.hidden(p, c) and self.region[c] in st[2]:
                     grown |= {self.region[n] for n in _mover_moves(self.s, c) if self.hidden(p, n)}
             return ("far", "reg", frozenset(grown))
-        return st
+        if self.loose:
+            return st
+        # the components (of the same invisible area) of the hidden cells one move from a
+        # cell of a possible component
+        targets = {n for k in st[2] for c in k for n in _mover_moves(self.s, c) if self.hidden(p, n)}
+        return ("far", "comp", frozenset(self.comp_of(p, n) for n in targets))
 
 
 def build_oracle(s: Scenario, one_step: bool = True, sweeps: int = 20000, refinement: str | None = None,
-                 history_cap: int | None = None) -> OracleGame:
+                 history_cap: int | None = None, loose: bool = False) -> OracleGame:
     """Return sizes and value of the literal abstract game of ``s``.
 
     ``refinement`` is a `symgame.model.Refinement` value string; by default ``one-step``
     or ``none`` after ``one_step``. ``history_cap`` defaults to the scenario's cap, else the
-    diameter of the mover's world graph.
+    diameter of the mover's world graph. ``loose`` replaces the rule for a hidden mover's
+    move (regions, components) by symgame's former, looser one: the possible sets stay
+    possible and (regions) those one hidden move away are added.
     """
     refinement = refinement or ("one-step" if one_step else "none")
     free = _free(s)
     n = len(s.movers)
     vis = {(p, c): is_visible(s, p, c) for p in free for c in free}
-    rules = _Rules(s, refinement, vis, history_cap if history_cap is not None else s.history_cap)
+    rules = _Rules(s, refinement, vis, history_cap if history_cap is not None else s.history_cap, loose)
 
     def concrete(block):
         (pos, t, statuses) = block

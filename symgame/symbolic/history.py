@@ -23,11 +23,13 @@ never over states. The relations:
   ``after_mover``: ``hm' = hm + 1`` (plain far at the cap); ``disappear``: ``(1, c)``;
 * regions, bits ``h_b``: ``allowed = OR_b h_b & region_b(c)``;
   ``after_robot``: ``h'_b = h_b & keep_b(p, q)``;
-  ``after_mover``: ``h'_b = h_b | OR_a h_a & reach_ab(p)``;
+  ``after_mover``: ``h'_b = OR_a h_a & reach_ab(p)`` (no ``h_b |``: a region stays possible
+  only through a hidden move into it);
   ``disappear``: ``h'_b = exists c2 . adj(c, c2) & hidden(p, c2) & region_b(c2)``;
 * components, bits ``h_b`` over the components of ``inv(p)``:
   ``allowed = OR_b h_b & label_b(p, c)``; ``after_robot``: ``h'_b = OR_a h_a & transfer_ab(p, q)``;
-  ``after_mover``: ``H' = H``; ``disappear``: ``h'_b = exists c2 . adj(c, c2) & label_b(p, c2)``.
+  ``after_mover``: ``h'_b = OR_a h_a & reach_ab(p)`` as for regions;
+  ``disappear``: ``h'_b = exists c2 . adj(c, c2) & label_b(p, c2)``.
 """
 
 from __future__ import annotations
@@ -146,6 +148,27 @@ class SymbolicHistory:
             return out
         return self._cached(key, build)
 
+    def _mask_after_mover(self, j: int, rcell: Cell) -> Any:
+        """Return ``h'_b = OR_a h_a & reach_ab(rcell)`` for a bitmask history with a ``reach`` table.
+
+        ``reach_ab(p)`` is bit ``b`` of ``history.reach[p, a]``: set ``b`` holds a hidden cell
+        one move from a hidden cell of set ``a`` (`symgame.world.history._move_reach`). No
+        ``h_b |`` term: a possible set stays possible only through a move into it.
+        """
+        def build() -> Any:
+            K = self.history.n_bits
+            cells = np.arange(self.world.grid.n_free)
+            reach = [self._mask_table(("reach", self.history.mask_name, a, rcell), cells, self.history.reach[:, a],
+                                      lambda sel: self._cols(rcell, sel), K) for a in range(K)]
+            values = []
+            for b in range(K):
+                f = self.enc.false
+                for a in range(K):
+                    f = f | (self._flag(j, a) & reach[a][b])
+                values.append(f)
+            return self._bits_equal(j, values)
+        return self._cached(("after_mover", self.history.mask_name, j, rcell), build)
+
 
 class MultiStepRelations(SymbolicHistory):
     """Multi-step history: counter ``hm`` (0 = plain far) and last known cell ``l``."""
@@ -228,21 +251,8 @@ class RegionRelations(SymbolicHistory):
         return (turn & self.same(j)) | (~turn & step)
 
     def after_mover(self, j, rcell):
-        """Return ``h'_b = h_b | OR_a h_a & reach_ab(rcell)``."""
-        def build() -> Any:
-            K = self.history.n_bits
-            F = self.world.grid.n_free
-            cells = np.arange(F)
-            reach = [self._mask_table(("reach", a, rcell), cells, self.history.reach[:, a],
-                                      lambda sel: self._cols(rcell, sel), K) for a in range(K)]
-            values = []
-            for b in range(K):
-                f = self._flag(j, b)
-                for a in range(K):
-                    f = f | (self._flag(j, a) & reach[a][b])
-                values.append(f)
-            return self._bits_equal(j, values)
-        return self._cached(("after_mover", j, rcell), build)
+        """Return ``h'_b = OR_a h_a & reach_ab(rcell)`` (`_mask_after_mover`)."""
+        return self._mask_after_mover(j, rcell)
 
     def disappear(self, j, src, rcell, tmp):
         """Return ``h'_b = exists c2 . adj(src, c2) & hidden(rcell, c2) & region_b(c2)``."""
@@ -297,6 +307,10 @@ class ComponentRelations(SymbolicHistory):
             turn = self.rel.same_cell(p, q)
             return (turn & self.same(j)) | (~turn & self._bits_equal(j, values))
         return self._cached(("after_robot", j, p, q), build)
+
+    def after_mover(self, j, rcell):
+        """Return ``h'_b = OR_a h_a & reach_ab(rcell)`` (`_mask_after_mover`)."""
+        return self._mask_after_mover(j, rcell)
 
     def disappear(self, j, src, rcell, tmp):
         """Return ``h'_b = exists c2 . adj(src, c2) & label_b(rcell, c2)``."""

@@ -72,13 +72,40 @@ def far_status(info: np.ndarray, n_cells: int) -> np.ndarray:
 def _moves(world: World, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(row, cell)``: the cells a mover on each of ``cells`` can move to.
 
-    The free 4-neighbours, or the cell itself for a mover without any (SEMANTICS.md s. 2).
+    Read from the mover's own transition table (the support of each row), so a stay is a
+    move to the same cell: today only a mover without a free 4-neighbour stays
+    (docs/semantics.md section 2); a mover model that may stay anywhere gets the
+    rules below for free.
     """
-    nbr = world.grid.neighbours[cells]
-    rows, dirs = np.nonzero(nbr >= 0)
-    stuck = np.flatnonzero((nbr < 0).all(axis=1))
-    return (np.concatenate([rows, stuck]).astype(np.int64),
-            np.concatenate([nbr[rows, dirs], cells[stuck]]).astype(np.int64))
+    cells = np.asarray(cells, dtype=np.int64)
+    t = world.mover.transition
+    return expand_csr(t.indptr.astype(np.int64), t.indices.astype(np.int64), cells)
+
+
+def _move_reach(world: World, labels_of, n_bits: int) -> np.ndarray:
+    """Return ``(F, K)`` bitmasks ``reach[p, a]``: the sets ``b`` one hidden move away from set ``a``.
+
+    ``labels_of(ps)`` gives, for a chunk of R cells ``ps``, a ``(len(ps), F)`` array with
+    the set (region or component) of every cell hidden from ``p``, -1 for visible cells.
+    Bit ``b`` of ``reach[p, a]`` is set iff some move ``c -> c2`` of the mover has ``c`` in
+    set ``a``, ``c2`` in set ``b``, both hidden from ``p``:
+    ``reach[p, a] = OR { 1 << lab(p, c2) : (c, c2) a move, lab(p, c) = a, lab(p, c2) >= 0 }``.
+    Chunked over R cells so that a chunk holds about 4M (R cell, move) pairs.
+    """
+    F, K = world.grid.n_free, n_bits
+    mr, mc = _moves(world, np.arange(F, dtype=np.int64))
+    powers = np.left_shift(np.int64(1), np.arange(K, dtype=np.int64))
+    reach = np.zeros((F, K), dtype=np.int64)
+    rows_per_chunk = max(1, (1 << 22) // max(mr.size, 1))
+    for start in range(0, F, rows_per_chunk):
+        ps = np.arange(start, min(F, start + rows_per_chunk), dtype=np.int64)
+        lab = np.asarray(labels_of(ps), dtype=np.int64)
+        a, b = lab[:, mr], lab[:, mc]
+        r, m = np.nonzero((a >= 0) & (b >= 0))
+        present = np.zeros((ps.size, K * K), dtype=bool)
+        present[r, a[r, m] * K + b[r, m]] = True
+        reach[ps] = present.reshape(ps.size, K, K).astype(np.int64) @ powers
+    return reach
 
 
 def _or_bits(row: np.ndarray, bits: np.ndarray, n_rows: int) -> np.ndarray:
@@ -228,6 +255,8 @@ class _MaskHistory(History):
     """A history that is a bitmask over ``n_bits`` sets of cells (regions or components)."""
 
     n_bits: int
+    reach: np.ndarray
+    """``(F, n_bits)`` bitmasks: the sets one hidden move away from each set (see `_move_reach`)."""
 
     def _sum_over_bits(self, mask: np.ndarray, table: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """Return per row ``sum_b bit(mask, b) * table[rows, b]``."""
@@ -249,6 +278,18 @@ class _MaskHistory(History):
         """Return the bitmask itself under the history's name."""
         return {self.mask_name: np.asarray(info, dtype=np.int64)}
 
+    def after_mover(self, info, rcell):
+        """Return the sets holding a hidden cell one move from a hidden cell of a possible set.
+
+        ``info' = OR_{a in info} reach[p, a]`` (docs/semantics.md section 7): the mover was on
+        a hidden cell of a possible set and made one move of its transition table to a
+        hidden cell, so it is in a set of ``info'``. A set is not kept merely because it
+        was possible: the mover left its cell (unless its table lets it stay, and then
+        ``reach[p, a]`` holds ``a`` itself), and a set whose moves all end in view drops out.
+        """
+        info = np.asarray(info, dtype=np.int64)
+        return self._or_over_bits(info, self.reach, np.broadcast_to(np.asarray(rcell, dtype=np.int64), info.shape))
+
 
 class RegionHistory(_MaskHistory):
     """Region-based multi-step history: a bitmask of possible regions (SEMANTICS.md s. 7).
@@ -258,8 +299,9 @@ class RegionHistory(_MaskHistory):
 
     * a mover that leaves the view from cell ``c`` may be in the regions of ``c``'s hidden
       free neighbours (``c`` itself if it has none);
-    * a hidden mover's move keeps its regions and adds every region holding a hidden cell
-      one move from a hidden cell of a possible region;
+    * a hidden mover's move that keeps it hidden gives exactly the regions holding a hidden
+      cell one move (of the mover's transition table) from a hidden cell of a possible
+      region; the regions that were possible are not kept as such (`after_mover`);
     * R's move from ``p`` to ``q`` keeps a possible region only if it has a cell hidden from
       both ``p`` and ``q`` (the mover did not move, so it is on such a cell).
     """
@@ -303,28 +345,9 @@ class RegionHistory(_MaskHistory):
         both = (self.hidden_count[np.arange(E) // 4] - newly) > 0
         both &= (world.grid.neighbours.reshape(-1) >= 0)[:, None]
         self.keep = both.astype(np.int64) @ powers
-        self.reach = self._reach_table(powers)
-
-    def _reach_table(self, powers: np.ndarray) -> np.ndarray:
-        """Return ``(F, K)`` bitmasks: regions one hidden move away from hidden cells of each region."""
-        world = self.world
-        F, K = self.n_cells, self.n_bits
         vis = sp.csr_array(world.visible, dtype=bool)
-        # a move c -> c2: free neighbours, or staying on a cell without any
-        mr, mc = _moves(world, np.arange(F, dtype=np.int64))
-        # one-hot of each move's (region of c, region of c2) pair
-        move_pair = sp.csr_array((np.ones(mr.size), (np.arange(mr.size), self.region_of[mr] * K + self.region_of[mc])),
-                                 shape=(mr.size, K * K))
-        reach = np.zeros((F, K), dtype=np.int64)
-        rows_per_chunk = max(1, (1 << 22) // max(mr.size, 1))
-        for start in range(0, F, rows_per_chunk):
-            ps = np.arange(start, min(F, start + rows_per_chunk))
-            inv = ~vis[ps].toarray()
-            # hidden moves c -> c2 seen from R cell p, counted per region pair
-            hidden_move = sp.csr_array((inv[:, mr] & inv[:, mc]).astype(np.float64))
-            hits = (hidden_move @ move_pair).toarray() > 0
-            reach[ps] = hits.reshape(ps.size, K, K).astype(np.int64) @ powers
-        return reach
+        # reach[p, a]: regions with a hidden cell one move from a hidden cell of region a
+        self.reach = _move_reach(world, lambda ps: np.where(vis[ps].toarray(), -1, region_of[None, :]), K)
 
     def initial_info(self, rcell):
         """Return every region with a cell hidden from ``rcell``."""
@@ -342,11 +365,6 @@ class RegionHistory(_MaskHistory):
     def after_robot(self, info, edge):
         """Return the possible regions that keep a cell hidden from both ends of the step."""
         return np.asarray(info, dtype=np.int64) & self.keep[np.asarray(edge, dtype=np.int64)]
-
-    def after_mover(self, info, rcell):
-        """Return the possible regions and those one hidden move away from them."""
-        info = np.asarray(info, dtype=np.int64)
-        return info | self._or_over_bits(info, self.reach, np.broadcast_to(np.asarray(rcell, dtype=np.int64), info.shape))
 
     def disappear(self, cells, rcell):
         """Return the regions of the hidden cells one move from ``cells``."""
@@ -366,9 +384,12 @@ class ComponentHistory(_MaskHistory):
 
     Components are those of `symgame.world.cells.ComponentTables` (numbered per R cell
     by their first cell). A mover that leaves the view from ``c`` may be in the components
-    of ``c``'s hidden neighbours; a hidden move keeps the set; R's step from ``p`` to ``q``
-    maps it to the components of ``q`` that hold a cell of a possible component of ``p``
-    hidden from ``q``. A mover that starts hidden may be in any component.
+    of ``c``'s hidden neighbours; a hidden move gives the components holding a hidden cell
+    one move from a hidden cell of a possible component (with 4-neighbour moves: the
+    possible components minus the lone cells whose moves all end in view, see
+    `after_mover`); R's step from ``p`` to ``q`` maps the set to the components of ``q``
+    that hold a cell of a possible component of ``p`` hidden from ``q``. A mover that
+    starts hidden may be in any component.
     """
 
     mask_name = "components"
@@ -383,6 +404,9 @@ class ComponentHistory(_MaskHistory):
         self.components = components
         self.n_bits = components.max_components
         self.n_info = 1 << self.n_bits
+        # reach[p, a]: components of inv(p) one hidden move from component a; with 4-neighbour
+        # moves that is {a} or, for a lone cell whose moves all end in view, nothing
+        self.reach = _move_reach(world, lambda ps: components.labels[ps], self.n_bits)
 
     def initial_info(self, rcell):
         """Return every component of ``rcell``'s invisible area."""
