@@ -20,7 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_engines_agree import TINY, _assert_same
-from test_refinements_explicit import ORACLE_CASES, REFINED, band, grid, worlds_with_regions
+from test_refinements_explicit import ORACLE_CASES, REFINED, band, grid, repro_4x4, worlds_with_regions
 
 import lang
 from oracle_game import build_oracle
@@ -245,6 +245,14 @@ def test_engines_agree_and_stay_sound_on_random_worlds(scenario, cap):
         assert hybrid.lifted.value <= hybrid.mdp.value + TOL, refinement
         if scenario.free_cell_count <= 6 and len(scenario.movers) == 1:
             _assert_same(_solve("symbolic", scenario, refinement, cap, mdp=True), explicit)
+
+
+@pytest.mark.parametrize("engine", ["explicit", "hybrid", pytest.param("symbolic", marks=pytest.mark.slow)])
+def test_the_4x4_regions_value_of_issue_17_in_every_engine(engine):
+    # the value of an independent implementation of the tighter rule after a hidden move
+    r = _solve(engine, repro_4x4(), Refinement.REGIONS, mdp=True)
+    assert r.game.value == pytest.approx(0.643634, abs=1e-6)
+    assert r.game.value <= r.lifted.value + TOL and r.lifted.value <= r.mdp.value + TOL
 
 
 def test_sc5_components_stay_flat_in_the_hybrid_engine():

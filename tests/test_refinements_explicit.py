@@ -10,16 +10,22 @@ fill.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import scipy.sparse as sp
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from worlds import draw_grid
 
+from loose_history import LooseComponentHistory, LooseRegionHistory
 from oracle_game import build_oracle
+from symgame.explicit.controllers import controller_from_lifted, evaluate_controller
+from symgame.regions import block_regions
 from symgame.world.cells import cell_tables, invisible_components
 from symgame.explicit.game import build_abstract_game, describe_blocks
-from symgame.world.history import FAR, KNOWN, VISIBLE, REST_REGION, make_history
+from symgame.world.history import FAR, KNOWN, VISIBLE, REST_REGION, ComponentHistory, RegionHistory, make_history
 from symgame.explicit.lifting import block_actions, build_lifted_chain
 from symgame.explicit.mdp import build_world_mdp
 from symgame.model import Heading, Mover, Refinement, Region, Robot, Scenario
@@ -99,6 +105,10 @@ ORACLE_CASES = [
     pytest.param(grid(2, 4, 1, movers=(Mover("A", (1, 3)), Mover("B", (0, 2))),
                       regions=[band(2, 0, 1, "a"), band(2, 2, 3, "b")], cap=2),
                  REFINED, id="two-movers-2x4"),
+    # hidden cells whose every move ends in view: a hidden move drops their component (the
+    # former rule kept it; value 0 with it)
+    pytest.param(grid(4, 3, 1, heading=Heading.S, obstacles={(1, 0), (1, 1), (3, 1)}, movers=(Mover("VC", (2, 2)),)),
+                 (Refinement.COMPONENTS,), id="lone-hidden-cell"),
 ]
 
 
@@ -114,6 +124,82 @@ def test_refined_games_equal_the_literal_reference(scenario, refinements):
             ref.player1_states, ref.player2_states, ref.choices, ref.transitions), refinement
         value = solve_game(a.game, tolerance=1e-12, method="gauss-seidel").values[0]
         assert value == pytest.approx(ref.value, abs=1e-7), refinement
+
+
+LOOSE = {Refinement.REGIONS: LooseRegionHistory, Refinement.COMPONENTS: LooseComponentHistory}
+
+
+def loose_game_value(scenario: Scenario, refinement: Refinement) -> float:
+    """Return the game value under the former rule for a hidden mover's move (the test oracle)."""
+    w = build_world(scenario)
+    t = cell_tables(w)
+    a = build_abstract_game(w, t, refinement, history=LOOSE[refinement](w, t))
+    return float(solve_game(a.game, tolerance=1e-11, method="gauss-seidel").values[a.game.initial])
+
+
+LOOSE_CASES = [c if c.id == "lone-hidden-cell" else pytest.param(*c.values, id=c.id, marks=pytest.mark.slow)
+               for c in ORACLE_CASES if c.id in ("4x4-obstacles", "stuck-mover", "lone-hidden-cell")]
+
+
+@pytest.mark.parametrize("scenario, refinements", LOOSE_CASES)
+def test_the_loose_oracle_is_the_former_rule_in_both_implementations(scenario, refinements):
+    # the per-state reference with loose=True and the loose History subclasses are two
+    # independent writings of the former rule: the same game, so the oracle is what it claims
+    w = build_world(scenario)
+    t = cell_tables(w)
+    for refinement in refinements:
+        if refinement not in LOOSE:
+            continue
+        ref = build_oracle(scenario, refinement=refinement.value, loose=True)
+        a = build_abstract_game(w, t, refinement, history=LOOSE[refinement](w, t))
+        c = a.counts
+        assert (c.player1_states, c.choices, c.transitions) == (ref.player1_states, ref.choices, ref.transitions)
+        assert solve_game(a.game, tolerance=1e-12, method="gauss-seidel").values[0] == pytest.approx(ref.value, abs=1e-7)
+
+
+def test_a_lone_hidden_cell_drops_out_of_the_components_after_a_hidden_move():
+    s = ORACLE_CASES[-1].values[0]
+    tight = game_value(s, Refinement.COMPONENTS)[1]
+    # measured: 0.05 against 0 with the former rule
+    assert tight > loose_game_value(s, Refinement.COMPONENTS) + 1e-2
+
+
+# --- issue 17: the region rule after a hidden move, on the 4 x 4 world ----------------------
+
+def repro_4x4() -> Scenario:
+    """Return the 4 x 4 world of docs/semantics.md section 7 with 2 x 2 block regions."""
+    return block_regions(grid(4, 4, 2, heading=Heading.E, obstacles={(0, 2), (2, 2)}), 2)
+
+
+def test_the_worked_example_of_the_hidden_move_rule():
+    # R at (2, 1) sees all but (1, 3), (2, 3), (3, 3). A mover in region b0_1 is on (1, 3);
+    # its moves go to (0, 3) and (1, 2) (in view) or (2, 3) (hidden, region b1_1)
+    s = repro_4x4()
+    w = build_world(s)
+    t = cell_tables(w)
+    h = RegionHistory(w, t)
+    bit = {name: 1 << b for b, name in enumerate(h.names)}
+    p = np.array([w.grid.index((2, 1))])
+    hidden = {tuple(int(v) for v in w.grid.free_cells[c]) for c in range(t.n_cells) if not t.visible(p, np.array([c]))[0]}
+    assert hidden == {(1, 3), (2, 3), (3, 3)}
+    info = np.array([bit["b0_1"]])
+    assert h.after_mover(info, p).tolist() == [bit["b1_1"]]
+    assert LooseRegionHistory(w, t).after_mover(info, p).tolist() == [bit["b0_1"] | bit["b1_1"]]
+
+
+def test_the_tighter_rule_raises_the_4x4_value_and_its_controller_keeps_it():
+    s = repro_4x4()
+    a, v, actions = game_value(s, Refinement.REGIONS)
+    assert v == pytest.approx(0.643634, abs=1e-6)  # issue 17, from an independent implementation
+    assert loose_game_value(s, Refinement.REGIONS) == pytest.approx(0.635816, abs=1e-6)
+    w = build_world(s)
+    t = cell_tables(w)
+    lifted = build_lifted_chain(w, t, a, actions)
+    lv = float(reach_probabilities(lifted.chain, tolerance=1e-12, method="jacobi")[lifted.chain.initial])
+    assert v <= lv + TOL <= mdp_value(s) + 2 * TOL
+    # the controller written from the lifted chain remembers the tighter region sets
+    ctrl = controller_from_lifted(w, t, lifted, actions, a)
+    assert evaluate_controller(w, t, ctrl) == pytest.approx(lv, abs=1e-8)
 
 
 def test_the_reference_cases_exercise_every_refinement():
@@ -176,6 +262,45 @@ def test_soundness_relations_on_random_worlds(scenario, cap):
     if len(scenario.movers) == 1:
         refined.append((Refinement.MULTI_STEP, {}))  # without cap: the diameter
     _check_chain(scenario, refined)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(worlds_with_regions())
+def test_the_tighter_hidden_move_rule_never_lowers_the_value(scenario):
+    # both rules are sound; the package's is tighter, so its guarantee is never smaller
+    for refinement in (Refinement.REGIONS, Refinement.COMPONENTS):
+        assert loose_game_value(scenario, refinement) <= game_value(scenario, refinement)[1] + TOL, refinement
+
+
+def _with_stays(world, stay: float):
+    """Return ``world`` whose mover stays put with probability ``stay`` on every cell (a future mover model)."""
+    T = world.mover.transition.toarray() * (1 - stay) + stay * np.eye(world.grid.n_free)
+    return dataclasses.replace(world, mover=dataclasses.replace(world.mover, transition=sp.csr_array(T)))
+
+
+@pytest.mark.parametrize("stay", [0.0, 0.25])
+@pytest.mark.parametrize("kind", ["regions", "components"])
+def test_the_hidden_move_rule_reads_the_movers_transition_table(kind, stay):
+    # docs/semantics.md section 7: the new sets are those of the hidden cells one move from a
+    # hidden cell of a possible set, for any transition table; with stays that includes
+    # every possible set (it has a hidden cell, and the mover may stay there)
+    s = grid(5, 4, 1, heading=Heading.E, obstacles={(2, 1), (2, 2)}, regions=[band(5, 0, 1, "top")])
+    w = _with_stays(build_world(s), stay)
+    t = cell_tables(w)
+    h = RegionHistory(w, t) if kind == "regions" else ComponentHistory(w, t)
+    T = w.mover.transition.toarray() > 0
+    F = t.n_cells
+    vis = w.visible.toarray()
+    for p in range(F):
+        hid = np.flatnonzero(~vis[p])
+        label = h.region_of if kind == "regions" else h.components.labels[p]
+        present = sorted({int(label[c]) for c in hid})
+        for a in present:
+            expect = {int(label[c2]) for c in hid if label[c] == a for c2 in np.flatnonzero(T[c]) if not vis[p, c2]}
+            got = int(h.after_mover(np.array([1 << a]), np.array([p]))[0])
+            assert got == sum(1 << b for b in expect), (p, a)
+            if stay > 0:
+                assert (got >> a) & 1, (p, a)
 
 
 def test_a_larger_cap_never_lowers_the_value_and_cap_one_is_one_step():
