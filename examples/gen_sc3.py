@@ -1,6 +1,6 @@
 """Generate an SC3 scenario: a square grid with randomly placed static obstacles.
 
-SEMANTICS.md section 9 / the paper's SC3: a 25 x 25 workspace with up to 70 random
+docs/semantics.md section 9 / the paper's SC3: a 25 x 25 workspace with up to 70 random
 obstacles. R starts at (0, 0) facing E; the goal and the mover's start are the lower-right
 corner; view range 3. Obstacles are drawn uniformly without replacement from the cells
 other than R's start and the goal, with ``numpy.random.default_rng(seed)``; a draw whose

@@ -1,6 +1,6 @@
 """The symgame scenario language: text in, checked `symgame.model.Scenario` out.
 
-A scenario file describes the grid world of SEMANTICS.md sections 1-4 and 7 (grid,
+A scenario file describes the grid world of docs/semantics.md sections 1-4 and 7 (grid,
 obstacles, the robot and its goals, the movers, view range, cameras, regions, the
 refinement) and the specification of section 3; docs/language.md is the reference.
 

@@ -2,7 +2,7 @@
 
 The checker evaluates constants (with command-line overrides) and expressions, checks
 names, and establishes every invariant that `symgame.model.Scenario` promises to the
-engines (SEMANTICS.md sections 1-4 and 7): cells on the grid; starts, goals, movers,
+engines (docs/semantics.md sections 1-4 and 7): cells on the grid; starts, goals, movers,
 cameras and region cells free; every goal cell reachable by R (R turns in place and steps
 forward, so it reaches exactly the free cells 4-connected to its start); unique names;
 disjoint regions; at least one mover and one goal; ``view_range >= 0``.

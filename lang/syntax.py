@@ -1,7 +1,7 @@
 """The syntax tree of a scenario file: what was written, with where it was written.
 
 The parser (`lang.parse`) builds these frozen dataclasses from the grammar in
-``grammar.lark``; the checker (`lang.check`) gives them meaning (SEMANTICS.md sections
+``grammar.lark``; the checker (`lang.check`) gives them meaning (docs/semantics.md sections
 1-4 and 7) and produces a `symgame.model.Scenario`. Every node carries the `Span` of its
 source text so that every error can point at it. Expressions are kept unevaluated here:
 constants and command-line overrides are only known to the checker.

@@ -1,6 +1,6 @@
 """Finite-memory controllers: the Player-1 strategy of a (refined) game, ready for a robot loop.
 
-SEMANTICS.md section 8 and the paper's Theorem "soundness of refinement": the strategy of
+docs/semantics.md section 8 and the paper's Theorem "soundness of refinement": the strategy of
 a refined abstract game is a finite-memory observation-based strategy of the POMDP, its
 memory being the history the refinement stores. A controller is that strategy written out
 as two tables over integer memory states:

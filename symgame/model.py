@@ -1,6 +1,6 @@
 """The typed scenario model: what a scenario file means, with no syntax left.
 
-This module implements the inputs of SEMANTICS.md sections 1-4 and 7 (grid, static
+This module implements the inputs of docs/semantics.md sections 1-4 and 7 (grid, static
 obstacles, the robot R and its goal, the moving obstacles, visibility range, cameras,
 regions, the refinement) and the specification of section 3. It is produced by the
 language front end (`lang`) and consumed by the world layer and the engines.
@@ -19,7 +19,7 @@ Cell = tuple[int, int]
 
 
 class Heading(enum.IntEnum):
-    """R's heading (SEMANTICS.md section 1). The value is the index used in arrays."""
+    """R's heading (docs/semantics.md section 1). The value is the index used in arrays."""
 
     N = 0  # towards y - 1
     E = 1  # towards x + 1
@@ -41,7 +41,7 @@ _HEADING_DELTA: dict[Heading, Cell] = {
 
 
 class Refinement(enum.Enum):
-    """The abstraction refinements of SEMANTICS.md section 7."""
+    """The abstraction refinements of docs/semantics.md section 7."""
 
     NONE = "none"
     ONE_STEP = "one-step"
@@ -60,7 +60,7 @@ class Comparison(enum.Enum):
 
 @dataclass(frozen=True)
 class Specification:
-    """``P ~ p [ !collision U goal ]`` (SEMANTICS.md section 3), maximised over R.
+    """``P ~ p [ !collision U goal ]`` (docs/semantics.md section 3), maximised over R.
 
     ``threshold`` is ``None`` exactly when ``comparison`` is ``QUERY``.
     """
@@ -123,7 +123,7 @@ class Scenario:
     regions: tuple[Region, ...] = ()
     refinement: Refinement | None = None
     history_cap: int | None = None
-    """Cap on the multi-step history counter (``None``: the diameter, SEMANTICS.md s.7)."""
+    """Cap on the multi-step history counter (``None``: the diameter, docs/semantics.md section 7)."""
     spec: Specification = field(default_factory=Specification)
     name: str | None = None
     constants: tuple[tuple[str, int], ...] = ()

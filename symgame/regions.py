@@ -1,4 +1,4 @@
-"""Generated regions for the region-based refinement (SEMANTICS.md section 7).
+"""Generated regions for the region-based refinement (docs/semantics.md section 7).
 
 ``--regions KxK`` partitions the free cells into blocks of K x K grid cells (the last row
 and column of blocks take what is left), named ``b<col>_<row>``. Blocks without a free

@@ -1,7 +1,7 @@
 """The one small interface every engine implements, and the results it returns.
 
 An engine turns a checked `Scenario` into the numbers of the paper's Fig. 1
-(SEMANTICS.md section 8): the abstract game's value (a guaranteed lower bound for the
+(docs/semantics.md section 8): the abstract game's value (a guaranteed lower bound for the
 synthesised strategy), the lifted value (the exact safety of that strategy on the world
 POMDP), the fully observable MDP value (an upper bound on every strategy) and the naive
 baseline. `check_bounds` enforces ``game <= lifted <= MDP``; a violation is an internal

@@ -1,4 +1,4 @@
-"""Strategies as tables keyed by R's observation (SEMANTICS.md sections 4 and 8).
+"""Strategies as tables keyed by R's observation (docs/semantics.md sections 4 and 8).
 
 With no refinement and with the one-step refinement, a block at R's turn is exactly an
 observation: R's position, and for each mover the cell where R sees it or "far" (the

@@ -1,4 +1,4 @@
-"""The explicit engine: models built as sparse matrices with numpy/scipy (SEMANTICS.md sections 5-8).
+"""The explicit engine: models built as sparse matrices with numpy/scipy (docs/semantics.md sections 5-8).
 
 `explore` (vectorised BFS), `mdp` (world MDP/POMDP), `game` (the abstract game, with the
 refinements' far statuses of `symgame.world.history`), `lifting` (the strategy applied to

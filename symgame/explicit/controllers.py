@@ -1,6 +1,6 @@
 """Controllers from explicit strategies, and their exact evaluation on the world POMDP.
 
-SEMANTICS.md section 8. `controller_from_lifted` turns the lifted chain of a block strategy
+docs/semantics.md section 8. `controller_from_lifted` turns the lifted chain of a block strategy
 into the tables of a `symgame.controller.ControllerTables`: the memory is the block, updated
 by each observation. `evaluate_controller` computes the exact ``P [ !collision U goal ]`` of
 any controller on the world POMDP, using nothing but the controller's tables and the

@@ -1,7 +1,7 @@
 """The explicit engine: sparse-matrix construction and numeric solving of every model.
 
 Implements the `symgame.solver.Engine` interface with the constructions of this package
-(SEMANTICS.md sections 5-8) and the algorithms of `symgame.solving`. It is the regression
+(docs/semantics.md sections 5-8) and the algorithms of `symgame.solving`. It is the regression
 oracle for the symbolic engine.
 """
 

@@ -1,6 +1,6 @@
 """Vectorised forward exploration of a model given by a successor function.
 
-Shared by the world MDP, the abstract game and the lifted chain (SEMANTICS.md sections 5, 6
+Shared by the world MDP, the abstract game and the lifted chain (docs/semantics.md sections 5, 6
 and 8): each is explored breadth-first from its initial state, one whole BFS layer per numpy
 call, so there is a Python loop over layers but never over states.
 

@@ -1,8 +1,8 @@
-"""The abstract turn-based game, built explicitly (SEMANTICS.md sections 6 and 7).
+"""The abstract turn-based game, built explicitly (docs/semantics.md sections 6 and 7).
 
 Paper Definition "Abstract PG" applied to the world POMDP, without refinement, with the
 one-step history refinement (the paper's toolchain default), or with the multi-step,
-region or component history of SEMANTICS.md section 7.
+region or component history of docs/semantics.md section 7.
 
 Blocks (Player-1 states) are ``(R position, turn, status_1, ..., status_n)`` with one
 status per mover (codes in `symgame.world.history`): ``c`` = visible at cell ``c``;
@@ -334,7 +334,7 @@ def block_space(world: World, history: History) -> BlockSpace:
 def build_abstract_game(world: World, tables: CellTables, refinement: Refinement = Refinement.ONE_STEP, *,
                         history_cap: int | None = None, regions: tuple[Region, ...] | None = None,
                         history: History | None = None, max_blocks: int | None = None) -> AbstractGame:
-    """Return the reachable abstract game of ``world`` under ``refinement`` (SEMANTICS.md sections 6-7).
+    """Return the reachable abstract game of ``world`` under ``refinement`` (docs/semantics.md sections 6-7).
 
     ``history_cap`` (multi-step) defaults to ``world.scenario.history_cap``, else the diameter
     of the mover's world graph; ``regions`` (regions) defaults to ``world.scenario.regions``

@@ -1,4 +1,4 @@
-"""Lifting a game strategy to the world POMDP, and the naive baseline (SEMANTICS.md section 8).
+"""Lifting a game strategy to the world POMDP, and the naive baseline (docs/semantics.md section 8).
 
 The Player-1 strategy of the abstract game maps blocks to actions. A block is a function of
 R's observation history (the current observation, plus for the refinements whether a

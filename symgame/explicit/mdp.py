@@ -1,4 +1,4 @@
-"""The world MDP and world POMDP, built explicitly (SEMANTICS.md sections 2, 3 and 5).
+"""The world MDP and world POMDP, built explicitly (docs/semantics.md sections 2, 3 and 5).
 
 Paper Definitions "World MDP" and "World POMDP". A state is ``(R position, mover cells,
 turn)``; turns alternate R, mover 1, ..., mover n. Goal and collision states are absorbing
@@ -81,7 +81,7 @@ def absorbing(world: World, p: np.ndarray, cells: np.ndarray) -> tuple[np.ndarra
 def mover_steps(world: World, cells: np.ndarray, mover: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return ``(row, new_cell, prob)``: every move of ``mover`` from each row of ``cells``.
 
-    Uniform over free 4-neighbours; a mover with none stays put (SEMANTICS.md section 2).
+    Uniform over free 4-neighbours; a mover with none stays put (docs/semantics.md section 2).
     """
     nbr = world.grid.neighbours[cells[:, mover]]  # (N, 4)
     deg = (nbr >= 0).sum(axis=1)

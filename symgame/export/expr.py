@@ -1,7 +1,7 @@
 """Compact PRISM expressions for sets of grid cells (the lookups of the exported models).
 
 Every exported model needs predicates such as "R's cell is a goal", "the cell ahead of R is
-free" (SEMANTICS.md section 2) or "mover j's cell is visible from R's cell" (section 4).
+free" (docs/semantics.md section 2) or "mover j's cell is visible from R's cell" (section 4).
 Written one cell at a time these grow with the grid; here a cell set becomes a disjunction
 of rectangles: each row's cells become maximal ``x`` ranges, and consecutive rows with the
 same ranges share one ``y`` range. Cells whose membership does not matter (*don't care*:

@@ -1,4 +1,4 @@
-"""The abstract game as a PRISM-games ``smg`` (SEMANTICS.md sections 6 and 7).
+"""The abstract game as a PRISM-games ``smg`` (docs/semantics.md sections 6 and 7).
 
 Paper Definition "Abstract PG" (section 4.2 "Toolchain": one process for R, one for the
 movers, a far-away value), encoded literally: the adversary picks a concrete hidden cell
@@ -60,7 +60,7 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
     lost = KNOWN if one_step else FAR
 
     notes = [
-        f"The abstract game of SEMANTICS.md section 6, refinement {refinement.value}.",
+        f"The abstract game of docs/semantics.md section 6, refinement {refinement.value}.",
         "Player p1 = R (maximises), player p2 = the adversary resolving hidden movers (minimises).",
         "Phases ph: 0 block (p1 decides), 1 p2 picks concrete cells of far movers,",
         "2 the action runs, 3 statuses are recomputed. Mover status k_j: 0 visible,",

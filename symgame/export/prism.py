@@ -2,7 +2,7 @@
 
 Formats (docs/export.md describes each one and how to check it):
 
-* ``prism-mdp``: the world MDP of SEMANTICS.md section 5 (paper Definition "World MDP");
+* ``prism-mdp``: the world MDP of docs/semantics.md section 5 (paper Definition "World MDP");
 * ``prism-pomdp``: the same with the observation function of section 4 as named
   observables (paper Definition "World POMDP");
 * ``prism-dtmc``: the lifted chain of section 8, the world POMDP under the strategy that the
@@ -40,7 +40,7 @@ STRATEGY_REFINEMENTS: tuple[Refinement, ...] = (Refinement.NONE, Refinement.ONE_
 """Refinements whose strategy is keyed by the observation alone (`symgame.strategy`)."""
 
 PROPERTY = 'Pmax=? [ !"collision" U "goal" ]'
-"""The specification of SEMANTICS.md section 3 as a PRISM/Storm property (MDP, POMDP)."""
+"""The specification of docs/semantics.md section 3 as a PRISM/Storm property (MDP, POMDP)."""
 
 
 def export(scenario: Scenario, fmt: str, options: SolveOptions) -> str:
@@ -157,7 +157,7 @@ def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
     n = wt.n_movers
     kind = "pomdp" if pomdp else "mdp"
     notes = [
-        "The world " + ("POMDP" if pomdp else "MDP") + " of SEMANTICS.md section 5: R moves (fwd, left, right), then",
+        "The world " + ("POMDP" if pomdp else "MDP") + " of docs/semantics.md section 5: R moves (fwd, left, right), then",
         "each mover in turn moves to a uniformly chosen free 4-neighbour. Goal and collision",
         "states are absorbing.",
         f"Check with: {PROPERTY}",
@@ -266,7 +266,7 @@ def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy, *, game_value
     wt = WorldText(build_world(scenario))
     n = wt.n_movers
     notes = [
-        "The lifted chain of SEMANTICS.md section 8: the world POMDP under the strategy",
+        "The lifted chain of docs/semantics.md section 8: the world POMDP under the strategy",
         f"synthesised on the abstract game (refinement {strategy.refinement}). At R's turn",
         "the strategy is a function of R's observation (its cell and heading, and per mover",
         "the mover's cell when visible, else far): the lookup formula act.",

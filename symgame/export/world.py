@@ -1,4 +1,4 @@
-"""The world pieces shared by every exported PRISM model (SEMANTICS.md sections 1-4).
+"""The world pieces shared by every exported PRISM model (docs/semantics.md sections 1-4).
 
 `WorldText` turns a `symgame.world.World` into PRISM text: the goal and collision
 predicates, R's forward-step guards per heading, the movers' uniform moves (one command per
@@ -128,7 +128,7 @@ class WorldText:
 
         The guard says which free 4-neighbours mover ``j``'s cell has; the distribution
         moves it to each with equal probability, or keeps it put when it has none
-        (SEMANTICS.md section 2).
+        (docs/semantics.md section 2).
         """
         mx, my = mover_vars(j)
         nb = self.world.grid.neighbours >= 0  # (F, 4) in heading order N, E, S, W
@@ -220,7 +220,7 @@ class WorldText:
         return self._memo[key]
 
     def vis_expr(self, j: int) -> str:
-        """Return "mover ``j``'s cell is visible from R's cell" (SEMANTICS.md section 4).
+        """Return "mover ``j``'s cell is visible from R's cell" (docs/semantics.md section 4).
 
         A lookup on R's cell (`lookup_tree`) of the visible part of its view window, or a
         camera cell.

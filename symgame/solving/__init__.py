@@ -1,7 +1,7 @@
 """Explicit numeric solving of reach-avoid games, MDPs and Markov chains (paper section 2).
 
 Every algorithm works on `SparseGame` (`symgame.solving.sparse`) and the objective
-``P [ !bad U goal ]`` (goal wins over bad, SEMANTICS.md section 3):
+``P [ !bad U goal ]`` (goal wins over bad, docs/semantics.md section 3):
 
 * `symgame.solving.qualitative` -- value-0 / value-1 states by graph fixpoints;
 * `symgame.solving.bellman` -- Bellman operators on the undecided states, block Gauss-Seidel;

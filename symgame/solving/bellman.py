@@ -2,7 +2,7 @@
 
 The numeric core shared by value iteration of games and MDPs (`symgame.solving.numeric`)
 and of Markov chains (`symgame.solving.markov`); paper section 2, objective
-``P [ !bad U goal ]`` (SEMANTICS.md section 3). On the states whose value the graph analysis
+``P [ !bad U goal ]`` (docs/semantics.md section 3). On the states whose value the graph analysis
 (`symgame.solving.qualitative`) left open, the operator is::
 
     V(s) = max_a (sum_s' P(s, a, s') V(s') + b(s, a))     s a Player-1 state

@@ -1,7 +1,7 @@
 """Reach-avoid probabilities of Markov chains: graph precomputation, then a linear solve.
 
 Used for the induced chain of a strategy pair and for lifted strategies (paper section 2,
-"induced MC"; SEMANTICS.md section 8: the lifted chain's ``P [ !collision U goal ]`` is the
+"induced MC"; docs/semantics.md section 8: the lifted chain's ``P [ !collision U goal ]`` is the
 exact safety of a strategy). The value-0 and value-1 states are found by graph search
 (`symgame.solving.qualitative`), exactly; on the remaining states ``U`` the probabilities are
 the unique solution of ``(I - P_UU) x = b`` with ``b = P_U,one @ 1``: every state of ``U``

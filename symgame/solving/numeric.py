@@ -1,7 +1,7 @@
 """Value iteration for reach-avoid objectives on turn-based stochastic games and MDPs.
 
 Paper section 2 (Definitions "Probabilistic Game" and "PG Strategy"; the specification
-``P [ !bad U goal ]``, Player 1 maximises, Player 2 minimises; SEMANTICS.md section 3: goal
+``P [ !bad U goal ]``, Player 1 maximises, Player 2 minimises; docs/semantics.md section 3: goal
 wins over bad). The value is the least fixpoint of the Bellman operator::
 
     V(s) = 1                                  s goal

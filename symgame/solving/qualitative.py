@@ -1,7 +1,7 @@
 """Qualitative reach-avoid analysis of games, MDPs and Markov chains by graph fixpoints.
 
 Implements the precomputation that every numeric algorithm of `symgame.solving` runs first
-(paper section 2, specification ``P [ !bad U goal ]``; SEMANTICS.md section 3: a state that is
+(paper section 2, specification ``P [ !bad U goal ]``; docs/semantics.md section 3: a state that is
 both goal and bad counts as goal). For a `SparseGame` it decides, without any floating-point
 tolerance, which states have value 0 and which have value 1:
 

@@ -9,7 +9,7 @@ Layout: the choices of state ``s`` are the rows ``row_start[s] : row_start[s + 1
 ``matrix`` (shape ``(n_choices, n_states)``, each row a probability distribution over
 successor states). Every state has at least one choice (absorbing states carry a
 self-loop). The objective is always ``P [ !bad U goal ]``: a state that is both goal and
-bad counts as goal (SEMANTICS.md section 3).
+bad counts as goal (docs/semantics.md section 3).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Implements, as BDD transition relations and ADDs of probabilities, exactly what the
 explicit engine (`symgame.explicit`) builds state by state:
 
-* the world MDP (SEMANTICS.md section 5, paper Definition "World MDP"), `build_world_mdp`;
+* the world MDP (docs/semantics.md section 5, paper Definition "World MDP"), `build_world_mdp`;
 * the abstract game (sections 6-7, Definition "Abstract PG") under every refinement
   (none, one-step, and the multi-step, region and component histories, whose relations
   are in `symgame.symbolic.history`) and any number of movers, `build_game`. Player-1
@@ -55,7 +55,7 @@ class SymbolicWorld:
     rel: WorldRelations
     refinement: Refinement
     history: SymbolicHistory
-    """The far-mover history relations of ``refinement`` (SEMANTICS.md section 7)."""
+    """The far-mover history relations of ``refinement`` (docs/semantics.md section 7)."""
 
     @property
     def n_movers(self) -> int:

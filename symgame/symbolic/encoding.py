@@ -1,6 +1,6 @@
 """The bit encoding of symgame's symbolic models: the only module that knows bit names.
 
-Implements the state, action and choice variables of SEMANTICS.md sections 2, 5, 6 and 8
+Implements the state, action and choice variables of docs/semantics.md sections 2, 5, 6 and 8
 (paper Definitions "World MDP" and "Abstract PG") as bounded integers over BDD variables:
 
 * R's position: ``rx`` (column), ``ry`` (row), ``rh`` (heading, `symgame.model.Heading`);
@@ -112,7 +112,7 @@ def primed(refs: Iterable[str]) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class HistoryVars:
-    """The per-mover history variables a refinement needs (SEMANTICS.md section 7).
+    """The per-mover history variables a refinement needs (docs/semantics.md section 7).
 
     ``none`` and ``one-step`` need none; the region and component refinements a bitmask
     of ``flags`` boolean variables; multi-step a move counter of ``counter`` values and a

@@ -1,7 +1,7 @@
 """The symbolic engine: BDD construction and MTBDD value iteration, end to end.
 
 Implements `symgame.solver.Engine` with the symbolic constructions of
-`symgame.symbolic.construct` (SEMANTICS.md sections 5-8: world MDP, abstract game, lifted
+`symgame.symbolic.construct` (docs/semantics.md sections 5-8: world MDP, abstract game, lifted
 chain, naive chain) and the symbolic solvers of `symgame.symbolic.solve` (BDD fixpoints for
 the qualitative sets, ADD value iteration ``V(s) = max_a min_c sum_s' P(s,a,c,s') V(s')``,
 the strategy as a BDD). No model is ever enumerated state by state: sizes are minterm

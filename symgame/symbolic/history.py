@@ -1,4 +1,4 @@
-"""The refinements' far-mover histories as BDD relations (SEMANTICS.md section 7).
+"""The refinements' far-mover histories as BDD relations (docs/semantics.md section 7).
 
 The explicit engine keeps a far mover's history as an integer code (`symgame.world.history`
 defines the rules and their cell-level tables); here the same history is a handful of BDD

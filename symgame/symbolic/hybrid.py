@@ -1,6 +1,6 @@
 """The hybrid engine: symbolic construction, sparse matrices, numeric solving.
 
-Implements the `symgame.solver.Engine` interface (SEMANTICS.md sections 5-8): every model
+Implements the `symgame.solver.Engine` interface (docs/semantics.md sections 5-8): every model
 (abstract game, lifted chain, world MDP, naive chain) is built symbolically by
 `symgame.symbolic.construct` (BDD relations, reachability by image computation, sizes by
 minterm counting), converted to a `SparseGame` by `symgame.symbolic.sparse_convert`, and

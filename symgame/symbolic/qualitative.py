@@ -1,7 +1,7 @@
 """Qualitative reach-avoid analysis of a `SymbolicModel` by BDD fixpoints.
 
 The symbolic twin of `symgame.solving.qualitative` (paper section 2, specification
-``P [ !bad U goal ]``; SEMANTICS.md section 3: a state that is both goal and bad counts as
+``P [ !bad U goal ]``; docs/semantics.md section 3: a state that is both goal and bad counts as
 goal), written for the collapsed game form of `symgame.symbolic.model`: Player 1 picks an
 action ``a`` in state ``x``, Player 2 then picks a choice ``c`` of ``(x, a)``, and the
 distribution ``P(x, a, c, .)`` moves the play. A state has value

@@ -1,4 +1,4 @@
-"""Cell-level relations of the world as BDDs and ADDs (SEMANTICS.md sections 1, 2 and 4).
+"""Cell-level relations of the world as BDDs and ADDs (docs/semantics.md sections 1, 2 and 4).
 
 Everything here is built from the arrays of `symgame.world` (free cells, R's successor
 table, the movers' neighbour table, the sparse visibility matrix) with
@@ -134,7 +134,7 @@ class WorldRelations:
             {**self.columns(src, self._move_src), **self.columns(dst, self._move_dst)}))
 
     def move_probability(self, src: Cell, dst: Cell) -> ADD:
-        """Return the ADD of a mover's move probability ``P(src -> dst)`` (SEMANTICS.md s.2)."""
+        """Return the ADD of a mover's move probability ``P(src -> dst)`` (docs/semantics.md section 2)."""
         return self.cached(("move_p", src, dst), lambda: self.enc.add_relation(
             {**self.columns(src, self._move_src), **self.columns(dst, self._move_dst)},
             1.0 / self._move_deg[self._move_src]))

@@ -1,7 +1,7 @@
 """MTBDD value iteration for ``P [ !bad U goal ]`` on a `SymbolicModel`, and strategies.
 
 Paper section 5 (symbolic solving of the abstract game) on the collapsed game form of
-`symgame.symbolic.model` (paper section 2, Definition "Probabilistic Game"; SEMANTICS.md
+`symgame.symbolic.model` (paper section 2, Definition "Probabilistic Game"; docs/semantics.md
 section 3: goal wins over bad). The value is the least fixpoint of
 
     V(x) = 1                                          x goal

@@ -1,4 +1,4 @@
-"""The world layer: grid indexing, world graphs and visibility (SEMANTICS.md sections 1, 2, 4).
+"""The world layer: grid indexing, world graphs and visibility (docs/semantics.md sections 1, 2, 4).
 
 `build_world` turns a checked `symgame.model.Scenario` into the arrays every engine needs:
 the free-cell numbering (`GridIndex`), R's and the VCs' world graphs (`RobotGraph`,
@@ -7,7 +7,7 @@ build on a `World` and are shared by the explicit and the symbolic engine:
 `symgame.world.cells` (tables over cells derived from visibility: newly visible cells per
 step of R, boundaries and connected components of invisible areas) and
 `symgame.world.history` (the refinements' far-mover histories and their update rules,
-SEMANTICS.md section 7).
+docs/semantics.md section 7).
 """
 
 from __future__ import annotations

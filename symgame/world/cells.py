@@ -1,6 +1,6 @@
 """Cell-level tables derived from the visibility relation, shared by both engines.
 
-SEMANTICS.md sections 4 and 6: everything the abstract game needs to know about which
+docs/semantics.md sections 4 and 6: everything the abstract game needs to know about which
 cells a mover hidden from R may occupy, precomputed once per scenario over cells (not over
 states) with sparse matrix operations:
 
@@ -12,7 +12,7 @@ states) with sparse matrix operations:
 * for every R cell ``p`` the list ``vis(p)`` of visible cells (CSR);
 * (on request, `invisible_components`) the connected components of every invisible area and
   how they map onto each other along R's forward steps, for the component refinement of
-  SEMANTICS.md section 7.
+  docs/semantics.md section 7.
 """
 
 from __future__ import annotations
@@ -143,7 +143,7 @@ def expand_csr(ptr: np.ndarray, values: np.ndarray, rows: np.ndarray) -> tuple[n
 
 @dataclass(frozen=True, eq=False)
 class ComponentTables:
-    """Connected components of every invisible area (SEMANTICS.md section 7, component history).
+    """Connected components of every invisible area (docs/semantics.md section 7, component history).
 
     For R at cell ``p`` the free cells hidden from ``p`` split into 4-connected components,
     numbered ``0 .. n_components[p] - 1`` in the order of their first cell (row-major cell

@@ -1,6 +1,6 @@
 """World graphs of the robot R and of the moving obstacles (VCs).
 
-Implements SEMANTICS.md section 2 (the paper's Definition "World Graph"): R's positions are
+Implements docs/semantics.md section 2 (the paper's Definition "World Graph"): R's positions are
 (cell, heading) pairs with the movements ``fwd``, ``left`` and ``right``; a VC's positions
 are the free cells and it moves to a uniformly chosen free 4-neighbour (staying put with
 probability 1 only when it has none).
@@ -110,7 +110,7 @@ def mover_graph(scenario: Scenario, grid: GridIndex) -> MoverGraph:
     rows = np.repeat(np.arange(n_free, dtype=np.int64), 4)[has.ravel()]
     cols = nb[has]
     probs = 1.0 / degree[rows]
-    # A VC with no free neighbour stays put (SEMANTICS.md section 2).
+    # A VC with no free neighbour stays put (docs/semantics.md section 2).
     isolated = np.flatnonzero(degree == 0)
     rows = np.concatenate([rows, isolated])
     cols = np.concatenate([cols, isolated])

@@ -1,6 +1,6 @@
 """Grid indexing: number the free cells of a scenario and find their 4-neighbours.
 
-Implements the world of SEMANTICS.md section 1. Free cells are numbered in row-major order
+Implements the world of docs/semantics.md section 1. Free cells are numbered in row-major order
 (by ``y``, then ``x``); every array of the world layer is indexed by these numbers. Arrays
 over the whole grid are indexed ``[y, x]`` (row, then column), like an image.
 """

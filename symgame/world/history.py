@@ -1,6 +1,6 @@
 """Mover statuses of the abstract game and the far-status bookkeeping of each refinement.
 
-SEMANTICS.md sections 6 and 7. A block stores one *status* per mover, an integer code:
+docs/semantics.md sections 6 and 7. A block stores one *status* per mover, an integer code:
 
 * ``c`` (``0 <= c < F``): visible at free cell ``c``;
 * ``F + c``: known but invisible at ``c`` (one-step history: R lost sight of the mover by its
@@ -174,7 +174,7 @@ class History:
 
 
 class MultiStepHistory(History):
-    """Multi-step history: the last known cell ``l`` and the moves ``m`` since (SEMANTICS.md s. 7).
+    """Multi-step history: the last known cell ``l`` and the moves ``m`` since (docs/semantics.md section 7).
 
     ``info = 0`` is plain far (``m`` reached the cap); ``info = 1 + l * (cap - 1) + (m - 1)``
     for ``1 <= m < cap``. Player 2 may pick the hidden cells at distance ``<= m`` from ``l`` in
@@ -292,7 +292,7 @@ class _MaskHistory(History):
 
 
 class RegionHistory(_MaskHistory):
-    """Region-based multi-step history: a bitmask of possible regions (SEMANTICS.md s. 7).
+    """Region-based multi-step history: a bitmask of possible regions (docs/semantics.md section 7).
 
     Regions partition the free cells; free cells in no declared region form the implicit
     region `REST_REGION` (last bit). Rules, with ``A = union of possible regions & inv(p)``:
@@ -380,7 +380,7 @@ class RegionHistory(_MaskHistory):
 
 
 class ComponentHistory(_MaskHistory):
-    """Component history: a bitmask over the components of R's invisible area (SEMANTICS.md s. 7).
+    """Component history: a bitmask over the components of R's invisible area (docs/semantics.md section 7).
 
     Components are those of `symgame.world.cells.ComponentTables` (numbered per R cell
     by their first cell). A mover that leaves the view from ``c`` may be in the components

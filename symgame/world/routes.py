@@ -1,4 +1,4 @@
-"""R's shortest routes in its own world graph: the naive baseline (SEMANTICS.md section 8).
+"""R's shortest routes in its own world graph: the naive baseline (docs/semantics.md section 8).
 
 The paper's "ignore the VC" strategy: R drives a shortest route to the goal in its world
 graph as if there were no movers. It belongs to the world layer because it needs nothing
@@ -15,7 +15,7 @@ from symgame.world import World
 def naive_actions(world: World) -> np.ndarray:
     """Return the naive baseline's movement per R position: a shortest route ignoring movers.
 
-    Distances to the goal are BFS distances in R's world graph (SEMANTICS.md section 8).
+    Distances to the goal are BFS distances in R's world graph (docs/semantics.md section 8).
     Ties are broken in the fixed order fwd, left, right (the first movement that decreases
     the distance). Positions that cannot reach the goal, and goal positions, get ``left``
     (any enabled movement; their choice does not matter for the value).

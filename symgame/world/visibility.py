@@ -1,6 +1,6 @@
 """The visibility relation between R's cell and a VC's cell.
 
-Implements SEMANTICS.md section 4: a VC at cell ``c`` is visible from R at cell ``p`` iff
+Implements docs/semantics.md section 4: a VC at cell ``c`` is visible from R at cell ``p`` iff
 ``max(|c.x - p.x|, |c.y - p.y|) <= r`` and no static obstacle's OPEN unit square meets the
 CLOSED segment between the centres of ``p`` and ``c`` (touching a corner does not block), or
 ``c`` is a camera cell. Everything is exact integer arithmetic; heading plays no part.
@@ -61,7 +61,7 @@ def line_of_sight(scenario: Scenario, p: Cell, c: Cell) -> bool:
 
 
 def is_visible(scenario: Scenario, p: Cell, c: Cell) -> bool:
-    """Return whether a VC at cell c is visible from R at cell p (SEMANTICS.md section 4)."""
+    """Return whether a VC at cell c is visible from R at cell p (docs/semantics.md section 4)."""
     for cell in (p, c):
         if not scenario.is_free(cell):
             raise WorldError(f"cell {cell!r} is not a free cell of the grid")
