@@ -99,12 +99,13 @@ def _move_reach(world: World, labels_of, n_bits: int) -> np.ndarray:
     rows_per_chunk = max(1, (1 << 22) // max(mr.size, 1))
     for start in range(0, F, rows_per_chunk):
         ps = np.arange(start, min(F, start + rows_per_chunk), dtype=np.int64)
-        lab = np.asarray(labels_of(ps), dtype=np.int64)
+        lab = np.asarray(labels_of(ps), dtype=np.int16)  # K <= 62: pair codes fit int16
         a, b = lab[:, mr], lab[:, mc]
-        r, m = np.nonzero((a >= 0) & (b >= 0))
-        present = np.zeros((ps.size, K * K), dtype=bool)
-        present[r, a[r, m] * K + b[r, m]] = True
-        reach[ps] = present.reshape(ps.size, K, K).astype(np.int64) @ powers
+        # pair code a * K + b of each hidden move, K * K (a dump column) for the others
+        code = np.where((a >= 0) & (b >= 0), a * np.int16(K) + b, np.int16(K * K))
+        present = np.zeros((ps.size, K * K + 1), dtype=bool)
+        present[np.arange(ps.size)[:, None], code] = True
+        reach[ps] = present[:, :K * K].reshape(ps.size, K, K).astype(np.int64) @ powers
     return reach
 
 
