@@ -14,9 +14,11 @@ gives an equal scenario.
 from __future__ import annotations
 
 import os
+import stat
 from collections.abc import Mapping
 
 from lang.check import check
+from lang.limits import MAX_SOURCE_BYTES
 from lang.errors import (
     CheckError,
     DuplicateNameError,
@@ -25,6 +27,7 @@ from lang.errors import (
     OverrideError,
     ParseError,
     PlacementError,
+    SourceFileError,
     StructureError,
     UnknownNameError,
 )
@@ -41,6 +44,7 @@ __all__ = [
     "OverrideError",
     "ParseError",
     "PlacementError",
+    "SourceFileError",
     "Span",
     "StructureError",
     "UnknownNameError",
@@ -75,11 +79,42 @@ def load_file(
 ) -> Scenario:
     """Read the scenario file at ``path`` and return its checked `Scenario`.
 
-    The file is read as UTF-8, with or without a byte-order mark.
+    The file is read as UTF-8, with or without a byte-order mark. Only a regular file is
+    read (a FIFO or a device could block or never end), of at most
+    `lang.limits.MAX_SOURCE_BYTES`.
 
     Errors name the file as ``path`` was given. Raise `LanguageError` for a bad
-    scenario and `OSError` when the file cannot be read.
+    scenario (`SourceFileError` for a file that is not usable text) and `OSError` when
+    the file cannot be read.
     """
-    with open(path, encoding="utf-8-sig") as handle:  # tolerate a BOM
-        text = handle.read()
-    return load_string(text, os.fspath(path), overrides)
+    name = os.fspath(path)
+    return load_string(read_source(name), name, overrides)
+
+
+def read_source(path: str) -> str:
+    """Return the text of the scenario file ``path``, refusing what is not UTF-8 text.
+
+    Raise `SourceFileError` for a special file, a file above the size limit or bytes
+    that are not UTF-8 (with the line and column of the first bad byte), `OSError` when
+    the file cannot be opened or read.
+    """
+    info = os.stat(path)
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a directory" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+        raise SourceFileError(path, f"{kind}; expected a scenario file (.sg)")
+    with open(path, "rb") as handle:
+        data = handle.read(MAX_SOURCE_BYTES + 1)
+    if len(data) > MAX_SOURCE_BYTES:
+        raise SourceFileError(path, f"larger than {MAX_SOURCE_BYTES:,} bytes (the limit for a scenario file)")
+    try:
+        return data.decode("utf-8-sig")  # tolerate a BOM
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        line_start = data.rfind(b"\n", 0, err.start) + 1
+        column = len(data[line_start:err.start].decode("utf-8", errors="replace")) + 1  # in characters
+        bad = SourceFileError(
+            path, f"byte 0x{data[err.start]:02x} is not UTF-8 text; a scenario file must be UTF-8",
+            Span(path, line, column, line, column + 1),
+        )
+        bad.source = data.decode("utf-8", errors="replace")
+        raise bad from None

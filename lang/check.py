@@ -16,6 +16,7 @@ cells. The first error found is raised; see docs/language.md for the full list.
 from __future__ import annotations
 
 import itertools
+import operator
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -33,6 +34,7 @@ from lang.errors import (
     StructureError,
     UnknownNameError,
 )
+from lang.limits import MAX_GRID_CELLS, MAX_LITERAL_DIGITS, MAX_MAGNITUDE
 from lang.parse import keywords
 from symgame.model import (
     Cell,
@@ -172,12 +174,23 @@ class _Checker:
                 else:
                     known = "the scenario declares no constants"
                 raise OverrideError(name, value, f"unknown constant '{name}'; {known}")
-            if isinstance(value, bool) or not isinstance(value, (int, str)):
-                raise OverrideError(name, value, f"expected an integer, got {value!r}")
             if isinstance(value, str):
-                if not _INTEGER_TEXT.match(value.strip()):
+                text = value.strip()
+                if not _INTEGER_TEXT.match(text):
                     raise OverrideError(name, value, f"expected an integer, got {value!r}")
-                value = int(value.strip())
+                if len(text.lstrip("+-0")) > MAX_LITERAL_DIGITS:  # int() of a huge text is slow
+                    raise OverrideError(name, value[:20] + "...",
+                                        f"longer than {MAX_LITERAL_DIGITS} digits (the limit)")
+                value = int(text)
+            elif isinstance(value, bool):
+                raise OverrideError(name, value, f"expected an integer, got {value!r}")
+            else:
+                try:  # any integral number (int, numpy.int64, ...), nothing that would be rounded
+                    value = operator.index(value)
+                except TypeError:
+                    raise OverrideError(name, value, f"expected an integer, got {value!r}") from None
+            if abs(value) > MAX_MAGNITUDE:
+                raise OverrideError(name, value, f"{value} is beyond the limit of +-{MAX_MAGNITUDE:,}")
             result[name] = value
         return result
 
@@ -216,7 +229,22 @@ class _Checker:
         )
 
     def integer(self, expr: S.Expr, hint: str = "") -> int:
-        """Return the integer value of ``expr``; ``/`` rounds toward minus infinity."""
+        """Return the integer value of ``expr``; ``/`` rounds toward minus infinity.
+
+        Every intermediate value must stay within ``+-MAX_MAGNITUDE``: repeated squaring
+        of constants would otherwise build integers of millions of digits.
+        """
+        value = self._evaluate(expr, hint)
+        if abs(value) > MAX_MAGNITUDE:
+            raise InvalidValueError(
+                f"the value {value} is beyond the limit of +-{MAX_MAGNITUDE:,} for any "
+                "number in a scenario",
+                expr.span,
+            )
+        return value
+
+    def _evaluate(self, expr: S.Expr, hint: str) -> int:
+        """Return the value of ``expr``, its operands checked by `integer`."""
         if isinstance(expr, S.IntLit):
             return expr.value
         if isinstance(expr, S.DecimalLit):
@@ -339,6 +367,12 @@ class _Checker:
                 raise InvalidValueError(
                     f"grid {what} must be a positive integer, got {value}", expr.span
                 )
+        if width * height > MAX_GRID_CELLS:
+            raise InvalidValueError(
+                f"a {width} x {height} grid has {width * height:,} cells, more than the limit of "
+                f"{MAX_GRID_CELLS:,}; choose a smaller width or height",
+                st.span,
+            )
         self.state.grid = (width, height)
 
     def _stmt_ObstacleStmt(self, st: S.ObstacleStmt) -> None:

@@ -108,3 +108,17 @@ class OverrideError(LanguageError):
         self.name = name
         self.value = value
 
+
+
+class SourceFileError(LanguageError):
+    """A scenario file cannot be used as text: not a regular file, too large, or not UTF-8."""
+
+    def __init__(self, path: str, message: str, span: Span | None = None):
+        super().__init__(message, span)
+        self.path = path
+
+    def header(self) -> str:
+        """Return ``file:line:col: message``, or ``file: message`` without a position."""
+        if self.span is None:
+            return f"{self.path}: {self.message}"
+        return super().header()

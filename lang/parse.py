@@ -13,12 +13,13 @@ import re
 from importlib import resources
 from typing import Any
 
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken, VisitError
 from lark.lexer import PatternStr
 
 from lang import syntax as S
 from lang.errors import LanguageError, ParseError
+from lang.limits import MAX_DECIMAL_CHARACTERS, MAX_LITERAL_DIGITS, MAX_NESTING_DEPTH
 from symgame.model import Comparison, Heading, Refinement
 
 STATEMENT_KEYWORDS: tuple[str, ...] = (
@@ -73,6 +74,7 @@ def parse_text(text: str, filename: str = "<string>") -> S.ScenarioFile:
         tree = parser().parse(text)
     except UnexpectedInput as exc:
         raise _syntax_error(exc, text, filename) from None
+    _check_depth(tree, filename)
     try:
         statements = _ToSyntax(filename).transform(tree)
     except VisitError as exc:
@@ -80,6 +82,27 @@ def parse_text(text: str, filename: str = "<string>") -> S.ScenarioFile:
             raise exc.orig_exc from None
         raise
     return S.ScenarioFile(tuple(statements), end_span(text, filename))
+
+
+def _check_depth(tree: Tree, filename: str) -> None:
+    """Raise `ParseError` if ``tree`` nests deeper than `MAX_NESTING_DEPTH` below a statement.
+
+    The walk is iterative (an explicit stack): the transformer and the checker that follow
+    are recursive, and this is what keeps them within Python's stack.
+    """
+    stack: list[tuple[Tree, int]] = [(child, 0) for child in tree.children if isinstance(child, Tree)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_NESTING_DEPTH:
+            meta = node.meta
+            span = S.Span(filename, meta.line, meta.column, meta.end_line, meta.end_column) \
+                if not meta.empty else S.Span(filename, 1, 1, 1, 2)
+            raise ParseError(
+                f"nested more than {MAX_NESTING_DEPTH} levels deep (operators, parentheses or "
+                "braced cell groups); split the expression with constants",
+                span,
+            )
+        stack.extend((child, depth + 1) for child in node.children if isinstance(child, Tree))
 
 
 def end_span(text: str, filename: str) -> S.Span:
@@ -344,10 +367,20 @@ class _ToSyntax(Transformer[Token, list[S.Statement]]):
     def neg(self, meta: Any, operand: S.Expr) -> S.Neg:
         return S.Neg(operand, self._span(meta))
 
+    def _check_literal(self, token: Token, what: str, limit: int) -> None:
+        # int() of a very long digit string is slow (and refused beyond 4300 digits)
+        if len(token.value.lstrip("0")) > limit:
+            raise ParseError(
+                f"{what} {token.value[:20]}... is longer than {limit} digits (the limit)",
+                self._tspan(token),
+            )
+
     def int_lit(self, meta: Any, token: Token) -> S.IntLit:
+        self._check_literal(token, "integer literal", MAX_LITERAL_DIGITS)
         return S.IntLit(int(token), self._tspan(token))
 
     def decimal_lit(self, meta: Any, token: Token) -> S.DecimalLit:
+        self._check_literal(token, "decimal literal", MAX_DECIMAL_CHARACTERS)
         return S.DecimalLit(str(token), self._tspan(token))
 
     def name_ref(self, meta: Any, token: Token) -> S.NameRef:

@@ -1,14 +1,17 @@
 """The ``symgame`` command line: check, solve, synthesize, strategy, evaluate and export.
 
 Exit status: 0 success; 2 bad input (scenario errors as ``file:line:col: message``, bad
-options, unsupported requests, a model above an engine's size limit); 3 an internal error
-(a violated invariant: a bug).
+options, unsupported requests, a model above an engine's size limit, an output file that
+cannot be written); 3 an internal error (a violated invariant: a bug); 130 interrupted
+(Ctrl-C), with one line naming the phase. Output files are written atomically
+(`symgame.files`): an interrupted command leaves the old file or none.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import traceback
@@ -19,9 +22,21 @@ from symgame import __version__
 from symgame.model import Refinement, Scenario
 from symgame.progress import Progress
 from symgame.controller import ControllerError
+from symgame.files import OutputError, check_output, write_text
 from symgame.solver import InternalError, ModelTooLarge, SolveOptions, UnsupportedError
 
-EXIT_OK, EXIT_INPUT, EXIT_INTERNAL = 0, 2, 3
+EXIT_OK, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+_phase = ["starting"]
+"""The CLI's own current phase (engines name theirs through `Progress.phase`)."""
+
+_reached: list[str] = []
+"""What a long command has established so far, for the interrupt message."""
+
+
+def _enter(phase: str) -> None:
+    """Record the phase the command is in, for the interrupt message."""
+    _phase[0] = phase
 
 _DESCRIPTION = """\
 Synthesise strategies with a guaranteed safety level for a robot among randomly moving
@@ -47,7 +62,7 @@ def _parse_constants(items: Sequence[str]) -> dict[str, str]:
     for item in items:
         name, sep, value = item.partition("=")
         if not sep or not name.strip():
-            raise lang.OverrideError(name or item, value, "expected NAME=VALUE, e.g. -c W=50")
+            raise lang.LanguageError(f"-c {item}: expected NAME=VALUE, e.g. -c W=50")
         out[name.strip()] = value.strip()
     return out
 
@@ -151,7 +166,11 @@ def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
 
 
 def _load(args: argparse.Namespace) -> Scenario:
+    from symgame.sizes import check_world
+
+    _enter("reading the scenario")
     scenario = lang.load_file(args.file, _parse_constants(args.const))
+    check_world(scenario)  # before anything per cell is built
     if getattr(args, "regions", None):
         from symgame.regions import block_regions, parse_block_size
 
@@ -163,17 +182,39 @@ def _load(args: argparse.Namespace) -> Scenario:
     return scenario
 
 
+def _check_tolerance(tolerance: float) -> None:
+    if not (math.isfinite(tolerance) and 0 < tolerance < 1):
+        raise UnsupportedError(f"--tolerance {tolerance}: expected a number strictly between 0 and 1, e.g. 1e-8")
+
+
+def _clamp_cap(cap: int | None, scenario: Scenario, quiet: bool) -> int | None:
+    """Return ``cap``, clamped to the number of free cells (no graph distance is longer)."""
+    limit = max(scenario.free_cell_count, 1)
+    if cap is None or cap <= limit:
+        return cap
+    if not quiet:
+        print(f"symgame: note: history cap {cap} is above the useful maximum; using {limit} (the number "
+              f"of free cells, which bounds every distance a mover can travel unseen)", file=sys.stderr)
+    return limit
+
+
 def _options(args: argparse.Namespace, scenario: Scenario) -> SolveOptions:
     if args.refine is not None:
         refinement = Refinement(args.refine)
     else:
         refinement = scenario.refinement or Refinement.ONE_STEP
-    if not (0 < args.tolerance < 1):
-        raise UnsupportedError(f"--tolerance {args.tolerance}: expected a number strictly between 0 and 1")
+    _check_tolerance(args.tolerance)
     cap = getattr(args, "cap", None)
     if cap is not None and cap < 1:
         raise UnsupportedError(f"--cap {cap}: expected a positive number of moves")
-    return SolveOptions(refinement=refinement, history_cap=cap if cap is not None else scenario.history_cap,
+    if cap is not None and refinement is not Refinement.MULTI_STEP:
+        raise UnsupportedError(f"--cap is the multi-step history cap, but the refinement is {refinement.value}; "
+                               f"add --refine multi-step or drop --cap")
+    if getattr(args, "regions", None) and refinement is not Refinement.REGIONS:
+        raise UnsupportedError(f"--regions generates the regions of the regions refinement, but the refinement "
+                               f"is {refinement.value}; add --refine regions or drop --regions")
+    cap = _clamp_cap(cap if cap is not None else scenario.history_cap, scenario, args.quiet)
+    return SolveOptions(refinement=refinement, history_cap=cap,
                         lift=not getattr(args, "no_lift", False),
                         mdp=not getattr(args, "no_mdp", False), naive=not getattr(args, "no_naive", False),
                         tolerance=args.tolerance)
@@ -181,8 +222,11 @@ def _options(args: argparse.Namespace, scenario: Scenario) -> SolveOptions:
 
 def _solve(args: argparse.Namespace, scenario: Scenario, options: SolveOptions):
     from symgame.engines import choose_engine
+    from symgame.sizes import check_engine
 
     engine, reason = choose_engine(args.engine, scenario)
+    check_engine(scenario, engine.name)
+    _enter(f"solving with the {engine.name} engine")
     progress = Progress(stream=None if args.quiet else sys.stderr)
     result = engine.solve(scenario, options, progress)
     result.engine_reason = reason
@@ -195,6 +239,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     from symgame.world import build_world
 
     scenario = _load(args)
+    _enter("building the world")
     world = build_world(scenario)
     summary = scenario_summary(scenario, int(world.visible.nnz))
     if args.json:
@@ -228,6 +273,7 @@ def cmd_strategy(args: argparse.Namespace) -> int:
     """Run ``symgame strategy``."""
     from symgame.explicit.engine import BlockStrategy, observation_strategy
 
+    check_output(args.output, [args.file])
     scenario = _load(args)
     base = _options(args, scenario)
     options = SolveOptions(refinement=base.refinement, history_cap=base.history_cap, lift=args.format == "controller",
@@ -243,6 +289,7 @@ def cmd_strategy(args: argparse.Namespace) -> int:
                                f"use --engine explicit")
     if args.format == "table":
         strategy = observation_strategy(result.strategy, scenario.name)
+        _enter(f"writing {args.output}")
         strategy.save(args.output)
         print(f"wrote {len(strategy.table)} observations to {args.output} (game value {result.game.value:.6f})")
         return EXIT_OK
@@ -250,25 +297,33 @@ def cmd_strategy(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _write_controller(result, scenario: Scenario, path: str) -> None:
+def _write_controller(result, scenario: Scenario, path: str, stream=None) -> None:
+    """Write the controller of ``result`` to ``path`` and say so on ``stream`` (stdout)."""
+    _enter(f"writing {path}")
     tables = result.strategy.controller()
     tables.scenario = lang.format_scenario(scenario)
     tables.refinement = result.refinement.value
     tables.game_value = result.game.value
     tables.lifted_value = None if result.lifted is None else result.lifted.value
-    with open(path, "w") as fh:
-        json.dump(tables.to_json(), fh)
-        fh.write("\n")
+    write_text(path, json.dumps(tables.to_json()) + "\n")
     lifted = "" if result.lifted is None else f", lifted value {result.lifted.value:.6f}"
     print(f"wrote a controller with {tables.memory_size} memory states and {len(tables.observations)} observations "
-          f"to {path} (game value {result.game.value:.6f}{lifted})")
+          f"to {path} (game value {result.game.value:.6f}{lifted})", file=stream or sys.stdout)
 
 
 def cmd_synthesize(args: argparse.Namespace) -> int:
     """Run ``symgame synthesize``."""
     from symgame.engines import choose_engine
+    from symgame.sizes import check_engine
     from symgame.synthesis import synthesize
 
+    if args.output:
+        check_output(args.output, [args.file])
+    _check_tolerance(args.tolerance)
+    if args.max_states < 1:
+        raise UnsupportedError(f"--max-states {args.max_states}: expected a positive number of states")
+    if args.budget_seconds is not None and not (math.isfinite(args.budget_seconds) and args.budget_seconds > 0):
+        raise UnsupportedError(f"--budget-seconds {args.budget_seconds}: expected a positive number of seconds")
     scenario = _load(args)
     threshold = args.threshold if args.threshold is not None else scenario.spec.threshold
     if threshold is None or not 0 <= threshold <= 1:
@@ -280,12 +335,16 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     if args.output:
         args.engine = "explicit"  # the engine whose strategies export as controllers
     engine, reason = choose_engine(args.engine, scenario)
+    check_engine(scenario, engine.name)
+    _enter(f"refining with the {engine.name} engine")
     progress = Progress(stream=None if args.quiet else sys.stderr)
 
     def report(outcome) -> None:
+        r = outcome.result
+        if r is not None and r.game is not None:
+            _reached[:] = [f"game value {r.game.value:.6f} with {outcome.step.label}"]
         if args.json:
             return
-        r = outcome.result
         if r is None or r.game is None:
             print(f"{outcome.step.label:<22} skipped: {outcome.skipped}", flush=True)
             return
@@ -299,7 +358,8 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     result = synthesize(scenario, engine, threshold, budget_seconds=args.budget_seconds, max_states=args.max_states,
                         tolerance=args.tolerance, progress=progress, report=report)
     if args.output and result.chosen is not None and result.chosen.result is not None:
-        _write_controller(result.chosen.result, scenario, args.output)
+        # with --json, stdout carries the JSON document only
+        _write_controller(result.chosen.result, scenario, args.output, sys.stderr if args.json else sys.stdout)
     if args.json:
         print(json.dumps(result.to_json(), indent=1))
     else:
@@ -310,13 +370,20 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Run ``symgame evaluate``."""
     from symgame.controller import Controller
+    from symgame.controller_check import validate_controller
+    from symgame.sizes import check_engine
     from symgame.world.cells import cell_tables
     from symgame.explicit.controllers import evaluate_controller
     from symgame.world import build_world
 
+    _enter("reading the controller")
     ctrl = Controller.load(args.controller).tables
     scenario = lang.load_string(ctrl.scenario, filename=f"{args.controller} (embedded scenario)")
+    check_engine(scenario, "explicit")  # the evaluation enumerates world states
+    _enter("building the world")
     world = build_world(scenario)
+    validate_controller(ctrl, world, args.controller)
+    _enter("evaluating the controller")
     value = evaluate_controller(world, cell_tables(world), ctrl)
     if args.json:
         print(json.dumps({"value": value, "recorded_lifted_value": ctrl.lifted_value,
@@ -331,11 +398,13 @@ def cmd_export(args: argparse.Namespace) -> int:
     """Run ``symgame export``."""
     from symgame.export import prism
 
+    check_output(args.output, [args.file])
     scenario = _load(args)
     options = _options(args, scenario)
+    _enter(f"building the {args.format} model")
     text = prism.export(scenario, args.format, options)
-    with open(args.output, "w") as fh:
-        fh.write(text)
+    _enter(f"writing {args.output}")
+    write_text(args.output, text)
     print(f"wrote {args.format} model to {args.output}")
     return EXIT_OK
 
@@ -348,8 +417,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``symgame`` command; return its exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    _phase[0], _reached[:] = "starting", []
     try:
         return _COMMANDS[args.command](args)
+    except KeyboardInterrupt as interrupt:  # Ctrl-C: one line, no traceback, no partial file
+        phase = getattr(interrupt, "symgame_phase", None) or _phase[0]
+        reached = f"; reached so far: {_reached[0]}" if _reached else ""
+        print(f"symgame: interrupted during {phase}{reached}", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
     except lang.LanguageError as err:
         print(err.format(), file=sys.stderr)
         return EXIT_INPUT
@@ -359,13 +434,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ModelTooLarge as err:  # a limit of the engine or the caller, not a bug
         print(f"symgame: too large: {err}", file=sys.stderr)
         return EXIT_INPUT
-    except ControllerError as err:
+    except (ControllerError, OutputError) as err:
         print(f"symgame: error: {err}", file=sys.stderr)
         return EXIT_INPUT
     except BrokenPipeError:  # the reader went away (e.g. `| head`): nothing left to say
         return EXIT_OK
     except OSError as err:
-        print(f"symgame: error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        name = err.filename or getattr(args, "file", None) or getattr(args, "controller", "")
+        print(f"symgame: error: {name}: {err.strerror or err}", file=sys.stderr)
         return EXIT_INPUT
     except InternalError as err:
         print(f"symgame: internal error: {err}", file=sys.stderr)

@@ -36,11 +36,19 @@ exact safety from the file alone.
 from __future__ import annotations
 
 import json
+import math
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 FORMAT = "symgame-controller/1"
+
+MAX_FILE_BYTES = 2 * 1024**3
+"""Largest controller file read (2 GiB)."""
+
+_HEADINGS = ("N", "E", "S", "W")
 
 MoverObservation = tuple[int, int] | str
 
@@ -101,27 +109,117 @@ class ControllerTables:
 
     @staticmethod
     def from_json(doc: dict[str, Any]) -> "ControllerTables":
-        """Return the tables of a JSON document, checking its form."""
+        """Return the tables of a JSON document, checking its whole form and every index range.
+
+        What needs the scenario (cells on its grid, the number of movers, the initial
+        observation) is checked by `symgame.controller_check.validate_controller`.
+        """
+        if not isinstance(doc, dict):
+            raise ControllerError(f"expected a JSON object, got {type(doc).__name__}")
         if doc.get("format") != FORMAT:
             raise ControllerError(f"not a symgame controller: format {doc.get('format')!r}, expected {FORMAT!r}")
-        try:
-            obs = [Observation.from_json(o) for o in doc["observations"]]
-            size = int(doc["memory_size"])
-            update = {(int(m), int(o)): int(m2) for m, o, m2 in doc["update"]}
-            action = {int(m): int(a) for m, a in doc["action"]}
-            tables = ControllerTables(
-                observations=obs, initial_observation=int(doc["initial_observation"]),
-                initial_memory=int(doc["initial_memory"]), memory_size=size, update=update, action=action,
-                movements=tuple(doc["movements"]), scenario=doc.get("scenario", ""),
-                refinement=doc.get("refinement", ""), game_value=doc.get("game_value"),
-                lifted_value=doc.get("lifted_value"),
-            )
-        except (KeyError, TypeError, ValueError) as err:
-            raise ControllerError(f"malformed controller file: {err}") from err
-        bad = [m for m in list(action) + [m2 for m2 in update.values()] if not 0 <= m < size]
-        if bad:
-            raise ControllerError(f"memory state {bad[0]} outside 0..{size - 1}")
-        return tables
+        missing = [k for k in ("scenario", "movements", "observations", "initial_observation", "initial_memory",
+                               "memory_size", "update", "action") if k not in doc]
+        if missing:
+            raise ControllerError(f"malformed controller file: missing field {missing[0]!r}")
+        scenario = doc["scenario"]
+        if not isinstance(scenario, str) or not scenario.strip():
+            raise ControllerError("field 'scenario': expected the scenario text (a non-empty string)")
+        refinement = doc.get("refinement", "")
+        if not isinstance(refinement, str):
+            raise ControllerError(f"field 'refinement': expected a string, got {refinement!r}")
+        movements = _list(doc, "movements")
+        if not all(isinstance(m, str) for m in movements) or len(set(movements)) != len(movements) or not movements:
+            raise ControllerError(f"field 'movements': expected distinct movement names, got {movements!r}")
+        observations = [_observation(o, i) for i, o in enumerate(_list(doc, "observations"))]
+        if not observations:
+            raise ControllerError("field 'observations': the list is empty")
+        if len(set(observations)) != len(observations):
+            raise ControllerError("field 'observations': an observation is listed twice")
+        update_rows = _list(doc, "update")
+        action_rows = _list(doc, "action")
+        size = _int(doc["memory_size"], "memory_size", 1, len(update_rows) + 1,
+                    "every memory state but the initial one is the target of an update entry")
+        n_obs = len(observations)
+        update: dict[tuple[int, int], int] = {}
+        for i, row in enumerate(update_rows):
+            m, o, m2 = _row(row, f"update[{i}]", 3)
+            key = (_int(m, f"update[{i}][0] (memory)", 0, size - 1), _int(o, f"update[{i}][1] (observation)", 0, n_obs - 1))
+            if key in update:
+                raise ControllerError(f"field 'update[{i}]': memory {key[0]} and observation {key[1]} appear twice")
+            update[key] = _int(m2, f"update[{i}][2] (memory)", 0, size - 1)
+        action: dict[int, int] = {}
+        for i, row in enumerate(action_rows):
+            m, a = _row(row, f"action[{i}]", 2)
+            m = _int(m, f"action[{i}][0] (memory)", 0, size - 1)
+            if m in action:
+                raise ControllerError(f"field 'action[{i}]': memory {m} has two actions")
+            action[m] = _int(a, f"action[{i}][1] (movement)", 0, len(movements) - 1)
+        return ControllerTables(
+            observations=observations,
+            initial_observation=_int(doc["initial_observation"], "initial_observation", 0, n_obs - 1),
+            initial_memory=_int(doc["initial_memory"], "initial_memory", 0, size - 1),
+            memory_size=size, update=update, action=action, movements=tuple(movements), scenario=scenario,
+            refinement=refinement, game_value=_probability(doc.get("game_value"), "game_value"),
+            lifted_value=_probability(doc.get("lifted_value"), "lifted_value"),
+        )
+
+
+def _list(doc: dict[str, Any], field: str) -> list[Any]:
+    value = doc[field]
+    if not isinstance(value, list):
+        raise ControllerError(f"field {field!r}: expected a list, got {type(value).__name__}")
+    return value
+
+
+def _row(row: Any, where: str, length: int) -> list[Any]:
+    if not isinstance(row, list) or len(row) != length:
+        raise ControllerError(f"field {where!r}: expected a list of {length} integers, got {row!r}")
+    return row
+
+
+def _int(value: Any, where: str, low: int, high: int, why: str = "") -> int:
+    """Return ``value`` if it is an integer (not a bool, not 1.0) in ``low..high``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ControllerError(f"field {where!r}: expected an integer, got {value!r}")
+    if not low <= value <= high:
+        reason = f" ({why})" if why else ""
+        raise ControllerError(f"field {where!r}: {value} is outside {low}..{high}{reason}")
+    return value
+
+
+def _probability(value: Any, where: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and 0 <= value <= 1):
+        raise ControllerError(f"field {where!r}: expected a probability in [0, 1] or null, got {value!r}")
+    return float(value)
+
+
+def _observation(doc: Any, i: int) -> Observation:
+    """Return observation ``i`` of its JSON form, checking every field's type."""
+    where = f"observations[{i}]"
+    if not isinstance(doc, dict) or not {"robot", "turn", "movers"} <= doc.keys():
+        raise ControllerError(f"field {where!r}: expected an object with robot, turn and movers")
+    robot = doc["robot"]
+    if not isinstance(robot, list) or len(robot) != 3 or robot[2] not in _HEADINGS:
+        raise ControllerError(f"field '{where}.robot': expected [x, y, heading] with heading N, E, S or W, "
+                              f"got {robot!r}")
+    big = 2**31
+    x, y = (_int(v, f"{where}.robot", 0, big) for v in robot[:2])
+    turn = _int(doc["turn"], f"{where}.turn", 0, big)
+    movers_doc = doc["movers"]
+    if not isinstance(movers_doc, list):
+        raise ControllerError(f"field '{where}.movers': expected a list, got {movers_doc!r}")
+    movers: list[MoverObservation] = []
+    for m in movers_doc:
+        if m == "far":
+            movers.append("far")
+            continue
+        if not isinstance(m, list) or len(m) != 2:
+            raise ControllerError(f"field '{where}.movers': expected [x, y] or \"far\", got {m!r}")
+        movers.append(tuple(_int(v, f"{where}.movers", 0, big) for v in m))  # type: ignore[arg-type]
+    return Observation(robot=(x, y, robot[2]), turn=turn, movers=tuple(movers))
 
 
 class Controller:
@@ -134,14 +232,31 @@ class Controller:
 
     @staticmethod
     def load(path: str | Path) -> "Controller":
-        """Return the controller stored in a ``symgame-controller/1`` JSON file."""
+        """Return the controller stored in a ``symgame-controller/1`` JSON file.
+
+        Raise `ControllerError` (naming the file) for anything that is not a well-formed
+        controller: a special or oversized file, bytes that are not UTF-8, bad JSON (also
+        JSON nested too deeply to read), a field of the wrong type or out of range.
+        """
+        info = os.stat(path)
+        if not stat.S_ISREG(info.st_mode):
+            raise ControllerError(f"{path}: not a regular file; expected a controller JSON file")
+        if info.st_size > MAX_FILE_BYTES:
+            raise ControllerError(f"{path}: larger than {MAX_FILE_BYTES:,} bytes (the limit for a controller file)")
         try:
-            doc = json.loads(Path(path).read_text())
+            doc = json.loads(Path(path).read_bytes().decode("utf-8"))
+        except UnicodeDecodeError as err:
+            raise ControllerError(f"{path}: byte {err.start} is not UTF-8 text") from None
         except json.JSONDecodeError as err:
             raise ControllerError(f"{path}:{err.lineno}:{err.colno}: not JSON: {err.msg}") from None
+        except RecursionError:
+            raise ControllerError(f"{path}: JSON nested too deeply to be a controller") from None
         if not isinstance(doc, dict):
             raise ControllerError(f"{path}: expected a JSON object, got {type(doc).__name__}")
-        return Controller(ControllerTables.from_json(doc))
+        try:
+            return Controller(ControllerTables.from_json(doc))
+        except ControllerError as err:
+            raise ControllerError(f"{path}: {err}") from None
 
     def reset(self) -> None:
         """Forget the history: the next observation must be the initial one."""

@@ -46,7 +46,12 @@ def choose_engine(name: str, scenario: Scenario) -> tuple[Engine, str]:
     """Return the engine for ``--engine name`` and the reason it was picked."""
     if name != "auto":
         return get_engine(name), "chosen with --engine"
+    from symgame.sizes import explicit_fits
+
     free = scenario.free_cell_count
+    if free <= AUTO_EXPLICIT_MAX_FREE_CELLS and not explicit_fits(scenario):
+        return get_engine("hybrid"), (f"auto: {free} free cells but {len(scenario.movers)} movers: too many world "
+                                      f"states for the explicit engine; hybrid builds the game symbolically")
     if free <= AUTO_EXPLICIT_MAX_FREE_CELLS:
         return ExplicitEngine(), f"auto: {free} free cells <= {AUTO_EXPLICIT_MAX_FREE_CELLS}, explicit is fastest"
     return get_engine("hybrid"), (f"auto: {free} free cells > {AUTO_EXPLICIT_MAX_FREE_CELLS}, too many for the "

@@ -129,6 +129,18 @@ class Scenario:
     constants: tuple[tuple[str, int], ...] = ()
     """The named constants with the values used (after command-line overrides)."""
 
+    def __post_init__(self) -> None:
+        # The checker establishes every invariant; a Scenario built by hand gets the cheap
+        # ones checked here, so that an engine never meets an empty mover list.
+        if not (isinstance(self.width, int) and isinstance(self.height, int) and self.width > 0 and self.height > 0):
+            raise ValueError(f"a scenario needs a positive integer width and height, got {self.width!r} x {self.height!r}")
+        if not self.movers:
+            raise ValueError("a scenario needs at least one mover (movers=() is empty)")
+        if not self.robot.goals:
+            raise ValueError("a scenario needs at least one goal cell (robot.goals is empty)")
+        if not (isinstance(self.view_range, int) and self.view_range >= 0):
+            raise ValueError(f"view_range must be a non-negative integer, got {self.view_range!r}")
+
     def is_free(self, cell: Cell) -> bool:
         """Return whether ``cell`` is on the grid and not a static obstacle."""
         x, y = cell

@@ -3,7 +3,8 @@
 Every engine runs its work in named phases (``with progress.phase("build game"): ...``).
 The time of each phase is recorded for the report; a phase that runs longer than a second
 announces itself on stderr while it runs and says when it is done, so a user waiting on a
-large grid sees what is happening.
+large grid sees what is happening. An interrupt (Ctrl-C) that arrives inside a phase
+carries the innermost phase's name as ``symgame_phase``, for the CLI's one-line message.
 """
 
 from __future__ import annotations
@@ -48,6 +49,11 @@ class Progress:
         start = time.perf_counter()
         try:
             yield
+        except KeyboardInterrupt as interrupt:
+            # the innermost phase sees the interrupt first: it is the one to name
+            if not hasattr(interrupt, "symgame_phase"):
+                interrupt.symgame_phase = name  # type: ignore[attr-defined]
+            raise
         finally:
             elapsed = time.perf_counter() - start
             if timer is not None:

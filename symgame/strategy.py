@@ -19,10 +19,12 @@ in the POMDP); goal and collision observations are left out (nothing to decide t
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from symgame.files import write_text
 from symgame.model import Heading
 from symgame.world.graphs import MOVEMENTS
 
@@ -53,8 +55,8 @@ class ObservationStrategy:
                 "movements": list(MOVEMENTS), "entries": entries}
 
     def save(self, path: str | Path) -> None:
-        """Write the strategy as JSON to ``path``."""
-        Path(path).write_text(json.dumps(self.to_json(), indent=1) + "\n")
+        """Write the strategy as JSON to ``path`` (atomically: the old file or the new one)."""
+        write_text(os.fspath(path), json.dumps(self.to_json(), indent=1) + "\n")
 
     @staticmethod
     def from_json(doc: dict[str, Any]) -> "ObservationStrategy":

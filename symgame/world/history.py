@@ -164,6 +164,10 @@ class MultiStepHistory(History):
             if history_cap is not None:
                 raise UnsupportedError(f"history cap {history_cap}: expected a positive number of moves")
             cap = 1  # a world of one free cell: nothing to remember beyond one step
+        # A counter m >= diameter already allows every cell of l's component: a larger cap adds
+        # only states equal to m = diameter (exact when the free cells are connected; see
+        # docs/limits.md). Clamping keeps n_info (and memory) bounded for any requested cap.
+        cap = min(cap, diameter + 1)
         self.cap = cap
         self.diameter = diameter
         self.n_info = 1 + F * (cap - 1)

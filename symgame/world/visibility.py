@@ -83,6 +83,9 @@ def visibility(scenario: Scenario, grid: GridIndex) -> sp.csr_array:
     if r < 0:
         raise WorldError(f"view range {r} is negative; allowed: r >= 0")
     h, w = grid.height, grid.width
+    # No two cells are further apart than max(w, h) - 1 (Chebyshev): a larger range sees the
+    # same pairs, and clamping keeps the view window (and the padding) within the grid.
+    r = min(r, max(w, h) - 1)
     index_of = grid.index_of
     # Off-grid cells count as blocked; they can only lie beyond an off-grid target anyway.
     free_pad = np.pad(index_of >= 0, r, constant_values=False)
