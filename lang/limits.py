@@ -10,6 +10,10 @@ from __future__ import annotations
 MAX_SOURCE_BYTES = 16 * 1024 * 1024
 """Largest scenario file read (16 MiB): a larger one is refused before it is parsed."""
 
+MAX_TOKENS = 100_000
+"""Most tokens in a scenario (strings and comments count as one): lark parses about 25,000
+tokens a second, so this bounds the parse to a few seconds. A map row is one token."""
+
 MAX_NESTING_DEPTH = 100
 """Deepest nesting of one statement's syntax tree (operators, parentheses, braced cell groups).
 

@@ -19,7 +19,7 @@ from lark.lexer import PatternStr
 
 from lang import syntax as S
 from lang.errors import LanguageError, ParseError
-from lang.limits import MAX_DECIMAL_CHARACTERS, MAX_LITERAL_DIGITS, MAX_NESTING_DEPTH
+from lang.limits import MAX_DECIMAL_CHARACTERS, MAX_LITERAL_DIGITS, MAX_NESTING_DEPTH, MAX_TOKENS
 from symgame.model import Comparison, Heading, Refinement
 
 STATEMENT_KEYWORDS: tuple[str, ...] = (
@@ -70,6 +70,7 @@ def keywords() -> frozenset[str]:
 
 def parse_text(text: str, filename: str = "<string>") -> S.ScenarioFile:
     """Parse ``text`` into a `ScenarioFile`, raising `ParseError` on a syntax error."""
+    _check_token_count(text, filename)
     try:
         tree = parser().parse(text)
     except UnexpectedInput as exc:
@@ -82,6 +83,27 @@ def parse_text(text: str, filename: str = "<string>") -> S.ScenarioFile:
             raise exc.orig_exc from None
         raise
     return S.ScenarioFile(tuple(statements), end_span(text, filename))
+
+
+_OPAQUE = re.compile(r'"(?:[^"\\\n]|\\.)*"|//[^\n]*|/\*.*?\*/', re.S)
+_TOKENISH = re.compile(r"[A-Za-z0-9_.]+|\S")
+
+
+def _check_token_count(text: str, filename: str) -> None:
+    """Raise `ParseError` if ``text`` has more than about `MAX_TOKENS` tokens.
+
+    Counted with two regular expressions (C speed): strings and comments become one
+    token each, then every word, number or other character counts once.
+    """
+    count = 0
+    for match in _TOKENISH.finditer(_OPAQUE.sub("s", text)):
+        count += 1
+        if count > MAX_TOKENS:
+            raise ParseError(
+                f"more than {MAX_TOKENS:,} tokens (the limit for a scenario); split long "
+                "expressions with constants or use map blocks",
+                S.Span(filename, 1, 1, 1, 2),
+            )
 
 
 def _check_depth(tree: Tree, filename: str) -> None:

@@ -384,7 +384,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     world = build_world(scenario)
     validate_controller(ctrl, world, args.controller)
     _enter("evaluating the controller")
-    value = evaluate_controller(world, cell_tables(world), ctrl)
+    try:
+        value = evaluate_controller(world, cell_tables(world), ctrl)
+    except ControllerError as err:  # a reachable observation or decision the controller lacks
+        raise ControllerError(f"{args.controller}: {err}") from None
     if args.json:
         print(json.dumps({"value": value, "recorded_lifted_value": ctrl.lifted_value,
                           "memory_size": ctrl.memory_size, "observations": len(ctrl.observations)}))

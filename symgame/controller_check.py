@@ -35,18 +35,18 @@ def validate_controller(ctrl: ControllerTables, world: World, origin: str = "con
         return 0 <= x < world.scenario.width and 0 <= y < world.scenario.height and bool(free[y, x])
 
     for i, o in enumerate(ctrl.observations):
-        where = f"{origin}: field 'observations[{i}]'"
+        where = f"{origin}: field 'observations[{i}]"
         x, y, _ = o.robot
         if not is_free(x, y):
-            raise ControllerError(f"{where}.robot: ({x}, {y}) is not a free cell of the "
+            raise ControllerError(f"{where}.robot': ({x}, {y}) is not a free cell of the "
                                   f"{world.scenario.width} x {world.scenario.height} grid")
         if o.turn > n:
-            raise ControllerError(f"{where}.turn: {o.turn} is outside 0..{n} (0 for R, i for mover i)")
+            raise ControllerError(f"{where}.turn': {o.turn} is outside 0..{n} (0 for R, i for mover i)")
         if len(o.movers) != n:
-            raise ControllerError(f"{where}.movers: {len(o.movers)} entries, the scenario has {n} movers")
+            raise ControllerError(f"{where}.movers': {len(o.movers)} entries, the scenario has {n} movers")
         for m in o.movers:
             if m != "far" and not is_free(*m):
-                raise ControllerError(f"{where}.movers: {tuple(m)} is not a free cell of the grid")
+                raise ControllerError(f"{where}.movers': {tuple(m)} is not a free cell of the grid")
     if ctrl.observations[ctrl.initial_observation].turn != 0:
         raise ControllerError(f"{origin}: field 'initial_observation': the first observation is at R's turn (turn 0)")
     # renumber the action indices to the world's movement order (a no-op for a written file)

@@ -42,8 +42,9 @@ def check_output(path: str, inputs: Iterable[str] = ()) -> None:
         info = os.stat(path) if os.path.exists(path) else os.lstat(path)
         if not stat.S_ISREG(info.st_mode):
             raise OutputError(f"{path}: exists and is not a regular file")
-        if not os.access(path, os.W_OK):
-            raise OutputError(f"{path}: the file is not writable")
+        # the mode bits too: the rename would replace a read-only file (even for root)
+        if not os.access(path, os.W_OK) or not info.st_mode & 0o222:
+            raise OutputError(f"{path}: the file is read-only")
     # the rename needs write access to the directory, even when the file itself exists
     if not os.access(directory, os.W_OK | os.X_OK):
         raise OutputError(f"{path}: directory {directory} is not writable")
