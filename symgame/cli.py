@@ -45,8 +45,9 @@ obstacles that it sees only partly (game-based abstraction of the world POMDP).
 A scenario file describes the grid, the robot, the movers, visibility, cameras, regions and
 the specification P >= p [ !collision U goal ]; see docs/language.md.
 
-Exit status: 0 success; 2 bad input, an unsupported request or a model above an engine's
-size limit; 3 an internal error (a bug: please report it).
+Exit status: 0 success; 2 bad input, an unsupported request, a model above an engine's
+size limit or an output file that cannot be written; 3 an internal error (a bug: please
+report it); 130 interrupted (Ctrl-C). Limits: docs/limits.md.
 """
 
 _SOLVE_EPILOG = """\

@@ -307,3 +307,19 @@ def test_permuted_movement_names_are_honoured(capsys, tmp_path, controller):
     first = Observation.from_json(controller["observations"][controller["initial_observation"]])
     expected = controller["movements"][dict(map(tuple, controller["action"]))[controller["initial_memory"]]]
     assert c.step(first) == expected
+
+
+def test_docs_state_the_limits_of_the_code():
+    """docs/limits.md gives the values the code enforces (so the two cannot drift apart)."""
+    from lang import limits
+    from symgame import sizes
+
+    doc = (ROOT / "docs" / "limits.md").read_text()
+    for figure in (f"{limits.MAX_TOKENS:,} (a string", f"{limits.MAX_NESTING_DEPTH} levels",
+                   f"{limits.MAX_LITERAL_DIGITS} digits", f"{limits.MAX_DECIMAL_CHARACTERS} characters",
+                   f"+-10^{len(str(limits.MAX_MAGNITUDE)) - 1}", f"{limits.MAX_GRID_CELLS:,} cells",
+                   f"{limits.MAX_SOURCE_BYTES // 2**20} MiB", f"at most {sizes.MAX_VISIBLE_PAIRS:,}",
+                   f"accepts at most {sizes.EXPLICIT_MAX_WORLD_STATES:.2g}".replace("+0", ""), "2^62"):
+        assert figure in doc, figure
+    assert sizes.SYMBOLIC_MAX_WORLD_STATES == 2**62
+    assert "docs/limits.md" in (ROOT / "README.md").read_text()
