@@ -232,7 +232,7 @@ def controller_mutations(draw, base: dict) -> bytes:
         if draw(st.integers(0, 4)) == 0 and isinstance(parent, dict):
             del parent[path[-1]]
         else:
-            parent[path[-1]] = draw(_HOSTILE_VALUES)
+            parent[path[-1]] = copy.deepcopy(draw(_HOSTILE_VALUES))  # never mutate the shared samples
     text = json.dumps(doc)
     if draw(st.integers(0, 9)) == 0:
         cut = draw(st.integers(0, len(text)))
