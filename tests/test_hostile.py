@@ -60,14 +60,15 @@ def test_hostile_scenarios_are_input_errors(capsys, name, message):
     assert time.perf_counter() - start < 10
 
 
-@pytest.mark.parametrize("name", ["view_1000.sg", "view_1000000.sg"])
-def test_a_view_range_beyond_the_grid_sees_the_whole_grid(capsys, name):
+@pytest.mark.parametrize("name, written", [("view_1000.sg", 1000), ("view_1000000.sg", 1000000)])
+def test_a_view_range_beyond_the_grid_sees_the_whole_grid(capsys, name, written):
+    start = time.perf_counter()
     code, out, err = run(capsys, "check", str(REG / name), "--json")
     assert code == 0, err
-    whole = json.loads(out)
-    code, out, _ = run(capsys, "check", str(REG / name).replace(name, "view_1000.sg"), "--json")
-    # every pair of the 5 x 5 grid is in range; without obstacles every pair is visible
-    assert whole["visible_pairs"] == 25 * 25 == json.loads(out)["visible_pairs"]
+    summary = json.loads(out)
+    # every pair of the empty 5 x 5 grid is in range and visible; the scenario keeps its range
+    assert summary["visible_pairs"] == 25 * 25 and summary["view_range"] == written
+    assert time.perf_counter() - start < 5
 
 
 def test_a_huge_history_cap_is_clamped_with_a_note(capsys):
