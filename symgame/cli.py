@@ -19,7 +19,7 @@ from symgame import __version__
 from symgame.model import Refinement, Scenario
 from symgame.progress import Progress
 from symgame.controller import ControllerError
-from symgame.solver import InternalError, ModelTooLarge, SolveOptions, UnsupportedError
+from symgame.solver import DEFAULT_PRECISION, InternalError, ModelTooLarge, SolveOptions, UnsupportedError
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERNAL = 0, 2, 3
 
@@ -116,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="engine to use (default: auto, by size; every engine builds every refinement; "
                         "-o needs the explicit engine)")
     p.add_argument("--regions", default=None, metavar="KxK", help="generate K x K block regions for the regions step")
-    p.add_argument("--tolerance", type=float, default=1e-8)
+    _add_precision_args(p)
     p.add_argument("-o", "--output", default=None, help="write the controller of the chosen strategy here")
     p.add_argument("--json", action="store_true", help="print the steps and the answer as one JSON object")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
@@ -130,6 +130,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_precision_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--precision", type=float, default=None, metavar="EPS",
+                   help="iterate every model until upper - lower <= EPS at its initial state (default 1e-6)")
+    p.add_argument("--tolerance", type=float, default=None, metavar="EPS",
+                   help="deprecated: the old name of --precision")
+
+
+def _precision(args: argparse.Namespace) -> float:
+    """Return the precision of ``--precision`` (or of the deprecated ``--tolerance``), checked."""
+    value, name = args.precision, "--precision"
+    if args.tolerance is not None:
+        if value is not None:
+            raise UnsupportedError("give --precision or its deprecated alias --tolerance, not both")
+        value, name = args.tolerance, "--tolerance"
+        print("symgame: --tolerance is deprecated, use --precision (the same number: the width of every "
+              "certified interval)", file=sys.stderr)
+    if value is None:
+        return DEFAULT_PRECISION
+    if not (0 < value < 1):
+        raise UnsupportedError(f"{name} {value}: expected a number strictly between 0 and 1")
+    return value
+
+
 def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
     from symgame.engines import ENGINE_NAMES
 
@@ -141,8 +164,7 @@ def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
                    help="multi-step history cap (default: the scenario's cap, else the mover graph's diameter)")
     p.add_argument("--regions", default=None, metavar="KxK",
                    help="replace the scenario's regions by generated K x K blocks (for --refine regions)")
-    p.add_argument("--tolerance", type=float, default=1e-8,
-                   help="value iteration stops when no value changes by more than this (default 1e-8)")
+    _add_precision_args(p)
     if not minimal:
         p.add_argument("--no-lift", action="store_true", help="do not build and solve the lifted chain")
         p.add_argument("--no-mdp", action="store_true", help="do not build and solve the fully observable MDP")
@@ -168,15 +190,14 @@ def _options(args: argparse.Namespace, scenario: Scenario) -> SolveOptions:
         refinement = Refinement(args.refine)
     else:
         refinement = scenario.refinement or Refinement.ONE_STEP
-    if not (0 < args.tolerance < 1):
-        raise UnsupportedError(f"--tolerance {args.tolerance}: expected a number strictly between 0 and 1")
+    precision = _precision(args)
     cap = getattr(args, "cap", None)
     if cap is not None and cap < 1:
         raise UnsupportedError(f"--cap {cap}: expected a positive number of moves")
     return SolveOptions(refinement=refinement, history_cap=cap if cap is not None else scenario.history_cap,
                         lift=not getattr(args, "no_lift", False),
                         mdp=not getattr(args, "no_mdp", False), naive=not getattr(args, "no_naive", False),
-                        tolerance=args.tolerance)
+                        precision=precision)
 
 
 def _solve(args: argparse.Namespace, scenario: Scenario, options: SolveOptions):
@@ -231,7 +252,7 @@ def cmd_strategy(args: argparse.Namespace) -> int:
     scenario = _load(args)
     base = _options(args, scenario)
     options = SolveOptions(refinement=base.refinement, history_cap=base.history_cap, lift=args.format == "controller",
-                           mdp=False, naive=False, tolerance=args.tolerance)
+                           mdp=False, naive=False, precision=base.precision)
     if args.format == "table" and options.refinement not in (Refinement.NONE, Refinement.ONE_STEP):
         raise UnsupportedError(f"--format table needs a memoryless strategy (refinement none or one-step), "
                                f"not {options.refinement.value}; use --format controller")
@@ -297,7 +318,7 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     if not args.json:
         print(f"engine: {engine.name} ({reason}); threshold p = {threshold:g}")
     result = synthesize(scenario, engine, threshold, budget_seconds=args.budget_seconds, max_states=args.max_states,
-                        tolerance=args.tolerance, progress=progress, report=report)
+                        precision=_precision(args), progress=progress, report=report)
     if args.output and result.chosen is not None and result.chosen.result is not None:
         _write_controller(result.chosen.result, scenario, args.output)
     if args.json:

@@ -1,10 +1,12 @@
 """Human-readable reports: the scenario summary of `symgame check` and the table of `solve`.
 
 Pure formatting of `symgame.solver.SolveResult` and of a world summary; no computation.
+Every model value is printed with its certified interval (docs/certified.md).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from symgame.model import Scenario
@@ -66,16 +68,28 @@ def _num(x: int | None) -> str:
     return "-" if x is None else f"{x:,}"
 
 
+def interval_text(m: ModelResult) -> str:
+    """Return ``value [lower, upper]`` (``upper`` ``?`` where the engine has no upper bound).
+
+    The bounds are rounded outwards at 7 decimals, so the printed interval still contains
+    the true value; ``value`` is the guaranteed side (`ModelResult`).
+    """
+    lower = m.value if m.lower is None else m.lower
+    down = math.floor(lower * 1e7) / 1e7
+    up = "?" if m.upper is None else f"{math.ceil(m.upper * 1e7) / 1e7:.7f}"
+    return f"{m.value:.6f} [{down:.7f}, {up}]"
+
+
 def format_result(result: SolveResult, spec_holds: bool | None = None, threshold_text: str = "") -> str:
     """Return the table of `symgame solve`: one row per model, then checks and timings."""
-    header = ("model", "states", "choices", "transitions", "value", "build s", "solve s")
+    header = ("model", "states", "choices", "transitions", "value [lower, upper]", "build s", "solve s")
     rows: list[tuple[str, ...]] = []
 
     def add(name: str, m: ModelResult | None) -> None:
         if m is None:
             rows.append((name, "-", "-", "-", "not computed", "-", "-"))
             return
-        rows.append((name, _num(m.states), _num(m.choices), _num(m.transitions), f"{m.value:.6f}",
+        rows.append((name, _num(m.states), _num(m.choices), _num(m.transitions), interval_text(m),
                      f"{m.build_seconds:.2f}", f"{m.solve_seconds:.2f}"))
 
     add("game", result.game)

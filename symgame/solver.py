@@ -1,11 +1,12 @@
 """The one small interface every engine implements, and the results it returns.
 
 An engine turns a checked `Scenario` into the numbers of the paper's Fig. 1
-(SEMANTICS.md section 8): the abstract game's value (a guaranteed lower bound for the
+(docs/semantics.md section 8): the abstract game's value (a guaranteed lower bound for the
 synthesised strategy), the lifted value (the exact safety of that strategy on the world
 POMDP), the fully observable MDP value (an upper bound on every strategy) and the naive
-baseline. `check_bounds` enforces ``game <= lifted <= MDP``; a violation is an internal
-error, never a silently wrong answer.
+baseline. Every number is a certified interval ``[lower, upper]``; `check_bounds` enforces
+``game <= lifted <= MDP`` on the intervals; a violation is an internal error, never a
+silently wrong answer.
 """
 
 from __future__ import annotations
@@ -21,9 +22,20 @@ __all__ = ["Engine", "InternalError", "ModelResult", "ModelTooLarge", "SolveOpti
            "SymgameError", "UnsupportedError", "check_bounds"]
 
 
+DEFAULT_PRECISION = 1e-6
+"""Default width of every certified interval at the initial state (``--precision``)."""
+
+ROUNDING_SLACK = 1e-12
+"""Float64 rounding allowance of `check_bounds` (far below any precision one can ask for)."""
+
+
 @dataclass(frozen=True)
 class SolveOptions:
-    """What to compute: refinement, which models, and the numeric tolerance."""
+    """What to compute: refinement, which models, and the width of the certified intervals.
+
+    Every model is solved until ``upper - lower <= precision`` at its initial state.
+    ``tolerance`` is the deprecated old name of ``precision``: when given, it wins.
+    """
 
     refinement: Refinement = Refinement.ONE_STEP
     history_cap: int | None = None
@@ -33,17 +45,29 @@ class SolveOptions:
     lift: bool = True
     mdp: bool = True
     naive: bool = True
-    tolerance: float = 1e-8
+    precision: float = DEFAULT_PRECISION
+    tolerance: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.tolerance is not None:
+            object.__setattr__(self, "precision", self.tolerance)
 
 
 @dataclass
 class ModelResult:
-    """Size and value of one model (game, lifted chain, MDP or naive chain)."""
+    """Size and certified value interval of one model (game, lifted chain, MDP or naive chain).
+
+    ``lower <= true value <= upper``; ``value`` is the guaranteed side: ``lower`` for the game,
+    the lifted and the naive chain, ``upper`` for the MDP (an upper bound on every strategy).
+    An engine without an upper bound leaves ``upper`` None.
+    """
 
     states: int
     choices: int | None
     transitions: int
     value: float
+    lower: float | None = None
+    upper: float | None = None
     build_seconds: float = 0.0
     solve_seconds: float = 0.0
     details: dict[str, Any] = field(default_factory=dict)
@@ -101,18 +125,36 @@ class Engine(Protocol):
         ...
 
 
-def check_bounds(result: SolveResult, tolerance: float) -> None:
-    """Record and enforce ``game <= lifted <= MDP`` (and ``naive <= MDP``) within ``tolerance``.
+def bounds_of(m: ModelResult) -> tuple[float, float]:
+    """Return ``(lower, upper)`` of ``m`` (``value`` where an engine gave no bound)."""
+    lower = m.value if m.lower is None else m.lower
+    upper = m.value if m.upper is None else m.upper
+    return lower, upper
 
-    Raises `InternalError` on a violation: the abstraction would then be unsound.
+
+def check_bounds(result: SolveResult, slack: float = ROUNDING_SLACK, uncertified_slack: float = 1e-6) -> None:
+    """Record and enforce ``game <= lifted <= MDP`` (and ``naive <= MDP``) on the intervals.
+
+    The true values satisfy the chain, so each lower bound must not exceed the next model's
+    upper bound: ``game.lower <= lifted.upper``, ``lifted.lower <= mdp.upper`` (``game.lower
+    <= mdp.upper`` without a lifted chain), ``naive.lower <= mdp.upper``, each up to
+    ``slack`` for float64 rounding. A model without an upper bound (the symbolic engine's)
+    is compared by its value with ``uncertified_slack``, and the check says so. Raises
+    `InternalError` on a violation: a bound or the abstraction would then be unsound.
     """
     chain = [("game", result.game), ("lifted", result.lifted), ("mdp", result.mdp)]
-    present = [(name, m.value) for name, m in chain if m is not None]
-    for (lo_name, lo), (hi_name, hi) in zip(present, present[1:]):
-        if lo > hi + tolerance:
-            raise InternalError(f"bound violated: {lo_name} value {lo:.10f} > {hi_name} value {hi:.10f}")
-        result.checks.append(f"{lo_name} <= {hi_name}: {lo:.6f} <= {hi:.6f}")
+    present = [(name, bounds_of(m)) for name, m in chain if m is not None]
+    pairs = list(zip(present, present[1:]))
     if result.naive is not None and result.mdp is not None:
-        if result.naive.value > result.mdp.value + tolerance:
-            raise InternalError(f"bound violated: naive value {result.naive.value:.10f} > MDP value {result.mdp.value:.10f}")
-        result.checks.append(f"naive <= mdp: {result.naive.value:.6f} <= {result.mdp.value:.6f}")
+        pairs.append((("naive", bounds_of(result.naive)), ("mdp", bounds_of(result.mdp))))
+    certified = {name: m is not None and m.upper is not None
+                 for name, m in chain + [("naive", result.naive)]}
+    for (lo_name, (lo, _)), (hi_name, (_, hi)) in pairs:
+        if not (certified[lo_name] and certified[hi_name]):
+            if lo > hi + uncertified_slack:
+                raise InternalError(f"bound violated: {lo_name} value {lo:.10f} > {hi_name} value {hi:.10f}")
+            result.checks.append(f"{lo_name} <= {hi_name} (values, not certified): {lo:.6f} <= {hi:.6f}")
+            continue
+        if lo > hi + slack:
+            raise InternalError(f"bound violated: {lo_name} lower bound {lo:.10f} > {hi_name} upper bound {hi:.10f}")
+        result.checks.append(f"{lo_name}.lower <= {hi_name}.upper: {lo:.7f} <= {hi:.7f}")

@@ -98,11 +98,13 @@ def refinement_steps(scenario: Scenario, diameter: int) -> Iterator[Step]:
 
 
 def synthesize(scenario: Scenario, engine: Engine, threshold: float, *, budget_seconds: float | None = None,
-               max_states: int | None = None, tolerance: float = 1e-8, progress: Progress,
+               max_states: int | None = None, precision: float = 1e-6, progress: Progress,
                report: Callable[[StepOutcome], None] = lambda s: None, diameter: int | None = None) -> SynthesisResult:
     """Run the refinement loop for ``P >= threshold [ !collision U goal ]``.
 
-    ``report`` is called after every step (the CLI prints a line). ``max_states`` bounds
+    ``report`` is called after every step (the CLI prints a line). A step succeeds when the
+    game's certified lower bound reaches the threshold; the lifted chain's lower bound is
+    the certified safety of its controller. ``max_states`` bounds
     the game of any step (larger ones are skipped); ``budget_seconds`` bounds the loop.
     """
     start = time.perf_counter()
@@ -114,7 +116,7 @@ def synthesize(scenario: Scenario, engine: Engine, threshold: float, *, budget_s
     mdp_value: float | None = None
     try:
         base = engine.solve(scenario, SolveOptions(refinement=Refinement.NONE, lift=True, mdp=True, naive=False,
-                                                   tolerance=tolerance, max_states=max_states), progress)
+                                                   precision=precision, max_states=max_states), progress)
         mdp_value = base.mdp.value if base.mdp is not None else None
         first = StepOutcome(Step(Refinement.NONE), base, seconds=time.perf_counter() - start)
     except SymgameError as err:
@@ -122,7 +124,8 @@ def synthesize(scenario: Scenario, engine: Engine, threshold: float, *, budget_s
     result = SynthesisResult(threshold=threshold, status="not found", message="", mdp_value=mdp_value)
     result.steps.append(first)
     report(first)
-    if mdp_value is not None and mdp_value < threshold - tolerance:
+    # the MDP's value is its certified upper bound: a threshold above it is out of reach
+    if mdp_value is not None and mdp_value < threshold:
         result.status = "impossible"
         result.message = (f"no strategy can reach {threshold:g}: even with full observation the best possible "
                           f"safety is {mdp_value:.6f} (the MDP value)")
@@ -145,7 +148,7 @@ def synthesize(scenario: Scenario, engine: Engine, threshold: float, *, budget_s
             t0 = time.perf_counter()
             try:
                 opts = SolveOptions(refinement=step.refinement, history_cap=step.cap, lift=True, mdp=False, naive=False,
-                                    tolerance=tolerance, max_states=max_states)
+                                    precision=precision, max_states=max_states)
                 outcome = StepOutcome(step, engine.solve(scenario, opts, progress), seconds=time.perf_counter() - t0)
             except ModelTooLarge as err:
                 outcome = StepOutcome(step, skipped=str(err), seconds=time.perf_counter() - t0)
@@ -158,9 +161,10 @@ def synthesize(scenario: Scenario, engine: Engine, threshold: float, *, budget_s
         if r is not None and r.game is not None and r.game.value >= threshold:
             result.status = "found"
             result.chosen = outcome
-            lifted = "" if r.lifted is None else f"; its exact safety on the POMDP is {r.lifted.value:.6f}"
-            result.message = (f"found a strategy guaranteed {r.game.value:.6f} >= {threshold:g} with the "
-                              f"{step.label} refinement{lifted}")
+            lifted = "" if r.lifted is None else (f"; this controller is at least {r.lifted.value:.6f} safe on the "
+                                                  f"POMDP (certified lower bound of its lifted chain)")
+            result.message = (f"found a strategy guaranteed {r.game.value:.6f} >= {threshold:g} (certified lower "
+                              f"bound of the game) with the {step.label} refinement{lifted}")
             return result
     solved = [s for s in result.steps if s.result is not None and s.result.game is not None]
     if solved:
@@ -168,7 +172,7 @@ def synthesize(scenario: Scenario, engine: Engine, threshold: float, *, budget_s
         best_lift = max((s for s in solved if s.result.lifted is not None), key=lambda s: s.result.lifted.value,
                         default=None)
         result.chosen = best
-        lifted = "" if best_lift is None else (f"; the best exact safety of a synthesised strategy is "
+        lifted = "" if best_lift is None else (f"; the best certified safety (lower bound) of a synthesised strategy is "
                                                f"{best_lift.result.lifted.value:.6f} ({best_lift.step.label})")
         result.message = (f"no refinement tried guarantees {threshold:g}: the best guarantee is "
                           f"{best.result.game.value:.6f} ({best.step.label}){lifted}. The problem is undecidable "

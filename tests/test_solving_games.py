@@ -388,7 +388,7 @@ def test_methods_agree_and_relative_rule() -> None:
     np.testing.assert_allclose(jac.values, gs.values, atol=1e-9)
     np.testing.assert_allclose(jac.values, rel.values, atol=1e-7)
     assert gs.iterations <= jac.iterations
-    assert "relative" in rel.stopping_rule and "absolute" in jac.stopping_rule
+    assert "interval iteration" in rel.stopping_rule and "interval iteration" in jac.stopping_rule
 
 
 def test_iterates_are_lower_bounds_and_limit_reported() -> None:
@@ -403,7 +403,7 @@ def test_bad_options_are_rejected() -> None:
     game = make_game(**SAFE_GAME)
     with pytest.raises(SolvingError, match="unknown method 'newton'"):
         solve_game(game, method="newton")
-    with pytest.raises(SolvingError, match="tolerance must be > 0"):
+    with pytest.raises(SolvingError, match="precision must be > 0"):
         solve_game(game, tolerance=0.0)
     with pytest.raises(SolvingError, match="belongs to Player 2"):
         mdp_max_reach(game)

@@ -20,7 +20,7 @@ from symgame.explicit.explore import index_of_keys
 from symgame.explicit.lifting import LiftedChain, _radix, block_status
 from symgame.explicit.mdp import MOVE, STAY, absorbing, chain_to_sparse_game, mover_successors
 from symgame.model import Heading
-from symgame.solving import reach_probabilities
+from symgame.solving.markov import certify_chain
 from symgame.world import World
 
 
@@ -187,4 +187,5 @@ def evaluate_controller(world: World, tables: CellTables, ctrl: ControllerTables
     p, _, cells, _ = decode(ex.keys)
     goal, collision = absorbing(world, p, cells)
     chain = chain_to_sparse_game(ex, goal, collision)
-    return float(reach_probabilities(chain, tolerance=tolerance, method="gauss-seidel")[chain.initial])
+    # the certified lower bound of the chain (interval iteration to `tolerance` at the initial state)
+    return float(certify_chain(chain, tolerance).values[chain.initial])

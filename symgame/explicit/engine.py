@@ -1,8 +1,9 @@
 """The explicit engine: sparse-matrix construction and numeric solving of every model.
 
 Implements the `symgame.solver.Engine` interface with the constructions of this package
-(SEMANTICS.md sections 5-8) and the algorithms of `symgame.solving`. It is the regression
-oracle for the symbolic engine.
+(docs/semantics.md sections 5-8) and the algorithms of `symgame.solving`. It is the regression
+oracle for the symbolic engine. Every model is solved by interval iteration to the
+requested precision at its initial state (`symgame.solving.interval`).
 """
 
 from __future__ import annotations
@@ -23,7 +24,9 @@ from symgame.model import Heading, Refinement, Scenario
 from symgame.progress import Progress
 from symgame.solver import InternalError, ModelResult, ModelTooLarge, UnsupportedError, SolveOptions, SolveResult, check_bounds
 from symgame.strategy import ObservationStrategy
-from symgame.solving import reach_probabilities, solve_game
+from symgame.solving import solve_game
+from symgame.solving.numeric import certified_game
+from symgame.solving.markov import ChainSolution, certify_chain
 from symgame.world import World, build_world
 from symgame.world.graphs import MOVEMENTS
 
@@ -42,6 +45,11 @@ class BlockStrategy:
         """Return the finite-memory controller of this strategy (memory: the block)."""
         lifted = self.lifted or build_lifted_chain(self.world, self.tables, self.abstract, self.actions)
         return controller_from_lifted(self.world, self.tables, lifted, self.actions, self.abstract)
+
+
+def chain_details(solution: ChainSolution) -> dict[str, int]:
+    """Return the sweep counts of a certified chain solution, for `ModelResult.details`."""
+    return {"iterations": int(solution.iterations), "upper_iterations": int(solution.upper_iterations)}
 
 
 def _refinement_args(options: SolveOptions) -> dict:
@@ -72,16 +80,17 @@ class ExplicitEngine:
             raise ModelTooLarge(f"the {options.refinement.value} game has {abstract.counts.states:,} states, "
                                 f"more than the limit of {options.max_states:,}")
         with progress.phase("solve game"):
-            sol = solve_game(abstract.game, tolerance=options.tolerance, method="gauss-seidel")
-        result.stopping_rule = sol.stopping_rule
+            certified = certified_game(abstract.game, precision=options.precision)
+            sol = certified.solution
+        result.stopping_rule = certified.stopping_rule
         c = abstract.counts
+        lo, hi = certified.lower, certified.upper
         result.game = ModelResult(
-            states=c.states, choices=c.choices, transitions=c.transitions,
-            value=float(sol.values[abstract.game.initial]),
+            states=c.states, choices=c.choices, transitions=c.transitions, value=lo, lower=lo, upper=hi,
             build_seconds=progress.times["build game"], solve_seconds=progress.times["solve game"],
             details={"player1_states": c.player1_states, "player2_states": c.player2_states,
                      "stored_choices": c.stored_choices, "stored_transitions": c.stored_transitions,
-                     "iterations": int(sol.iterations)},
+                     "iterations": int(sol.iterations), "upper_iterations": int(sol.upper_iterations)},
         )
         actions = block_actions(abstract, sol.player1_strategy)
         strategy = BlockStrategy(abstract=abstract, actions=actions, world=world, tables=tables)
@@ -90,36 +99,41 @@ class ExplicitEngine:
             with progress.phase("build lifted"):
                 lifted = build_lifted_chain(world, tables, abstract, actions)
             with progress.phase("solve lifted"):
-                lv = reach_probabilities(lifted.chain, tolerance=options.tolerance * 1e-2, method="gauss-seidel")
+                lv = certify_chain(lifted.chain, options.precision)
             strategy.lifted = lifted
+            lo, hi = lv.interval(lifted.chain.initial)
             result.lifted = ModelResult(
                 states=lifted.chain.n_states, choices=None, transitions=lifted.chain.n_transitions,
-                value=float(lv[lifted.chain.initial]),
+                value=lo, lower=lo, upper=hi,
                 build_seconds=progress.times["build lifted"], solve_seconds=progress.times["solve lifted"],
+                details=chain_details(lv),
             )
         if options.mdp:
             with progress.phase("build mdp"):
                 mdp = build_world_mdp(world)
             with progress.phase("solve mdp"):
-                ms = solve_game(mdp.game, tolerance=options.tolerance, method="gauss-seidel")
+                ms = solve_game(mdp.game, precision=options.precision, method="gauss-seidel", at_initial=True)
+            lo, hi = ms.interval(mdp.game.initial)
             result.mdp = ModelResult(
                 states=mdp.game.n_states, choices=mdp.game.n_choices, transitions=mdp.game.n_transitions,
-                value=float(ms.values[mdp.game.initial]),
+                value=hi, lower=lo, upper=hi,
                 build_seconds=progress.times["build mdp"], solve_seconds=progress.times["solve mdp"],
-                details={"iterations": int(ms.iterations)},
+                details={"iterations": int(ms.iterations), "upper_iterations": int(ms.upper_iterations)},
             )
         if options.naive:
             with progress.phase("build naive"):
                 naive = build_fixed_policy_chain(world, naive_actions(world))
             with progress.phase("solve naive"):
-                nv = reach_probabilities(naive.game, tolerance=options.tolerance * 1e-2, method="gauss-seidel")
+                nv = certify_chain(naive.game, options.precision)
+            lo, hi = nv.interval(naive.game.initial)
             result.naive = ModelResult(
                 states=naive.game.n_states, choices=None, transitions=naive.game.n_transitions,
-                value=float(nv[naive.game.initial]),
+                value=lo, lower=lo, upper=hi,
                 build_seconds=progress.times["build naive"], solve_seconds=progress.times["solve naive"],
+                details=chain_details(nv),
             )
         result.times = dict(progress.times)
-        check_bounds(result, tolerance=max(1e-6, 100 * options.tolerance))
+        check_bounds(result)
         return result
 
 

@@ -78,7 +78,7 @@ def synthesise(scenario: Scenario, options: SolveOptions) -> tuple[ObservationSt
     from symgame.progress import Progress
 
     opts = SolveOptions(refinement=options.refinement, lift=False, mdp=False, naive=False,
-                        tolerance=options.tolerance)
+                        precision=options.precision)
     result = ExplicitEngine().solve(scenario, opts, Progress(stream=None))
     return observation_strategy(result.strategy, scenario.name), float(result.game.value)
 

@@ -1,7 +1,7 @@
 """Reach-avoid probabilities of Markov chains: graph precomputation, then a linear solve.
 
 Used for the induced chain of a strategy pair and for lifted strategies (paper section 2,
-"induced MC"; SEMANTICS.md section 8: the lifted chain's ``P [ !collision U goal ]`` is the
+"induced MC"; docs/semantics.md section 8: the lifted chain's ``P [ !collision U goal ]`` is the
 exact safety of a strategy). The value-0 and value-1 states are found by graph search
 (`symgame.solving.qualitative`), exactly; on the remaining states ``U`` the probabilities are
 the unique solution of ``(I - P_UU) x = b`` with ``b = P_U,one @ 1``: every state of ``U``
@@ -19,6 +19,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from symgame.solving.bellman import BellmanSystem, iterate_blocks, layer_bounds
+from symgame.solving.interval import interval_iteration
 from symgame.solving.qualitative import (
     ChoiceGraph,
     SolvingError,
@@ -31,7 +32,7 @@ from symgame.solving.sparse import SparseGame
 DIRECT_LIMIT = 200_000
 """Largest number of undecided states that ``method="auto"`` solves with a sparse LU."""
 
-CHAIN_METHODS = ("auto", "direct", "iterative", "jacobi", "gauss-seidel")
+CHAIN_METHODS = ("auto", "direct", "iterative", "jacobi", "gauss-seidel", "interval")
 """Allowed ``method`` values of `solve_chain`."""
 
 
@@ -42,8 +43,10 @@ class ChainSolution:
     ``method`` is the solver actually used: ``"graph"`` (nothing left after the qualitative
     analysis), ``"direct"`` (sparse LU), ``"bicgstab"``, ``"bicgstab+jacobi"`` (Krylov
     solver did not reach the tolerance, finished by Jacobi iteration), ``"jacobi"`` or
-    ``"gauss-seidel"``.
+    ``"gauss-seidel"`` or ``"interval"``.
     ``residual`` is the max-norm of ``(I - P_UU) x - b`` on the undecided states.
+    ``upper`` is a sound upper bound per state for ``"interval"`` (then ``values`` is the
+    sound lower bound and ``upper_iterations`` counts the upper sweeps), None otherwise.
     """
 
     values: np.ndarray
@@ -53,6 +56,13 @@ class ChainSolution:
     iterations: int
     residual: float
     seconds: float
+    upper: np.ndarray | None = None
+    upper_iterations: int = 0
+
+    def interval(self, state: int) -> tuple[float, float]:
+        """Return ``(lower, upper)`` of ``state`` (both the computed value without an upper bound)."""
+        upper = self.values if self.upper is None else self.upper
+        return float(self.values[state]), float(upper[state])
 
 
 def check_chain(chain: SparseGame) -> None:
@@ -69,6 +79,7 @@ def solve_chain(
     tolerance: float = 1e-10,
     method: str = "auto",
     max_iterations: int = 1_000_000,
+    at_initial: bool = False,
 ) -> ChainSolution:
     """Return the probabilities of ``!bad U goal`` from every state of ``chain``.
 
@@ -79,7 +90,11 @@ def solve_chain(
     0 with one block per layer of the attractor towards goal, as in
     `symgame.solving.numeric.solve_game`, until the geometrically extrapolated remaining
     change is below ``tolerance`` -- a heuristic too; the iterates are lower bounds) or
-    ``"auto"`` (direct up to `DIRECT_LIMIT` undecided states, iterative above).
+    ``"auto"`` (direct up to `DIRECT_LIMIT` undecided states, iterative above), or
+    ``"interval"``: the block Gauss-Seidel lower iterate from 0 and an upper iterate from 1
+    until ``upper - lower <= tolerance`` at the initial state (every state if
+    ``at_initial`` is False); both bounds are sound (`symgame.solving.interval`: no
+    deflation needed in a chain).
     """
     start = time.perf_counter()
     if method not in CHAIN_METHODS:
@@ -97,7 +112,21 @@ def solve_chain(
     n_u = int(undecided.sum())
     if n_u == 0:
         return ChainSolution(values, positive, almost_sure, "graph", 0, 0.0,
-                             time.perf_counter() - start)
+                             time.perf_counter() - start, upper=values.copy())
+    if method == "interval":
+        states = np.flatnonzero(undecided)
+        states = states[np.argsort(ranks[states], kind="stable")]
+        system = BellmanSystem.build(chain, states, almost_sure, graph)
+        where = np.flatnonzero(states == chain.initial)
+        watch = int(where[0]) if where.size and at_initial else None
+        run = interval_iteration(system, layer_bounds(ranks[states]), np.zeros(states.size, dtype=bool), watch,
+                                 tolerance, max_iterations, deflate=False)
+        residual = float(np.abs(system.apply(run.lower) - run.lower).max())
+        values[states] = run.lower
+        upper = values.copy()
+        upper[states] = run.upper
+        return ChainSolution(values, positive, almost_sure, "interval", run.lower_sweeps, residual,
+                             time.perf_counter() - start, upper=upper, upper_iterations=run.upper_sweeps)
     if method == "gauss-seidel":
         states = np.flatnonzero(undecided)
         states = states[np.argsort(ranks[states], kind="stable")]
@@ -128,6 +157,11 @@ def solve_chain(
     values[undecided] = x
     return ChainSolution(values, positive, almost_sure, used, iterations, residual,
                          time.perf_counter() - start)
+
+
+def certify_chain(chain: SparseGame, precision: float) -> ChainSolution:
+    """Return `solve_chain` by interval iteration until ``upper - lower <= precision`` at the initial state."""
+    return solve_chain(chain, tolerance=precision, method="interval", at_initial=True)
 
 
 def reach_probabilities(

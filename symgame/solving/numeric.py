@@ -1,7 +1,7 @@
 """Value iteration for reach-avoid objectives on turn-based stochastic games and MDPs.
 
 Paper section 2 (Definitions "Probabilistic Game" and "PG Strategy"; the specification
-``P [ !bad U goal ]``, Player 1 maximises, Player 2 minimises; SEMANTICS.md section 3: goal
+``P [ !bad U goal ]``, Player 1 maximises, Player 2 minimises; docs/semantics.md section 3: goal
 wins over bad). The value is the least fixpoint of the Bellman operator::
 
     V(s) = 1                                  s goal
@@ -10,14 +10,10 @@ wins over bad). The value is the least fixpoint of the Bellman operator::
     V(s) = min_a sum_s' P(s, a, s') V(s')     s a Player-2 state
 
 `solve_game` first decides the value-0 and value-1 states exactly by graph fixpoints
-(`symgame.solving.qualitative`), then iterates from below (0 on the undecided states), so
-the iterates increase monotonically to the least fixpoint: every iterate is a lower bound,
-but the stopping rule "small change between sweeps" is not a sound error bound.
-
-Design note for interval iteration (not implemented yet): `BellmanSystem` is the operator on
-the undecided states only; an upper iterate started from 1 converges to the value only once
-Player 1's end components inside the undecided states are collapsed (or deflated), which
-would become a second `BellmanSystem` built from the same submatrix.
+(`symgame.solving.qualitative`), then runs interval iteration on the undecided states
+(`symgame.solving.interval`): a lower iterate from 0, increasing to the least fixpoint, and
+an upper iterate from 1 with end-component deflation, decreasing to the value, until they
+are ``precision`` apart at the initial state. Both are sound bounds at every sweep.
 """
 
 from __future__ import annotations
@@ -32,11 +28,10 @@ from symgame.solving.bellman import (
     MIN_BLOCK_STATES,
     BellmanSystem,
     Extrapolation,
-    change,
-    iterate_blocks,
     layer_bounds,
     sort_within_blocks,
 )
+from symgame.solving.interval import closed_rows, interval_iteration
 from symgame.solving.qualitative import (
     ChoiceGraph,
     SolvingError,
@@ -44,7 +39,7 @@ from symgame.solving.qualitative import (
     positive_attractor,
 )
 from symgame.solving.sparse import PLAYER2, SparseGame
-from symgame.solving.strategy import optimal_strategies
+from symgame.solving.strategy import fix_strategies, optimal_strategies
 
 METHODS = ("jacobi", "gauss-seidel")
 """Allowed ``method`` values of `solve_game`."""
@@ -52,20 +47,21 @@ METHODS = ("jacobi", "gauss-seidel")
 DEFAULT_MAX_ITERATIONS = 100_000
 """Sweep limit of `solve_game` unless the caller gives one."""
 
-__all__ = ["MAX_BLOCKS", "MIN_BLOCK_STATES", "METHODS", "BellmanSystem", "Extrapolation", "GameSolution",
-           "mdp_max_reach", "solve_game"]
+__all__ = ["MAX_BLOCKS", "MIN_BLOCK_STATES", "METHODS", "BellmanSystem", "CertifiedGame", "Extrapolation",
+           "GameSolution", "certified_game", "mdp_max_reach", "solve_game"]
 
 
 @dataclass(frozen=True, eq=False)
 class GameSolution:
     """The result of `solve_game`.
 
-    ``values[s]`` is the (lower approximation of the) value of ``s``: exactly 1 on
-    ``almost_sure``, exactly 0 outside ``positive``. ``player1_strategy[s]`` is the global
-    choice row Player 1 takes at ``s`` (-1 at Player-2 states), ``player2_strategy`` the
-    same for Player 2. ``iterations`` counts sweeps over the undecided states;
-    ``converged`` says whether the stopping rule fired before ``max_iterations``;
-    ``stopping_rule`` says in words what was checked.
+    ``lower[s] <= value(s) <= upper[s]`` for every state (both exact outside the undecided
+    states: 1 on ``almost_sure``, 0 outside ``positive``); ``values`` is ``lower``, the
+    guaranteed direction. ``player1_strategy[s]`` is the global choice row Player 1 takes at
+    ``s`` (-1 at Player-2 states), chosen from the lower iterate; ``player2_strategy`` the
+    same for Player 2. ``iterations`` counts sweeps of the lower iterate, ``upper_iterations``
+    those of the upper one (over all Player-2 replies, ``replies``); ``converged`` says whether
+    ``upper - lower <= precision`` at the initial state; ``stopping_rule`` says so in words.
     """
 
     values: np.ndarray
@@ -78,42 +74,64 @@ class GameSolution:
     stopping_rule: str
     seconds: float
     method: str
+    upper: np.ndarray | None = None
+    upper_iterations: int = 0
+    replies: int = 0
+    precision: float = 0.0
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Return the lower bounds (the same array as ``values``)."""
+        return self.values
 
     @property
     def n_undecided(self) -> int:
         """Return the number of states whose value needed numeric iteration."""
         return int((self.positive & ~self.almost_sure).sum())
 
+    def interval(self, state: int) -> tuple[float, float]:
+        """Return ``(lower, upper)`` of ``state``."""
+        upper = self.values if self.upper is None else self.upper
+        return float(self.values[state]), float(upper[state])
+
 
 def solve_game(
     game: SparseGame,
     *,
-    tolerance: float = 1e-8,
+    precision: float | None = None,
+    tolerance: float | None = None,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
     method: str = "jacobi",
     relative: bool = False,
     blocks: int | None = None,
+    at_initial: bool = False,
 ) -> GameSolution:
-    """Return the values of ``P [ !bad U goal ]`` and optimal strategies of both players.
+    """Return certified bounds on the values of ``P [ !bad U goal ]`` and strategies of both players.
 
-    Value-0 and value-1 states are decided by graph fixpoints; the undecided states are
-    iterated from 0 until the largest change of one sweep is below ``tolerance`` (absolute,
-    or relative to the new value if ``relative``), or ``max_iterations`` sweeps.
+    Value-0 and value-1 states are decided by graph fixpoints; on the undecided states a
+    lower iterate from 0 and an upper iterate from 1 (with end-component deflation and, in a
+    game, a Player-2 reply to the lower iterate: `symgame.solving.interval`) run until
+    ``upper - lower <= precision`` at every undecided state (``at_initial``: at the initial
+    state only, what the engines certify), or ``max_iterations`` sweeps.
+    ``tolerance`` is the old name of ``precision`` (default 1e-8). ``relative`` makes the
+    strategies' tie rule relative to the value (`optimal_strategies`); the stopping rule
+    is always absolute.
 
     ``method="jacobi"``: every sweep computes all states from the previous iterate.
     ``method="gauss-seidel"``: block Gauss-Seidel -- the undecided states are ordered by
     their distance (attractor rank) to goal and cut into blocks, by default one per rank
     layer (small layers merged, `symgame.solving.bellman.layer_bounds`), or into ``blocks``
     consecutive blocks of equal size; each block is updated from the newest values of the
-    blocks before it. Each sweep costs about one Jacobi sweep; values propagate outwards from goal within a sweep. Both methods start
-    below the least fixpoint and increase monotonically to it (block Gauss-Seidel dominates
-    Jacobi sweep by sweep).
+    blocks before it, so values propagate outwards from goal within a sweep. Both iterates
+    are monotone (lower increasing, upper decreasing) under either method.
     """
     start = time.perf_counter()
+    if precision is None:
+        precision = 1e-8 if tolerance is None else tolerance
     if method not in METHODS:
         raise SolvingError(f"unknown method {method!r}, allowed are {METHODS}")
-    if not tolerance > 0:
-        raise SolvingError(f"tolerance must be > 0, got {tolerance}")
+    if not precision > 0:
+        raise SolvingError(f"precision must be > 0, got {precision}")
     if max_iterations < 0:
         raise SolvingError(f"max_iterations must be >= 0, got {max_iterations}")
     if blocks is not None and blocks < 1:
@@ -122,39 +140,46 @@ def solve_game(
     positive = positive_attractor(game, graph)
     almost_sure = almost_sure_attractor(game, graph, positive.states)
     values = almost_sure.states.astype(np.float64)
+    upper = values.copy()
     undecided = positive.states & ~almost_sure.states
     states = np.flatnonzero(undecided)
     if method == "gauss-seidel":
         # goal-near states first: their values feed the later blocks within the same sweep
         states = states[np.argsort(positive.ranks[states], kind="stable")]
-    kind = "absolute" if not relative else "relative to the new value"
+    lower_sweeps = upper_sweeps = replies = 0
     if states.size == 0:
-        iterations, converged = 0, True
+        converged = True
         rule = "no undecided states: every value was decided exactly by graph analysis"
     else:
-        if method == "jacobi":
-            system = BellmanSystem.build(game, states, almost_sure.states, graph)
-            x, iterations, estimate = _iterate_jacobi(system, tolerance, max_iterations, relative)
-        else:
+        bounds = None
+        if method == "gauss-seidel":
             if blocks is None:
                 bounds = layer_bounds(positive.ranks[states])
             else:
                 count = min(blocks, states.size)
                 bounds = np.linspace(0, states.size, count + 1).round().astype(np.int64)
             states = sort_within_blocks(states, bounds, graph.row_start[states + 1] - graph.row_start[states])
-            system = BellmanSystem.build(game, states, almost_sure.states, graph)
-            x, iterations, estimate = iterate_blocks(system, bounds, tolerance, max_iterations, relative)
-        values[states] = x
-        converged = estimate < tolerance
+        system = BellmanSystem.build(game, states, almost_sure.states, graph)
+        where = np.flatnonzero(states == game.initial)
+        # an initial state decided by the graph analysis is exact already; then every state
+        # is watched instead, so that the strategy still comes from a converged lower iterate
+        watch = int(where[0]) if where.size and at_initial else None
+        run = interval_iteration(system, bounds, closed_rows(graph, states, undecided), watch, precision,
+                                 max_iterations)
+        values[states] = run.lower
+        upper[states] = run.upper
+        lower_sweeps, upper_sweeps, replies = run.lower_sweeps, run.upper_sweeps, run.replies
+        converged = run.converged
+        at = "the initial state" if watch is not None else "every undecided state"
         if converged:
-            rule = (f"stopped after {iterations} sweeps when the remaining change, extrapolated "
-                    f"geometrically from the last sweeps, was {estimate:.3g} < {tolerance:g} ({kind}); "
-                    f"values are lower bounds, the estimate is not a sound bound on their error")
+            rule = (f"interval iteration: stopped when upper - lower = {run.gap:.3g} <= {precision:g} at {at} "
+                    f"({lower_sweeps} lower sweeps, {upper_sweeps} upper sweeps, {replies} Player-2 "
+                    f"repl{'y' if replies == 1 else 'ies'}); both bounds are sound")
         else:
-            rule = (f"not converged: the extrapolated remaining change after sweep {iterations} (the "
-                    f"limit) was {estimate:.3g} >= {tolerance:g} ({kind}); values are lower bounds")
+            rule = (f"not converged: upper - lower = {run.gap:.3g} > {precision:g} at {at} after "
+                    f"{lower_sweeps} sweeps (the limit); both bounds are still sound")
     player1, player2 = optimal_strategies(
-        game, values, positive.states, almost_sure.states, tolerance, relative=relative,
+        game, values, positive.states, almost_sure.states, precision, relative=relative,
         almost_sure_ranks=almost_sure.ranks, graph=graph,
     )
     return GameSolution(
@@ -163,11 +188,15 @@ def solve_game(
         player2_strategy=player2,
         positive=positive.states,
         almost_sure=almost_sure.states,
-        iterations=iterations,
+        iterations=lower_sweeps,
         converged=converged,
         stopping_rule=rule,
         seconds=time.perf_counter() - start,
         method=method,
+        upper=upper,
+        upper_iterations=upper_sweeps,
+        replies=replies,
+        precision=precision,
     )
 
 
@@ -179,16 +208,56 @@ def mdp_max_reach(mdp: SparseGame, **options: object) -> GameSolution:
     return solve_game(mdp, **options)  # type: ignore[arg-type]
 
 
-def _iterate_jacobi(
-    system: BellmanSystem, tolerance: float, max_iterations: int, relative: bool
-) -> tuple[np.ndarray, int, float]:
-    """Return ``(x, sweeps, last change)`` of Jacobi iteration from 0."""
-    x = np.zeros(system.states.size)
-    stop = Extrapolation(tolerance)
-    for sweep in range(1, max_iterations + 1):
-        new = system.apply(x)
-        largest = change(new, x, relative)
-        x = new
-        if stop.done(largest):
-            return x, sweep, stop.estimate
-    return x, max_iterations, stop.estimate
+@dataclass(frozen=True, eq=False)
+class CertifiedGame:
+    """A game's value interval whose lower end is the guarantee of the returned strategy.
+
+    ``solution`` is the game solved by interval iteration (its ``upper`` bounds the game's
+    value); ``evaluation`` solves the game with Player 1 fixed to
+    ``solution.player1_strategy`` (only Player 2 still chooses), so its lower bound at a
+    state is a certified lower bound on what that strategy guarantees there -- and hence
+    on the game's value. ``lower``/``upper`` are these two at the initial state;
+    ``rounds`` counts the precisions tried.
+    """
+
+    solution: GameSolution
+    evaluation: GameSolution
+    lower: float
+    upper: float
+    rounds: int
+
+    @property
+    def stopping_rule(self) -> str:
+        """Return in words how the interval was obtained."""
+        tail = "" if self.rounds == 1 else f" after {self.rounds} rounds of tighter precision"
+        return (f"{self.solution.stopping_rule}; lower bound = the extracted strategy's certified value "
+                f"(Player 1 fixed: {self.evaluation.iterations} lower, {self.evaluation.upper_iterations} upper "
+                f"sweeps){tail}")
+
+
+def certified_game(
+    game: SparseGame, *, precision: float, method: str = "gauss-seidel", max_rounds: int = 4,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
+) -> CertifiedGame:
+    """Return a strategy for Player 1 and an interval of width ``<= precision`` at the initial
+    state whose lower end that strategy is certified to guarantee.
+
+    The lower iterate of `solve_game` bounds the game's value, but a strategy read off an
+    iterate that is only ``precision``-close can guarantee less (ties between choices that
+    are not truly tied). So the strategy is evaluated: the game with Player 1 fixed to it is
+    solved by interval iteration too, and its lower bound becomes the reported lower bound
+    (``strategy value <= game value <= solution.upper``). If the interval is still wider
+    than ``precision``, the game is solved again ten times tighter, up to ``max_rounds``.
+    """
+    eps = precision / 2
+    rounds = 0
+    while True:
+        rounds += 1
+        sol = solve_game(game, precision=eps, method=method, at_initial=True, max_iterations=max_iterations)
+        fixed = fix_strategies(game, player1=sol.player1_strategy)
+        ev = solve_game(fixed, precision=precision / 2, method=method, at_initial=True,
+                        max_iterations=max_iterations)
+        lower, upper = float(ev.values[game.initial]), float(sol.upper[game.initial])
+        if upper - lower <= precision or rounds >= max_rounds:
+            return CertifiedGame(solution=sol, evaluation=ev, lower=lower, upper=upper, rounds=rounds)
+        eps /= 10

@@ -52,7 +52,7 @@ class SymbolicEngine:
         world, sw, game, counts = prepared.world, prepared.sw, prepared.game, prepared.counts
         result = SolveResult(engine=self.name, engine_reason="", refinement=options.refinement)
         with progress.phase("solve game"):
-            sol = solve_symbolic(game, tolerance=options.tolerance)
+            sol = solve_symbolic(game, tolerance=options.precision)
         result.stopping_rule = sol.stopping_rule
         result.game = ModelResult(
             states=counts.states, choices=counts.choices, transitions=counts.transitions,
@@ -65,20 +65,22 @@ class SymbolicEngine:
         result.strategy = sol.strategy
         if options.lift:
             result.lifted = _chain("lifted", lambda: build_lifted_chain(sw, sol.strategy, options.refinement),
-                                   progress, options.tolerance)
+                                   progress, options.precision)
         if options.mdp:
             with progress.phase("build mdp"):
                 mdp = build_world_mdp(sw)
                 mc = model_counts(mdp)
             with progress.phase("solve mdp"):
-                ms = solve_symbolic(mdp, tolerance=options.tolerance, strategy=False)
+                ms = solve_symbolic(mdp, tolerance=options.precision, strategy=False)
             result.mdp = ModelResult(
                 states=mc.states, choices=mc.choices, transitions=mc.transitions, value=float(ms.initial_value),
                 build_seconds=progress.times["build mdp"], solve_seconds=progress.times["solve mdp"],
                 details={"iterations": int(ms.iterations), **node_counts(mdp)})
         if options.naive:
             result.naive = _chain("naive", lambda: build_naive_chain(sw, naive_actions(world)), progress,
-                                  options.tolerance)
+                                  options.precision)
         result.times = dict(progress.times)
-        check_bounds(result, tolerance=max(1e-6, 100 * options.tolerance))
+        # MTBDD iteration has no upper bound yet: its values are lower bounds, checked with
+        # the old slack (docs/certified.md)
+        check_bounds(result, uncertified_slack=max(1e-6, 100 * options.precision))
         return result

@@ -1,6 +1,6 @@
 """The hybrid engine: symbolic construction, sparse matrices, numeric solving.
 
-Implements the `symgame.solver.Engine` interface (SEMANTICS.md sections 5-8): every model
+Implements the `symgame.solver.Engine` interface (docs/semantics.md sections 5-8): every model
 (abstract game, lifted chain, world MDP, naive chain) is built symbolically by
 `symgame.symbolic.construct` (BDD relations, reachability by image computation, sizes by
 minterm counting), converted to a `SparseGame` by `symgame.symbolic.sparse_convert`, and
@@ -19,7 +19,10 @@ import numpy as np
 from symgame.model import Heading, Refinement, Scenario
 from symgame.progress import Progress
 from symgame.solver import ModelResult, ModelTooLarge, SolveOptions, SolveResult, UnsupportedError, check_bounds
-from symgame.solving import reach_probabilities, solve_game
+from symgame.explicit.engine import chain_details
+from symgame.solving import solve_game
+from symgame.solving.numeric import certified_game
+from symgame.solving.markov import certify_chain
 from symgame.strategy import ObservationStrategy
 from symgame.symbolic.construct import (
     SymbolicWorld,
@@ -113,7 +116,7 @@ class HybridEngine:
         self.order = order
         self.conversion_limit = conversion_limit
 
-    def _chain(self, phase: str, what: str, build, progress: Progress, tolerance: float) -> ModelResult:
+    def _chain(self, phase: str, what: str, build, progress: Progress, precision: float) -> ModelResult:
         """Return the result of a chain: built symbolically, converted (within the limit), solved numerically.
 
         ``phase`` names the progress phases ``build <phase>`` and ``solve <phase>``.
@@ -124,12 +127,12 @@ class HybridEngine:
             _convertible(what, counts.transitions, self.conversion_limit)
             view = chain_to_sparse(chain)
         with progress.phase(f"solve {phase}"):
-            values = reach_probabilities(view.game, tolerance=tolerance * 1e-2, method="gauss-seidel")
+            solution = certify_chain(view.game, precision)
+        lo, hi = solution.interval(view.game.initial)
         return ModelResult(
-            states=counts.states, choices=None, transitions=counts.transitions,
-            value=float(values[view.game.initial]),
+            states=counts.states, choices=None, transitions=counts.transitions, value=lo, lower=lo, upper=hi,
             build_seconds=progress.times[f"build {phase}"], solve_seconds=progress.times[f"solve {phase}"],
-            details=_nodes(chain))
+            details={**chain_details(solution), **_nodes(chain)})
 
     def solve(self, scenario: Scenario, options: SolveOptions, progress: Progress) -> SolveResult:
         """Return game, lifted, MDP and naive results for ``scenario``."""
@@ -141,16 +144,19 @@ class HybridEngine:
         with progress.phase("convert game"):
             view = game_to_sparse(game)
         with progress.phase("solve game"):
-            sol = solve_game(view.game, tolerance=options.tolerance, method="gauss-seidel")
-        result.stopping_rule = sol.stopping_rule
+            certified = certified_game(view.game, precision=options.precision)
+            sol = certified.solution
+        result.stopping_rule = certified.stopping_rule
+        lo, hi = certified.lower, certified.upper
         result.game = ModelResult(
             states=counts.states, choices=counts.choices, transitions=counts.transitions,
-            value=float(sol.values[view.game.initial]),
+            value=lo, lower=lo, upper=hi,
             build_seconds=progress.times["build game"] + progress.times["convert game"],
             solve_seconds=progress.times["solve game"],
             details={"player1_states": counts.player1_states, "player2_states": counts.player2_states,
                      "stored_choices": view.game.n_choices, "stored_transitions": view.game.n_transitions,
-                     "iterations": int(sol.iterations), **_nodes(game)},
+                     "iterations": int(sol.iterations), "upper_iterations": int(sol.upper_iterations),
+                     **_nodes(game)},
         )
         actions = view.block_actions(sol.player1_strategy)
         deciding = (view.states.decode("t") == 0) & (actions != STAY)
@@ -159,7 +165,7 @@ class HybridEngine:
                                            refinement=options.refinement)
         if options.lift:
             result.lifted = self._chain("lifted", "lifted chain", lambda: build_lifted_chain(sw, sigma, options.refinement),
-                                        progress, options.tolerance)
+                                        progress, options.precision)
         mview = None
         if options.mdp:
             with progress.phase("build mdp"):
@@ -172,15 +178,16 @@ class HybridEngine:
                                          f"transitions exceed the hybrid engine's conversion limit")
         if mview is not None:
             with progress.phase("solve mdp"):
-                ms = solve_game(mview.game, tolerance=options.tolerance, method="gauss-seidel")
+                ms = solve_game(mview.game, precision=options.precision, method="gauss-seidel", at_initial=True)
+            lo, hi = ms.interval(mview.game.initial)
             result.mdp = ModelResult(
-                states=mc.states, choices=mc.choices, transitions=mc.transitions,
-                value=float(ms.values[mview.game.initial]),
+                states=mc.states, choices=mc.choices, transitions=mc.transitions, value=hi, lower=lo, upper=hi,
                 build_seconds=progress.times["build mdp"], solve_seconds=progress.times["solve mdp"],
-                details={"iterations": int(ms.iterations), **_nodes(mdp)})
+                details={"iterations": int(ms.iterations), "upper_iterations": int(ms.upper_iterations),
+                         **_nodes(mdp)})
         if options.naive:
             result.naive = self._chain("naive", "naive chain", lambda: build_naive_chain(sw, naive_actions(world)),
-                                       progress, options.tolerance)
+                                       progress, options.precision)
         result.times = dict(progress.times)
-        check_bounds(result, tolerance=max(1e-6, 100 * options.tolerance))
+        check_bounds(result)
         return result

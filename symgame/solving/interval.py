@@ -1,0 +1,309 @@
+"""Interval iteration: a lower and an upper bound of every value, iterated until they meet.
+
+Paper section 2 (objective ``P [ !bad U goal ]``, docs/semantics.md section 3). Value
+iteration from 0 gives lower bounds only; its classic stopping rule ("the last change was
+small") proves nothing. This module adds a sound upper bound that converges, so that the
+solvers can stop when ``upper - lower <= precision`` at the initial state.
+
+Upper bound of an MDP (Player 1 only): iterate the Bellman operator from 1 on the
+undecided states. The graph analysis already fixed value 0 and value 1 exactly, but
+Player 1's end components (ECs) inside the undecided states still give the operator
+fixpoints above the value (a state that can loop forever keeps its 1). So after every
+sweep the maximal end components (MECs) are *deflated*::
+
+    U(s) <- min(U(s), max_{(t, a) exit of C} sum_s' P(t, a, s') U(s') + b(t, a))   s in C
+
+where an exit of the MEC ``C`` is a choice of a state of ``C`` that does not stay in
+``C``. Sound: a play that never takes an exit stays in ``C`` forever, where there is no
+goal, so the value of every state of ``C`` is at most the best exit's value. With
+deflation the upper iterate converges to the value (Brazdil et al., ATVA 2014; Kelmendi,
+Kraemer, Kretinsky, Weininger, CAV 2018). Collapsing the MECs (Haddad and Monmege; Baier
+et al., CAV 2017) would give the same limit, but needs a second quotient matrix; deflation
+reuses the operator as it is.
+
+Upper bound of a game: for every memoryless Player-2 strategy ``sigma2``, the value of
+Player 1's MDP with ``sigma2`` fixed is at least the game's value (Player 2 can do no
+better than his best reply, and ``sigma2`` is one possible reply). We take ``sigma2`` from
+the lower iterate (per Player-2 state the first choice minimising ``P L``) and bound that
+MDP from above as above. Once the lower iterate is close enough to the value, these
+choices minimise ``P V`` too, and such a ``sigma2`` is optimal (see
+`symgame.solving.strategy`), so the upper bound converges to the game's value; while it
+is not yet, ``sigma2`` is recomputed from the improved lower iterate. This is the game
+analogue of Haddad and Monmege's interval iteration with the "simple end components" of
+Kelmendi et al. replaced by the MECs of one Player-2 reply, chosen over the widest-path
+propagation (Phalakarn et al., CAV 2020) and sound value iteration (Azeem et al.) because
+it reuses the block Gauss-Seidel kernel of `symgame.solving.bellman` unchanged (see
+docs/certified.md for the measured sweeps).
+
+Markov chains need no deflation: after the graph precomputation no undecided state lies
+in a bottom SCC (one without goal has value 0, one with goal is goal), so the operator has
+a unique fixpoint on the undecided states and both iterates converge to it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from symgame.solving.bellman import Block, BellmanSystem, extended_zeros, ranges
+from symgame.solving.qualitative import ChoiceGraph, first_in_group
+
+__all__ = ["Deflation", "Sweeper", "closed_rows", "end_components", "local_rows", "player2_reply", "restrict"]
+
+
+def local_rows(graph: ChoiceGraph, states: np.ndarray) -> np.ndarray:
+    """Return the global choice rows of ``states`` in the local row order of `BellmanSystem.build`."""
+    lo = graph.row_start[states]
+    return ranges(lo, graph.row_start[states + 1] - lo)
+
+
+def closed_rows(graph: ChoiceGraph, states: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """Return, per local row of ``states``, whether all its successors lie in the boolean set ``inside``."""
+    return ~graph.any_successor_in(~inside)[local_rows(graph, states)]
+
+
+@dataclass(eq=False)
+class Sweeper:
+    """An iterate of a `BellmanSystem`, advanced by block Gauss-Seidel (``parts``) or Jacobi sweeps.
+
+    ``x`` is the extended iterate of `extended_zeros` (the constant 1 in its last entry).
+    """
+
+    system: BellmanSystem
+    parts: list[Block] | None
+    x: np.ndarray
+    sweeps: int = 0
+
+    @classmethod
+    def start(cls, system: BellmanSystem, bounds: np.ndarray | None, value: float) -> Sweeper:
+        """Return a sweeper from the constant ``value`` (0: lower, 1: upper); Jacobi if ``bounds`` is None."""
+        x = extended_zeros(system.states.size)
+        x[:-1] = value
+        return cls(system, None if bounds is None else system.blocks_at(bounds), x)
+
+    @property
+    def values(self) -> np.ndarray:
+        """Return the iterate on the system's states (a view)."""
+        return self.x[:-1]
+
+    def sweep(self) -> float:
+        """Run one sweep and return the largest absolute change."""
+        self.sweeps += 1
+        if self.parts is None:
+            new = self.system.apply(self.values)
+            largest = float(np.abs(new - self.values).max(initial=0.0))
+            self.x[:-1] = new
+            return largest
+        largest = 0.0
+        x = self.x
+        for part in self.parts:
+            new = part.apply(x)
+            where = slice(part.first, part.stop) if part.order is None else part.first + part.order
+            largest = max(largest, float(np.abs(new - x[where]).max(initial=0.0)))
+            x[where] = new
+        return largest
+
+
+def restrict(system: BellmanSystem, keep: np.ndarray) -> BellmanSystem:
+    """Return ``system`` with only the local rows ``keep`` (boolean; every state keeps at least one)."""
+    counts = np.bincount(np.repeat(np.arange(system.states.size), system.counts)[keep],
+                         minlength=system.states.size)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    return BellmanSystem(
+        states=system.states, matrix=sp.csr_array(system.matrix[np.flatnonzero(keep)]),
+        constant=system.constant[keep], starts=starts, row_sign=system.row_sign[keep],
+        state_sign=system.state_sign, has_minimiser=system.has_minimiser)
+
+
+def player2_reply(system: BellmanSystem, lower: np.ndarray) -> np.ndarray:
+    """Return the local rows to keep for Player 2's reply to ``lower``: per Player-2 state its first
+    row minimising ``P lower + b``, and every row of Player-1 states."""
+    n = system.states.size
+    q = system.matrix @ lower + system.constant
+    owner = np.repeat(np.arange(n), system.counts)
+    minimiser = system.state_sign < 0
+    # min_a q = -max_a (-q)
+    best = -np.maximum.reduceat(-q, system.starts)
+    chosen = first_in_group(minimiser[owner] & (q <= best[owner]), owner, n)
+    keep = ~minimiser[owner]
+    keep[chosen[minimiser]] = True
+    return keep
+
+
+def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(mec, staying)``: the MEC number of every local state (-1 outside any) and, per local
+    row, whether it is one of its MEC's own choices.
+
+    ``closed[r]`` says whether row ``r`` keeps all its mass inside the system's states. The
+    classic decomposition, vectorised: take the graph of the closed rows, cut it into SCCs,
+    drop the rows that leave their state's SCC and the rows into states left without any
+    row, and repeat until nothing changes; the SCCs of the remaining states are the MECs.
+    Each round is one `connected_components` call; SCCs only ever split, so few rounds.
+    """
+    n = system.states.size
+    m = system.matrix
+    n_rows = m.shape[0]
+    owner = np.repeat(np.arange(n), system.counts)
+    lengths = np.diff(m.indptr)
+    entry_row = np.repeat(np.arange(n_rows), lengths)
+    target = m.indices.astype(np.int64)
+    positive = m.data > 0
+    ok = np.asarray(closed, dtype=bool).copy()
+    while True:
+        sel = ok[entry_row] & positive
+        graph = sp.csr_array((np.ones(int(sel.sum()), dtype=np.int8), (owner[entry_row[sel]], target[sel])),
+                             shape=(n, n))
+        _, label = connected_components(graph, directed=True, connection="strong")
+        # a row stays when every successor (with positive probability) lies in its owner's SCC
+        same = (label[target] == label[owner[entry_row]]) | ~positive
+        stays = np.ones(n_rows, dtype=bool)
+        nonempty = lengths > 0
+        stays[nonempty] = np.logical_and.reduceat(same, m.indptr[:-1][nonempty])
+        new = ok & stays
+        alive = np.bincount(owner[new], minlength=n) > 0
+        into_alive = np.ones(n_rows, dtype=bool)
+        into_alive[nonempty] = np.logical_and.reduceat(alive[target] | ~positive, m.indptr[:-1][nonempty])
+        new &= into_alive
+        if np.array_equal(new, ok):
+            break
+        ok = new
+    alive = np.bincount(owner[ok], minlength=n) > 0
+    mec = np.full(n, -1, dtype=np.int64)
+    if alive.any():
+        _, compact = np.unique(label[alive], return_inverse=True)
+        mec[alive] = compact
+    return mec, ok
+
+
+@dataclass(frozen=True, eq=False)
+class Deflation:
+    """Deflation of the MECs of a Player-1 `BellmanSystem` (formula in the module docstring).
+
+    ``exits`` holds the exit rows of all MECs sorted by MEC, with the constant ``b`` as the
+    extra column ``n`` of the extended iterate; ``exit_mec`` their MEC, ``first`` where each
+    MEC with an exit starts among them. ``members`` are the local states inside some MEC.
+    """
+
+    n_mecs: int
+    members: np.ndarray
+    member_mec: np.ndarray
+    exits: sp.csr_array
+    exit_mec: np.ndarray
+    first: np.ndarray
+
+    @classmethod
+    def of(cls, system: BellmanSystem, closed: np.ndarray) -> Deflation:
+        """Return the deflation of ``system``'s MECs (``closed`` as for `end_components`)."""
+        mec, staying = end_components(system, closed)
+        n = system.states.size
+        owner = np.repeat(np.arange(n), system.counts)
+        exit_rows = np.flatnonzero((mec[owner] >= 0) & ~staying)
+        exit_rows = exit_rows[np.argsort(mec[owner[exit_rows]], kind="stable")]
+        exit_mec = mec[owner[exit_rows]]
+        body = sp.csr_array(system.matrix[exit_rows]) if exit_rows.size else sp.csr_array((0, n))
+        constant = sp.csr_array(system.constant[exit_rows].reshape(-1, 1))
+        exits = sp.csr_array(sp.hstack([body, constant], format="csr"))
+        first = np.flatnonzero(np.r_[True, exit_mec[1:] != exit_mec[:-1]]) if exit_mec.size else np.empty(0, np.int64)
+        members = np.flatnonzero(mec >= 0)
+        return cls(n_mecs=int(mec.max(initial=-1)) + 1, members=members, member_mec=mec[members],
+                   exits=exits, exit_mec=exit_mec, first=first)
+
+    def apply(self, x: np.ndarray) -> None:
+        """Lower the extended upper iterate ``x`` on every MEC to the value of its best exit (in place)."""
+        if self.n_mecs == 0:
+            return
+        # best exit per MEC: max over its exit rows of P x + b; a MEC without exit has value 0
+        best = np.zeros(self.n_mecs)
+        if self.exit_mec.size:
+            q = self.exits @ x
+            best[self.exit_mec[self.first]] = np.maximum.reduceat(q, self.first)
+        x[self.members] = np.minimum(x[self.members], best[self.member_mec])
+
+
+@dataclass(frozen=True, eq=False)
+class IntervalRun:
+    """The outcome of `interval_iteration` on the states of one `BellmanSystem`.
+
+    ``lower``/``upper`` bound the value of every state of the system (``lower <= value <=
+    upper``, up to float64 rounding: docs/certified.md); ``gap`` is ``upper - lower`` at the
+    watched state (the widest over all states if none is watched). ``lower_sweeps`` and ``upper_sweeps`` count sweeps of each iterate
+    (``upper_sweeps`` summed over restarts); ``replies`` counts the Player-2 replies tried.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    gap: float
+    converged: bool
+    lower_sweeps: int
+    upper_sweeps: int
+    replies: int
+
+
+def interval_iteration(
+    system: BellmanSystem,
+    bounds: np.ndarray | None,
+    closed: np.ndarray,
+    watch: int | None,
+    precision: float,
+    max_sweeps: int,
+    *,
+    deflate: bool = True,
+) -> IntervalRun:
+    """Iterate a lower bound from 0 and an upper bound from 1 until ``upper - lower <= precision``
+    at local state ``watch`` (None: at every state), or ``max_sweeps`` lower sweeps.
+
+    ``bounds``: Gauss-Seidel blocks (`Sweeper`; None for Jacobi). ``closed``: per local
+    row, whether it keeps all mass inside the system (`closed_rows`). ``deflate=False``
+    skips the MEC decomposition, for Markov chains (module docstring). With Player-2 states
+    the upper bound is that of Player 1's MDP against a Player-2 reply to the lower iterate,
+    recomputed when the upper iterate stalls while the gap is still too wide.
+    """
+    n = system.states.size
+    low = Sweeper.start(system, bounds, 0.0)
+    best = np.ones(n)
+    game = system.has_minimiser
+    if game:
+        # a reply to the zero vector is arbitrary: first let the lower iterate find its shape
+        while low.sweeps < max_sweeps and low.sweep() > precision:
+            pass
+    keep = player2_reply(system, low.values) if game else None
+
+    def upper_for(keep: np.ndarray | None) -> tuple[Sweeper, Deflation | None]:
+        target = system if keep is None else restrict(system, keep)
+        rows_closed = closed if keep is None else closed[keep]
+        return Sweeper.start(target, bounds, 1.0), Deflation.of(target, rows_closed) if deflate else None
+
+    def width() -> float:
+        if watch is None:
+            return float((best - low.values).max(initial=0.0))
+        return float(best[watch] - low.values[watch])
+
+    up, deflation = upper_for(keep)
+    upper_sweeps, replies = 0, 1
+    while True:
+        if width() <= precision or low.sweeps >= max_sweeps:
+            break
+        low.sweep()
+        moved = up.sweep()
+        if deflation is not None:
+            before = up.values.copy()
+            deflation.apply(up.x)
+            moved = max(moved, float((before - up.values).max(initial=0.0)))
+        np.minimum(best, up.values, out=best)  # every upper iterate is sound: keep the least
+        if game and moved <= precision / 4 and width() > precision:
+            # the upper iterate has (nearly) reached the value of the MDP against this reply,
+            # which is still too high: reply again to the improved lower iterate
+            again = player2_reply(system, low.values)
+            if not np.array_equal(again, keep):
+                upper_sweeps += up.sweeps
+                keep = again
+                up, deflation = upper_for(keep)
+                replies += 1
+    upper_sweeps += up.sweeps
+    gap = width()
+    return IntervalRun(lower=low.values.copy(), upper=best, gap=gap, converged=gap <= precision,
+                       lower_sweeps=low.sweeps,
+                       upper_sweeps=upper_sweeps, replies=replies)
