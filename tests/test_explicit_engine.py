@@ -35,6 +35,8 @@ def sc1(width: int, height: int, view: int = 3, cameras=frozenset(), movers=None
 
 
 def solve(scenario: Scenario, refinement=Refinement.ONE_STEP, **kw):
+    # values are compared to 1e-6 with numbers rounded to 6 decimals: certify them tighter
+    kw.setdefault("precision", 1e-8)
     return ExplicitEngine().solve(scenario, SolveOptions(refinement=refinement, **kw), silent())
 
 

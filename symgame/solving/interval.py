@@ -51,6 +51,13 @@ from scipy.sparse.csgraph import connected_components
 from symgame.solving.bellman import Block, BellmanSystem, extended_zeros, ranges
 from symgame.solving.qualitative import ChoiceGraph, first_in_group
 
+ROUNDING_PER_SWEEP = 16 * 2.0**-52
+"""Outward widening of the final bounds per sweep, for float64 rounding (about 3.6e-15).
+
+One sweep evaluates each state as a sum of products of probabilities and values in [0, 1];
+with rows of fewer than 16 entries its rounding error is below ``16 * 2**-52``, and a
+monotone iteration adds at most that per sweep."""
+
 __all__ = ["Deflation", "Sweeper", "closed_rows", "end_components", "local_rows", "player2_reply", "restrict"]
 
 
@@ -303,7 +310,12 @@ def interval_iteration(
                 up, deflation = upper_for(keep)
                 replies += 1
     upper_sweeps += up.sweeps
-    gap = width()
-    return IntervalRun(lower=low.values.copy(), upper=best, gap=gap, converged=gap <= precision,
+    # float64 rounding: widen both bounds outwards by the rounding allowance of all sweeps
+    # (docs/certified.md, "Floating point"), and keep them in [0, 1]
+    slack = ROUNDING_PER_SWEEP * max(low.sweeps, upper_sweeps, 1)
+    lower = np.maximum(low.values - slack, 0.0)
+    best = np.minimum(best + slack, 1.0)
+    gap = float(best[watch] - lower[watch]) if watch is not None else float((best - lower).max(initial=0.0))
+    return IntervalRun(lower=lower, upper=best, gap=gap, converged=gap <= precision,
                        lower_sweeps=low.sweeps,
                        upper_sweeps=upper_sweeps, replies=replies)
