@@ -17,6 +17,10 @@ installable from the package registries this project uses).
     python bench/run.py                       # N = 10 .. 200, every engine, one-step (about 25 minutes)
     python bench/run.py --sizes 10 20 --engines explicit --build-sizes --no-storm
     python bench/run.py --out bench/results.md --plot bench/results.png
+    python bench/run.py --sizes 10 20 --engines explicit --build-sizes --no-storm --precision 1e-6
+
+Every value is certified (docs/certified.md): the table gives the width of the game's and the
+lifted chain's interval and the sweeps of their lower and upper iterates.
 
 Writes a Markdown table (stdout, and ``--out``) and optionally a PNG plot.
 """
@@ -150,10 +154,13 @@ class Limits:
     mem_limit_mb: float | None = None
 
 
-def run_symgame(engine: str, size: int, refine: str, mdp: bool, limits: Limits = Limits()) -> Run:
+def run_symgame(engine: str, size: int, refine: str, mdp: bool, limits: Limits = Limits(),
+                precision: float | None = None) -> Run:
     """Solve SC1 size x size with ``engine`` in a fresh process (game, lifted, and the MDP if asked)."""
     cmd = [sys.executable, "-m", "symgame.cli", "solve", str(SCENARIO), "-c", f"W={size}", "-c", f"H={size}",
            "--engine", engine, "--refine", refine, "--json", "-q", "--no-naive"] + ([] if mdp else ["--no-mdp"])
+    if precision is not None:
+        cmd += ["--precision", repr(precision)]
     code, out, err, wall, peak = measure(cmd, limits.timeout, limits.mem_limit_mb)
     if code != 0:
         return Run(engine, size, False, wall, peak, error=err.strip().splitlines()[-1] if err.strip() else f"exit {code}")
@@ -192,15 +199,31 @@ def _fmt(x: float | int | None, digits: int = 2) -> str:
     return f"{x:.{digits}f}"
 
 
+def _width(model: dict | None) -> str:
+    """Return ``upper - lower`` of a model's certified interval ("-" without one)."""
+    if model is None or model.get("upper") is None or model.get("lower") is None:
+        return "-"
+    return f"{model['upper'] - model['lower']:.1e}"
+
+
+def _sweeps(model: dict | None) -> str:
+    """Return the lower / upper sweep counts of a model ("-" where not recorded)."""
+    if model is None or "iterations" not in model:
+        return "-"
+    return f"{model['iterations']} / {model.get('upper_iterations', '-')}"
+
+
 def table(runs: list[Run], storm: list[Run], builds: list[Run] = ()) -> str:
     """Return the Markdown table of all runs."""
     lines = ["| N | engine | game states (P1 / P2) | game choices | game transitions | game value | lifted value | "
+             "game width | game sweeps L / U | lifted width | lifted sweeps L / U | "
              "game build s | game solve s | lifted build+solve s | MDP states | MDP value | MDP build+solve s | "
              "total wall s | peak MB | nodes |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
         if not r.ok:
-            lines.append(f"| {r.size} | {r.engine} | failed: {r.error} | | | | | | | | | {_fmt(r.wall)} | {_fmt(r.peak_mb, 0)} | |")
+            lines.append(f"| {r.size} | {r.engine} | failed: {r.error} | | | | | | | | | | | | | {_fmt(r.wall)} | "
+                         f"{_fmt(r.peak_mb, 0)} | |")
             continue
         g, lft, m = r.doc["game"], r.doc.get("lifted"), r.doc.get("mdp")
         nodes = "-"
@@ -209,7 +232,8 @@ def table(runs: list[Run], storm: list[Run], builds: list[Run] = ()) -> str:
         lines.append(
             f"| {r.size} | {r.doc.get('engine', r.engine)} | {_fmt(g['player1_states'])} / {_fmt(g['player2_states'])} | "
             f"{_fmt(g['choices'])} | {_fmt(g['transitions'])} | {g['value']:.6f} | "
-            f"{'-' if lft is None else format(lft['value'], '.6f')} | {_fmt(g['build_seconds'])} | "
+            f"{'-' if lft is None else format(lft['value'], '.6f')} | {_width(g)} | {_sweeps(g)} | "
+            f"{_width(lft)} | {_sweeps(lft)} | {_fmt(g['build_seconds'])} | "
             f"{_fmt(g['solve_seconds'])} | {'-' if lft is None else _fmt(lft['build_seconds'] + lft['solve_seconds'])} | "
             f"{'-' if m is None else _fmt(m['states'])} | {'-' if m is None else format(m['value'], '.6f')} | "
             f"{'-' if m is None else _fmt(m['build_seconds'] + m['solve_seconds'])} | "
@@ -289,6 +313,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--storm-max", type=int, default=30, help="largest N for the Storm reference (default 30)")
     p.add_argument("--mdp-max", type=int, default=30,
                    help="largest N for which symgame also builds the explicit world MDP (default 30)")
+    p.add_argument("--precision", type=float, default=None,
+                   help="width of the certified intervals (default: symgame's, 1e-6)")
     p.add_argument("--out", type=Path, help="also write the Markdown table here")
     p.add_argument("--plot", type=Path, help="write a PNG plot here")
     args = p.parse_args(argv)
@@ -308,10 +334,10 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             # the end-to-end pipeline (game, strategy, lifting), and separately with the MDP bound
             print(f"bench: {engine} N={n} ...", file=sys.stderr, flush=True)
-            runs.append(run_symgame(engine, n, args.refine, False, limits))
+            runs.append(run_symgame(engine, n, args.refine, False, limits, args.precision))
             if n <= args.mdp_max and engine != "symbolic":
                 print(f"bench: {engine} N={n} with the MDP ...", file=sys.stderr, flush=True)
-                runs.append(run_symgame(engine, n, args.refine, True, limits))
+                runs.append(run_symgame(engine, n, args.refine, True, limits, args.precision))
             save()
         if n in args.build_sizes:
             for kind in dict.fromkeys("explicit" if e == "explicit" else "symbolic" for e in args.engines):

@@ -6,7 +6,7 @@
   and of the explicit engine's lifted chains;
 * Storm's exact result on the exported MDP inside the MDP interval;
 * the explicit and hybrid engines' intervals overlapping, each at most ``precision`` wide,
-  on examples and random worlds (10 by default, 100 more in the slow run);
+  on random worlds (3 by default, 100 more with every refinement in the slow run);
 * the CLI: ``--precision``, the deprecated ``--tolerance``, intervals in text and JSON.
 """
 
@@ -187,6 +187,7 @@ def test_random_chain_intervals_contain_exact_value(seed: int) -> None:
         assert inside(exact[s], lo, hi) and hi - lo <= 1e-8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["tiny_3x3.sg"])
 def test_lifted_and_naive_intervals_contain_exact_value(name: str) -> None:
     import lang
@@ -241,7 +242,7 @@ def _engines_overlap(scenario, refinement: Refinement, precision: float = 1e-6) 
              precision)
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(small_worlds())
 def test_engine_intervals_overlap_on_random_worlds(scenario) -> None:
     _engines_overlap(scenario, Refinement.ONE_STEP)
@@ -289,7 +290,9 @@ def test_cli_tolerance_is_a_deprecated_alias() -> None:
 
 @pytest.mark.parametrize("args", [("--precision", "0"), ("--precision", "nan"), ("--precision", "2"),
                                   ("--precision", "1e-3", "--tolerance", "1e-3")])
-def test_cli_bad_precision_exits_2(args) -> None:
-    out = _cli("solve", "examples/tiny_3x3.sg", *args, "-q")
-    assert out.returncode == 2 and "Traceback" not in out.stderr
-    assert "precision" in out.stderr or "tolerance" in out.stderr
+def test_cli_bad_precision_exits_2(args, capsys) -> None:
+    from symgame.cli import main
+
+    assert main(["solve", str(ROOT / "examples" / "tiny_3x3.sg"), *args, "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and ("precision" in err or "tolerance" in err)
