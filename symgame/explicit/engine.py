@@ -92,7 +92,7 @@ class ExplicitEngine:
                      "stored_choices": c.stored_choices, "stored_transitions": c.stored_transitions,
                      "iterations": int(sol.iterations), "upper_iterations": int(sol.upper_iterations)},
         )
-        actions = block_actions(abstract, sol.player1_strategy)
+        actions = block_actions(abstract, certified.player1)
         strategy = BlockStrategy(abstract=abstract, actions=actions, world=world, tables=tables)
         result.strategy = strategy
         if options.lift:

@@ -31,7 +31,7 @@ from symgame.solving.bellman import (
     layer_bounds,
     sort_within_blocks,
 )
-from symgame.solving.interval import closed_rows, interval_iteration
+from symgame.solving.interval import ROUNDING_PER_SWEEP, closed_rows, interval_iteration
 from symgame.solving.qualitative import (
     ChoiceGraph,
     SolvingError,
@@ -39,7 +39,7 @@ from symgame.solving.qualitative import (
     positive_attractor,
 )
 from symgame.solving.sparse import PLAYER2, SparseGame
-from symgame.solving.strategy import fix_strategies, optimal_strategies
+from symgame.solving.strategy import fix_strategies, guaranteeing_strategy, optimal_strategies
 
 METHODS = ("jacobi", "gauss-seidel")
 """Allowed ``method`` values of `solve_game`."""
@@ -213,15 +213,16 @@ class CertifiedGame:
     """A game's value interval whose lower end is the guarantee of the returned strategy.
 
     ``solution`` is the game solved by interval iteration (its ``upper`` bounds the game's
-    value); ``evaluation`` solves the game with Player 1 fixed to
-    ``solution.player1_strategy`` (only Player 2 still chooses), so its lower bound at a
-    state is a certified lower bound on what that strategy guarantees there -- and hence
-    on the game's value. ``lower``/``upper`` are these two at the initial state;
-    ``rounds`` counts the precisions tried.
+    value). ``player1`` is Player 1's strategy, certified to guarantee ``lower`` at the
+    initial state: either by `guaranteeing_strategy` (it guarantees the lower iterate
+    everywhere; ``evaluation`` None) or, when that rule finds no strategy, by
+    ``evaluation``: the game with Player 1 fixed to the strategy, solved by interval
+    iteration, whose lower bound is then ``lower``. ``rounds`` counts the precisions tried.
     """
 
     solution: GameSolution
-    evaluation: GameSolution
+    player1: np.ndarray
+    evaluation: GameSolution | None
     lower: float
     upper: float
     rounds: int
@@ -230,9 +231,12 @@ class CertifiedGame:
     def stopping_rule(self) -> str:
         """Return in words how the interval was obtained."""
         tail = "" if self.rounds == 1 else f" after {self.rounds} rounds of tighter precision"
-        return (f"{self.solution.stopping_rule}; lower bound = the extracted strategy's certified value "
-                f"(Player 1 fixed: {self.evaluation.iterations} lower, {self.evaluation.upper_iterations} upper "
-                f"sweeps){tail}")
+        if self.evaluation is None:
+            how = "the strategy read off the lower iterate provably guarantees it (safe progress choices)"
+        else:
+            how = (f"lower bound = the extracted strategy's certified value (Player 1 fixed: "
+                   f"{self.evaluation.iterations} lower, {self.evaluation.upper_iterations} upper sweeps)")
+        return f"{self.solution.stopping_rule}; {how}{tail}"
 
 
 def certified_game(
@@ -242,22 +246,33 @@ def certified_game(
     """Return a strategy for Player 1 and an interval of width ``<= precision`` at the initial
     state whose lower end that strategy is certified to guarantee.
 
-    The lower iterate of `solve_game` bounds the game's value, but a strategy read off an
-    iterate that is only ``precision``-close can guarantee less (ties between choices that
-    are not truly tied). So the strategy is evaluated: the game with Player 1 fixed to it is
-    solved by interval iteration too, and its lower bound becomes the reported lower bound
-    (``strategy value <= game value <= solution.upper``). If the interval is still wider
-    than ``precision``, the game is solved again ten times tighter, up to ``max_rounds``.
+    The game is solved by interval iteration to ``precision``. A strategy read off the
+    lower iterate by the usual tie rule can guarantee less than the iterate (choices that
+    look tied are not), so `guaranteeing_strategy` picks safe progress choices, which
+    provably guarantee the lower iterate. Where that rule finds no strategy, the usual one
+    is evaluated instead: the game with Player 1 fixed to it is solved by interval
+    iteration, and its lower bound is reported (``strategy value <= game value <=
+    upper``); if the interval is then wider than ``precision``, the game is solved again
+    ten times tighter, up to ``max_rounds``.
     """
-    eps = precision / 2
+    eps = precision
     rounds = 0
     while True:
         rounds += 1
         sol = solve_game(game, precision=eps, method=method, at_initial=True, max_iterations=max_iterations)
+        upper = float(sol.upper[game.initial])
+        # `rounding`: the float64 error of evaluating P lower once (the iterate itself was
+        # already widened downwards by the rounding allowance of its sweeps)
+        sigma = guaranteeing_strategy(game, sol.values, sol.positive, sol.almost_sure, eps,
+                                      rounding=ROUNDING_PER_SWEEP)
+        if sigma is not None:
+            return CertifiedGame(solution=sol, player1=sigma, evaluation=None, lower=float(sol.values[game.initial]),
+                                 upper=upper, rounds=rounds)
         fixed = fix_strategies(game, player1=sol.player1_strategy)
         ev = solve_game(fixed, precision=precision / 2, method=method, at_initial=True,
                         max_iterations=max_iterations)
-        lower, upper = float(ev.values[game.initial]), float(sol.upper[game.initial])
+        lower = float(ev.values[game.initial])
         if upper - lower <= precision or rounds >= max_rounds:
-            return CertifiedGame(solution=sol, evaluation=ev, lower=lower, upper=upper, rounds=rounds)
+            return CertifiedGame(solution=sol, player1=sol.player1_strategy, evaluation=ev, lower=lower,
+                                 upper=upper, rounds=rounds)
         eps /= 10

@@ -185,3 +185,67 @@ def strategy_value(
 ) -> np.ndarray:
     """Return ``P [ !bad U goal ]`` per state when both players follow the given strategies."""
     return reach_probabilities(induced_chain(game, player1, player2), tolerance=tolerance)
+
+
+def guaranteeing_strategy(
+    game: SparseGame,
+    lower: np.ndarray,
+    positive: np.ndarray,
+    almost_sure: np.ndarray,
+    tolerance: float,
+    *,
+    almost_sure_ranks: np.ndarray | None = None,
+    graph: ChoiceGraph | None = None,
+    rounding: float = 0.0,
+) -> np.ndarray | None:
+    """Return a Player-1 strategy that guarantees ``lower`` from every state, or None if this rule finds none.
+
+    ``lower`` must be a lower iterate of value iteration (from 0, so ``lower <= F(lower)``,
+    up to ``rounding``). Player 1 plays, on value-1 states, the almost-sure strategy of
+    `optimal_strategies`; elsewhere only *safe* choices, those with ``P lower >= lower(s)``
+    (``- rounding``), and among them one that decreases the rank of the attractor towards
+    the value-1 states in which Player 1 uses safe choices only and Player 2 any choice
+    (ties: the first within ``tolerance`` of the best safe progress choice, as in
+    `optimal_strategies`). It returns None unless every state with ``lower > 0`` has such a
+    rank.
+
+    Why the strategy ``sigma`` guarantees ``lower``: fix any memoryless Player-2 strategy.
+    ``lower`` is sub-harmonic on the induced chain (safe choices at Player-1 states, and
+    ``lower(s) <= min_b P(s, b) lower`` at Player-2 states), so ``lower(X_t)`` is a bounded
+    submartingale. A bottom SCC of the chain holding a state with ``lower > 0`` other than
+    goal would contain a state of least rank, whose chosen (Player 1) or every (Player 2)
+    choice leads to a smaller rank inside the SCC -- impossible. So almost every play ends
+    in goal (``lower = 1``) or among states with ``lower = 0``, and the probability of
+    reaching goal is at least ``E lower(X_infinity) >= lower(s0)``. Against memoryful
+    Player-2 strategies the same holds (a memoryless best reply exists in the MDP of
+    ``sigma``).
+    """
+    graph = ChoiceGraph.of(game) if graph is None else graph
+    n = game.n_states
+    lower = np.asarray(lower, dtype=np.float64)
+    positive = np.asarray(positive, dtype=bool)
+    almost_sure = np.asarray(almost_sure, dtype=bool)
+    player1, _ = optimal_strategies(game, lower, positive, almost_sure, tolerance,
+                                    almost_sure_ranks=almost_sure_ranks, graph=graph)
+    owner = graph.owner
+    is_p1 = graph.existential
+    starts = graph.row_start[:-1]
+    q = sp.csr_array(game.matrix) @ lower
+    safe = q >= lower[owner] - rounding
+    allowed = safe | ~is_p1[owner]
+    rank = attractor(graph, almost_sure, blocked=~positive, allowed=allowed)
+    needed = (lower > 0) & ~almost_sure & ~np.asarray(game.goal, dtype=bool)
+    if np.any(needed & (rank < 0)):
+        return None
+    big = np.iinfo(np.int64).max
+    rank = np.where(rank >= 0, rank, big)
+    moves = safe & (graph.min_successor(rank) < rank[owner])
+    deciders = is_p1 & positive & ~almost_sure & (rank < big)
+    score = np.where(moves & deciders[owner], q, -np.inf)
+    top = np.maximum.reduceat(score, starts)
+    chosen = first_in_group(np.isfinite(score) & (score >= (top - tolerance)[owner]), owner, n)
+    if np.any(chosen[deciders] < 0):
+        return None
+    player1 = player1.copy()
+    player1[deciders] = chosen[deciders]
+    return player1

@@ -158,7 +158,7 @@ class HybridEngine:
                      "iterations": int(sol.iterations), "upper_iterations": int(sol.upper_iterations),
                      **_nodes(game)},
         )
-        actions = view.block_actions(sol.player1_strategy)
+        actions = view.block_actions(certified.player1)
         deciding = (view.states.decode("t") == 0) & (actions != STAY)
         sigma = strategy_bdd(sw.enc, view.states, actions, select=deciding)
         result.strategy = SymbolicStrategy(bdd=sigma, sw=sw, states=view.states, actions=actions,
