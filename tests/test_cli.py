@@ -69,10 +69,11 @@ def test_solve_without_optional_models_reports_null(capsys):
 
 
 def test_solve_table(capsys):
-    code, out, _ = run(capsys, "solve", str(ROOT / "examples/sc1_grid.sg"), "-c", "W=4", "-c", "H=4", "-q")
+    code, out, _ = run(capsys, "solve", str(ROOT / "examples/sc1_grid.sg"), "-c", "W=4", "-c", "H=4", "-q",
+                       "--precision", "1e-8")
     assert code == 0
-    assert re.search(r"^game\s+[\d,]+\s+[\d,]+\s+[\d,]+\s+0\.955596", out, re.M)
-    assert "stopping rule:" in out and "check: game <= lifted" in out
+    assert re.search(r"^game\s+[\d,]+\s+[\d,]+\s+[\d,]+\s+0\.955596 \[0\.955595\d, 0\.955595\d\]", out, re.M)
+    assert "stopping rule:" in out and "check: game.lower <= lifted.upper" in out
 
 
 def test_strategy_file(tmp_path, capsys):
@@ -147,7 +148,8 @@ def test_controller_export_and_evaluation_from_the_file_alone(tmp_path, capsys):
     code, out, err = run(capsys, "evaluate", str(path), "--json")
     assert code == 0, err
     ev = json.loads(out)
-    assert ev["value"] == pytest.approx(doc["lifted_value"], abs=1e-8)
+    # both are certified lower bounds: the recorded one to the default precision 1e-6
+    assert ev["value"] == pytest.approx(doc["lifted_value"], abs=1e-6)
     assert doc["game_value"] <= ev["value"] + 1e-9
 
 
@@ -201,7 +203,8 @@ def test_synthesize_uses_components_in_the_corridor_and_its_controller_checks_ou
     assert all(s["game_value"] < 0.97 for s in doc["steps"][:2])
     code, out, err = run(capsys, "evaluate", str(path), "--json")
     assert code == 0, err
-    assert json.loads(out)["value"] == pytest.approx(doc["chosen"]["lifted_value"], abs=1e-9)
+    # both are certified lower bounds: the recorded one to the default precision 1e-6
+    assert json.loads(out)["value"] == pytest.approx(doc["chosen"]["lifted_value"], abs=1e-6)
 
 
 def test_synthesize_respects_the_state_limit(capsys):

@@ -94,7 +94,7 @@ def test_hybrid_equals_explicit(name, refinement):
 
 @pytest.mark.parametrize("size, value", [(3, 0.832264), (4, 0.955596)])
 def test_known_values_of_semantics_md(size, value):
-    h = HybridEngine().solve(WORLDS[f"sc1-{size}x{size}"], SolveOptions(), silent())
+    h = HybridEngine().solve(WORLDS[f"sc1-{size}x{size}"], SolveOptions(precision=1e-8), silent())
     for m in (h.game, h.lifted, h.mdp):
         assert m.value == pytest.approx(value, abs=1e-6)
 
