@@ -16,7 +16,7 @@ from symgame.progress import Progress
 from symgame.solver import ModelResult, SolveOptions, SolveResult, check_bounds
 from symgame.symbolic.construct import build_lifted_chain, build_naive_chain, build_world_mdp, model_counts, prepare_game
 from symgame.symbolic.model import SymbolicModel
-from symgame.symbolic.solve import evaluate_chain, solve_symbolic
+from symgame.symbolic.solve import certify_chain, solve_symbolic
 from symgame.world.routes import naive_actions
 
 
@@ -25,17 +25,23 @@ def node_counts(model: SymbolicModel) -> dict[str, int]:
     return {"add_nodes": int(model.transitions.dag_size()), "bdd_nodes": int(model.reachable.dag_size)}
 
 
-def _chain(phase: str, build, progress: Progress, tolerance: float) -> ModelResult:
-    """Return the result of a chain built and evaluated symbolically (phases ``build/solve <phase>``)."""
+def _chain(phase: str, build, progress: Progress, precision: float) -> ModelResult:
+    """Return the result of a chain built and certified symbolically (phases ``build/solve <phase>``).
+
+    A lower and an upper ADD are iterated until ``precision`` apart at the initial state
+    (`certify_chain`).
+    """
     with progress.phase(f"build {phase}"):
         chain = build()
         counts = model_counts(chain)
     with progress.phase(f"solve {phase}"):
-        values = evaluate_chain(chain, tolerance=tolerance * 1e-2)
+        bounds = certify_chain(chain, precision=precision)
     return ModelResult(
-        states=counts.states, choices=None, transitions=counts.transitions, value=float(values.initial_value),
+        states=counts.states, choices=None, transitions=counts.transitions, value=bounds.lower,
+        lower=bounds.lower, upper=bounds.upper,
         build_seconds=progress.times[f"build {phase}"], solve_seconds=progress.times[f"solve {phase}"],
-        details={"iterations": int(values.iterations), **node_counts(chain)})
+        details={"iterations": int(bounds.iterations), "upper_iterations": int(bounds.iterations),
+                 **node_counts(chain)})
 
 
 class SymbolicEngine:
@@ -80,7 +86,7 @@ class SymbolicEngine:
             result.naive = _chain("naive", lambda: build_naive_chain(sw, naive_actions(world)), progress,
                                   options.precision)
         result.times = dict(progress.times)
-        # MTBDD iteration has no upper bound yet: its values are lower bounds, checked with
-        # the old slack (docs/certified.md)
+        # the game's and the MDP's MTBDD iteration has no upper ADD yet: their values are
+        # lower bounds, checked with the old slack (docs/certified.md); the chains are certified
         check_bounds(result, uncertified_slack=max(1e-6, 100 * options.precision))
         return result

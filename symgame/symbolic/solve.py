@@ -59,8 +59,10 @@ __all__ = [
     "BellmanGroup",
     "BellmanPiece",
     "BellmanSystem",
+    "ChainInterval",
     "SymbolicSolution",
     "action_values",
+    "certify_chain",
     "evaluate_chain",
     "fix_player1",
     "optimal_strategy",
@@ -659,3 +661,71 @@ def evaluate_chain(
             f"triple {extra} is a second one"
         )
     return solve_symbolic(model, tolerance=tolerance, max_iterations=max_iterations)
+
+
+@dataclass(frozen=True, eq=False)
+class ChainInterval:
+    """Certified bounds of a chain's ``P [ !bad U goal ]`` at its initial states (`certify_chain`).
+
+    ``lower <= value <= upper`` (the minimum over the initial states, as
+    `SymbolicSolution.initial_value`); ``lower_values`` is the lower ADD over the x bits.
+    """
+
+    lower: float
+    upper: float
+    iterations: int
+    lower_values: ADD
+    seconds: float
+
+
+def certify_chain(
+    model: SymbolicModel, *, precision: float, max_iterations: int = DEFAULT_MAX_ITERATIONS,
+) -> ChainInterval:
+    """Return interval iteration on a chain with a lower and an upper ADD until they are
+    ``precision`` apart at the initial states.
+
+    As for explicit chains (`symgame.solving.interval`): after the BDD fixpoints no
+    undecided state lies in a bottom SCC, so the Bellman operator has one fixpoint on the
+    undecided states, and the iterates from 0 (``L``) and from 1 on the undecided states
+    (``U``) both converge to it; every ``L <= value <= U``. The bounds are widened outwards
+    by the same float64 rounding allowance per sweep as the explicit ones.
+    """
+    from symgame.solving.interval import ROUNDING_PER_SWEEP
+
+    start = time.perf_counter()
+    if not precision > 0:
+        raise SymbolicSolvingError(f"precision must be > 0, got {precision}")
+    view = GameView.of(model)
+    single = pick_one_action(view.bdd, view.valid, view.a + view.c)
+    if single != view.valid:
+        raise SymbolicSolvingError("certify_chain needs at most one (action, choice) per state")
+    mgr, bdd = model.adds, model.bdd
+    initial = model.initial & view.reachable
+    if initial == bdd.false:
+        raise SymbolicSolvingError("the model has no reachable initial state")
+    positive = positive_attractor(view)
+    almost = almost_sure_attractor(view, positive.states)
+    undecided = positive.states & ~almost.states
+    one = bdd_to_add(mgr, almost.states)
+    at_initial = bdd_to_add(mgr, initial)
+
+    def initial_value(v: ADD) -> float:
+        # min over the initial states of (1 on the almost-sure states) + v
+        return at_initial.ite(one + v, INF).min_value()
+
+    low = mgr.zero
+    sweeps = 0
+    if undecided == bdd.false:
+        lo = hi = initial_value(low)
+    else:
+        system = BellmanSystem.build(model, view, undecided, one)
+        up = bdd_to_add(mgr, undecided)
+        lo, hi = initial_value(low), initial_value(up)
+        while hi - lo > precision and sweeps < max_iterations:
+            # L <- F(L) from 0, U <- F(U) from 1: both monotone, L <= value <= U throughout
+            low, up = system.apply(low), system.apply(up)
+            sweeps += 1
+            lo, hi = initial_value(low), initial_value(up)
+    slack = ROUNDING_PER_SWEEP * max(sweeps, 1)
+    return ChainInterval(lower=max(lo - slack, 0.0), upper=min(hi + slack, 1.0), iterations=sweeps,
+                         lower_values=one + low, seconds=time.perf_counter() - start)
