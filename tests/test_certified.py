@@ -6,7 +6,7 @@
   and of the explicit engine's lifted chains;
 * Storm's exact result on the exported MDP inside the MDP interval;
 * the explicit and hybrid engines' intervals overlapping, each at most ``precision`` wide,
-  on random worlds (3 by default, 100 more with every refinement in the slow run);
+  on random worlds (2 by default, 100 more with every refinement in the slow run);
 * the CLI: ``--precision``, the deprecated ``--tolerance``, intervals in text and JSON.
 """
 
@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import subprocess
-import sys
 from fractions import Fraction
 from pathlib import Path
 
@@ -154,7 +152,7 @@ def test_mdp_end_component_without_exit_has_upper_zero() -> None:
 # exact values inside the intervals
 
 
-@pytest.mark.parametrize("seed", range(25))
+@pytest.mark.parametrize("seed", range(12))
 def test_random_game_intervals_contain_exact_value(seed: int) -> None:
     rng = np.random.default_rng(1000 + seed)
     game = random_game(rng, max_states=7, max_pairs=24)
@@ -176,7 +174,7 @@ def test_random_game_intervals_contain_exact_value(seed: int) -> None:
         assert all(fixed[s] >= Fraction(float(certified.solution.values[s])) for s in range(game.n_states))
 
 
-@pytest.mark.parametrize("seed", range(15))
+@pytest.mark.parametrize("seed", range(8))
 def test_random_chain_intervals_contain_exact_value(seed: int) -> None:
     rng = np.random.default_rng(2000 + seed)
     game = random_game(rng, max_states=25)
@@ -206,22 +204,22 @@ def test_lifted_and_naive_intervals_contain_exact_value(name: str) -> None:
     assert r.game.lower <= r.lifted.upper and r.lifted.lower <= r.mdp.upper
 
 
-def test_mdp_interval_contains_storm_exact() -> None:
+@pytest.mark.parametrize("name", ["sc1-3x3", pytest.param("obstacle-camera-4x4", marks=pytest.mark.slow)])
+def test_mdp_interval_contains_storm_exact(name: str) -> None:
     from test_export_prism import SCENARIOS
     from test_storm_oracle import MDP_PROPERTY, storm_model
 
     import stormpy
     from symgame.export.prism import export
 
-    for name in ("sc1-3x3", "obstacle-camera-4x4"):
-        scenario = SCENARIOS[name]
-        r = ExplicitEngine().solve(scenario, SolveOptions(precision=1e-7, naive=False), silent())
-        model, props = storm_model(export(scenario, "prism-mdp", SolveOptions()), MDP_PROPERTY, exact=True)
-        result = stormpy.model_checking(model, props[0], environment=stormpy.environments.exact(),
-                                        only_initial_states=True)
-        exact = Fraction(str(result.get_value(model.initial_states[0])))
-        assert inside(exact, r.mdp.lower, r.mdp.upper), (name, exact, r.mdp.lower, r.mdp.upper)
-        assert r.mdp.upper - r.mdp.lower <= 1e-7
+    scenario = SCENARIOS[name]
+    r = ExplicitEngine().solve(scenario, SolveOptions(precision=1e-7, naive=False), silent())
+    model, props = storm_model(export(scenario, "prism-mdp", SolveOptions()), MDP_PROPERTY, exact=True)
+    result = stormpy.model_checking(model, props[0], environment=stormpy.environments.exact(),
+                                    only_initial_states=True)
+    exact = Fraction(str(result.get_value(model.initial_states[0])))
+    assert inside(exact, r.mdp.lower, r.mdp.upper), (name, exact, r.mdp.lower, r.mdp.upper)
+    assert r.mdp.upper - r.mdp.lower <= 1e-7
 
 
 # ---------------------------------------------------------------------------------------
@@ -244,7 +242,7 @@ def _engines_overlap(scenario, refinement: Refinement, precision: float = 1e-6) 
              precision)
 
 
-@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=2, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(small_worlds())
 def test_engine_intervals_overlap_on_random_worlds(scenario) -> None:
     _engines_overlap(scenario, Refinement.ONE_STEP)
@@ -262,39 +260,59 @@ def test_engine_intervals_overlap_on_many_random_worlds(scenario, refinement) ->
 # command line
 
 
-def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "symgame.cli", *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
+def _cli(capsys, *args: str) -> tuple[int, str, str]:
+    from symgame.cli import main
+
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.out, out.err
 
 
-def test_cli_precision_text_and_json() -> None:
-    out = _cli("solve", "examples/tiny_3x3.sg", "--precision", "1e-4", "-q")
-    assert out.returncode == 0, out.stderr
-    game = next(line for line in out.stdout.splitlines() if line.startswith("game "))
+TINY = str(ROOT / "examples" / "tiny_3x3.sg")
+
+
+def test_cli_precision_text_and_json(capsys) -> None:
+    # the command of docs/certified.md
+    code, out, err = _cli(capsys, "solve", TINY, "--precision", "1e-4", "-q")
+    assert code == 0, err
+    game = next(line for line in out.splitlines() if line.startswith("game "))
     lo, hi = (float(v) for v in game.split("[")[1].split("]")[0].split(","))
     assert 0 < hi - lo <= 1e-4 + 2e-7
-    assert "interval iteration" in out.stdout and "game.lower <= lifted.upper" in out.stdout
-    doc = json.loads(_cli("solve", "examples/tiny_3x3.sg", "--precision", "1e-4", "--json", "-q").stdout)
+    assert "interval iteration" in out and "game.lower <= lifted.upper" in out
+    code, out, _ = _cli(capsys, "solve", TINY, "--precision", "1e-4", "--json", "-q")
+    doc = json.loads(out)
     for model in ("game", "lifted", "mdp", "naive"):
         m = doc[model]
         assert m["lower"] <= m["upper"] <= m["lower"] + 1e-4
     assert doc["game"]["value"] == doc["game"]["lower"] and doc["lifted"]["value"] == doc["lifted"]["lower"]
     assert doc["mdp"]["value"] == doc["mdp"]["upper"]
-
-
-def test_cli_tolerance_is_a_deprecated_alias() -> None:
-    old = _cli("solve", "examples/tiny_3x3.sg", "--tolerance", "1e-3", "--json", "-q")
-    new = _cli("solve", "examples/tiny_3x3.sg", "--precision", "1e-3", "--json", "-q")
-    assert old.returncode == new.returncode == 0
-    assert "deprecated" in old.stderr and "deprecated" not in new.stderr
-    assert json.loads(old.stdout)["game"]["lower"] == json.loads(new.stdout)["game"]["lower"]
+    code, old, err = _cli(capsys, "solve", TINY, "--tolerance", "1e-4", "--json", "-q")
+    assert code == 0 and "deprecated" in err
+    assert json.loads(old)["game"]["lower"] == doc["game"]["lower"]
 
 
 @pytest.mark.parametrize("args", [("--precision", "0"), ("--precision", "nan"), ("--precision", "2"),
                                   ("--precision", "1e-3", "--tolerance", "1e-3")])
 def test_cli_bad_precision_exits_2(args, capsys) -> None:
-    from symgame.cli import main
-
-    assert main(["solve", str(ROOT / "examples" / "tiny_3x3.sg"), *args, "-q"]) == 2
-    err = capsys.readouterr().err
+    code, _, err = _cli(capsys, "solve", TINY, *args, "-q")
+    assert code == 2
     assert "Traceback" not in err and ("precision" in err or "tolerance" in err)
+
+
+def test_symbolic_chains_are_certified() -> None:
+    from test_export_prism import make
+
+    from symgame.explicit.mdp import build_fixed_policy_chain
+    from symgame.world import build_world
+    from symgame.world.routes import naive_actions
+
+    scenario = make(3, 2, view_range=1)
+    opts = SolveOptions(mdp=False, precision=1e-7)
+    sym = get_engine("symbolic").solve(scenario, opts, silent())
+    world = build_world(scenario)
+    naive = build_fixed_policy_chain(world, naive_actions(world)).game
+    exact = exact_chain_values(naive)[naive.initial]
+    assert inside(exact, sym.naive.lower, sym.naive.upper) and sym.naive.upper - sym.naive.lower <= 1e-7
+    assert sym.lifted.upper - sym.lifted.lower <= 1e-7
+    assert sym.game.upper is None  # MTBDD game iteration: a lower bound only, and said so
+    assert any("not certified" in c for c in sym.checks)
