@@ -49,7 +49,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from symgame.solving.bellman import Block, BellmanSystem, extended_zeros, ranges
-from symgame.solving.qualitative import ChoiceGraph, first_in_group
+from symgame.solving.qualitative import ChoiceGraph, attractor, first_in_group
 
 ROUNDING_PER_SWEEP = 16 * 2.0**-52
 """Outward widening of the final bounds per sweep, for float64 rounding (about 3.6e-15).
@@ -155,28 +155,45 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
     n_rows = m.shape[0]
     owner = np.repeat(np.arange(n), system.counts)
     lengths = np.diff(m.indptr)
-    entry_row = np.repeat(np.arange(n_rows), lengths)
-    target = m.indices.astype(np.int64)
-    positive = m.data > 0
-    ok = np.asarray(closed, dtype=bool).copy()
-    while True:
-        sel = ok[entry_row] & positive
-        graph = sp.csr_array((np.ones(int(sel.sum()), dtype=np.int8), (owner[entry_row[sel]], target[sel])),
-                             shape=(n, n))
+    target_all = m.indices.astype(np.int64)
+    positive_all = m.data > 0
+    # only the rows still in the running are looked at: they shrink quickly, round by round
+    rows = np.flatnonzero(np.asarray(closed, dtype=bool) & (lengths > 0))
+    label = np.arange(n)
+    universal = np.zeros(n, dtype=bool)
+    while rows.size:
+        lens = lengths[rows]
+        entries = ranges(m.indptr[rows].astype(np.int64), lens)
+        keep_entry = positive_all[entries]
+        target = target_all[entries][keep_entry]
+        row_of = np.repeat(np.arange(rows.size), lens)[keep_entry]
+        source = owner[rows][row_of]
+        graph = sp.csr_array((np.ones(target.size, dtype=np.int8), (source, target)), shape=(n, n))
         _, label = connected_components(graph, directed=True, connection="strong")
         # a row stays when every successor (with positive probability) lies in its owner's SCC
-        same = (label[target] == label[owner[entry_row]]) | ~positive
-        stays = np.ones(n_rows, dtype=bool)
-        nonempty = lengths > 0
-        stays[nonempty] = np.logical_and.reduceat(same, m.indptr[:-1][nonempty])
-        new = ok & stays
-        alive = np.bincount(owner[new], minlength=n) > 0
-        into_alive = np.ones(n_rows, dtype=bool)
-        into_alive[nonempty] = np.logical_and.reduceat(alive[target] | ~positive, m.indptr[:-1][nonempty])
-        new &= into_alive
-        if np.array_equal(new, ok):
+        leaves = np.bincount(row_of[label[target] != label[source]], minlength=rows.size) > 0
+        # then peel in one work-efficient sweep: a state without staying rows is out, and so is
+        # every state all of whose staying rows may reach a state that is out (a universal attractor)
+        staying = ~leaves[row_of]
+        sub_rows, sub_row_of, sub_target = rows[~leaves], row_of[staying], target[staying]
+        renumber = np.cumsum(~leaves) - 1
+        per_state = np.bincount(owner[sub_rows], minlength=n)
+        structure = sp.csr_array((np.ones(sub_target.size, dtype=np.int8), (renumber[sub_row_of], sub_target)),
+                                 shape=(sub_rows.size, n))
+        transposed = structure.tocsc()
+        peel = ChoiceGraph(row_start=np.concatenate([[0], np.cumsum(per_state)]).astype(np.int64),
+                           owner=owner[sub_rows], existential=universal, succ_indptr=structure.indptr,
+                           succ_indices=structure.indices, pred_indptr=transposed.indptr,
+                           pred_indices=transposed.indices)
+        out = attractor(peel, per_state == 0, existential=universal) >= 0
+        # the surviving rows: staying, and with no successor that is out
+        hits_out = np.bincount(sub_row_of[out[sub_target]], minlength=rows.size) > 0
+        survivors = ~leaves & ~hits_out
+        if survivors.all():
             break
-        ok = new
+        rows = rows[survivors]
+    ok = np.zeros(n_rows, dtype=bool)
+    ok[rows] = True
     alive = np.bincount(owner[ok], minlength=n) > 0
     mec = np.full(n, -1, dtype=np.int64)
     if alive.any():
