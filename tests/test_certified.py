@@ -316,3 +316,23 @@ def test_symbolic_chains_are_certified() -> None:
     assert sym.lifted.upper - sym.lifted.lower <= 1e-7
     assert sym.game.upper is None  # MTBDD game iteration: a lower bound only, and said so
     assert any("not certified" in c for c in sym.checks)
+
+
+def test_bench_table_shows_widths_and_sweeps(capsys) -> None:
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location("bench_run", ROOT / "bench" / "run.py")
+    bench = importlib.util.module_from_spec(spec)
+    sys.modules["bench_run"] = bench  # its dataclasses look their module up
+    spec.loader.exec_module(bench)
+    code, out, err = _cli(capsys, "solve", TINY, "--precision", "1e-4", "--json", "-q", "--no-naive", "--no-mdp")
+    doc = json.loads(out)
+    text = bench.table([bench.Run("explicit", 3, True, 1.0, 10.0, doc)], [])
+    row = next(line for line in text.splitlines() if line.startswith("| 3 |")).split("|")
+    header = [c.strip() for c in text.splitlines()[0].split("|")]
+    g = doc["game"]
+    assert row[header.index("game width")].strip() == f"{g['upper'] - g['lower']:.1e}"
+    assert row[header.index("game sweeps L / U")].strip() == f"{g['iterations']} / {g['upper_iterations']}"
+    assert row[header.index("lifted sweeps L / U")].strip() == (f"{doc['lifted']['iterations']} / "
+                                                                 f"{doc['lifted']['upper_iterations']}")
