@@ -52,11 +52,17 @@ from symgame.solving.bellman import Block, BellmanSystem, extended_zeros, ranges
 from symgame.solving.qualitative import ChoiceGraph, attractor, first_in_group
 
 ROUNDING_PER_SWEEP = 16 * 2.0**-52
-"""Outward widening of the final bounds per sweep, for float64 rounding (about 3.6e-15).
+"""Float64 rounding error of one evaluation of ``P x + b`` (about 3.6e-15).
 
-One sweep evaluates each state as a sum of products of probabilities and values in [0, 1];
-with rows of fewer than 16 entries its rounding error is below ``16 * 2**-52``, and a
-monotone iteration adds at most that per sweep."""
+Each state is a sum of products of probabilities and values in [0, 1]; with rows of fewer
+than 16 entries the rounding error is below ``16 * 2**-52``."""
+
+ROUNDING_SLACK = 4 * ROUNDING_PER_SWEEP
+"""Outward widening of the final bounds for float64 rounding (about 1.4e-14).
+
+An allowance, not a proof: it covers the rounding of a few evaluations; errors of earlier
+sweeps are damped by the iteration (a monotone contraction on the undecided states) rather
+than added up. tests/test_certified.py checks the intervals against exact rationals."""
 
 __all__ = ["Deflation", "Sweeper", "closed_rows", "end_components", "local_rows", "player2_reply", "restrict"]
 
@@ -307,8 +313,10 @@ def interval_iteration(
 
     up, deflation = upper_for(keep)
     upper_sweeps, replies = 0, 1
+    # leave room for the final outward widening by ROUNDING_SLACK on each side
+    goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)
     while True:
-        if width() <= precision or low.sweeps >= max_sweeps:
+        if width() <= goal or low.sweeps >= max_sweeps:
             break
         low.sweep()
         moved = up.sweep()
@@ -317,7 +325,7 @@ def interval_iteration(
             deflation.apply(up.x)
             moved = max(moved, float((before - up.values).max(initial=0.0)))
         np.minimum(best, up.values, out=best)  # every upper iterate is sound: keep the least
-        if game and moved <= precision / 4 and width() > precision:
+        if game and moved <= precision / 4 and width() > goal:
             # the upper iterate has (nearly) reached the value of the MDP against this reply,
             # which is still too high: reply again to the improved lower iterate
             again = player2_reply(system, low.values)
@@ -327,9 +335,9 @@ def interval_iteration(
                 up, deflation = upper_for(keep)
                 replies += 1
     upper_sweeps += up.sweeps
-    # float64 rounding: widen both bounds outwards by the rounding allowance of all sweeps
-    # (docs/certified.md, "Floating point"), and keep them in [0, 1]
-    slack = ROUNDING_PER_SWEEP * max(low.sweeps, upper_sweeps, 1)
+    # float64 rounding: widen both bounds outwards by a fixed allowance (docs/certified.md,
+    # "Floating point"), and keep them in [0, 1]
+    slack = ROUNDING_SLACK
     lower = np.maximum(low.values - slack, 0.0)
     best = np.minimum(best + slack, 1.0)
     gap = float(best[watch] - lower[watch]) if watch is not None else float((best - lower).max(initial=0.0))

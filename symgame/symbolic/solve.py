@@ -688,9 +688,9 @@ def certify_chain(
     undecided state lies in a bottom SCC, so the Bellman operator has one fixpoint on the
     undecided states, and the iterates from 0 (``L``) and from 1 on the undecided states
     (``U``) both converge to it; every ``L <= value <= U``. The bounds are widened outwards
-    by the same float64 rounding allowance per sweep as the explicit ones.
+    by the same float64 rounding allowance as the explicit ones.
     """
-    from symgame.solving.interval import ROUNDING_PER_SWEEP
+    from symgame.solving.interval import ROUNDING_SLACK
 
     start = time.perf_counter()
     if not precision > 0:
@@ -721,11 +721,12 @@ def certify_chain(
         system = BellmanSystem.build(model, view, undecided, one)
         up = bdd_to_add(mgr, undecided)
         lo, hi = initial_value(low), initial_value(up)
-        while hi - lo > precision and sweeps < max_iterations:
+        goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)  # room for the widening
+        while hi - lo > goal and sweeps < max_iterations:
             # L <- F(L) from 0, U <- F(U) from 1: both monotone, L <= value <= U throughout
             low, up = system.apply(low), system.apply(up)
             sweeps += 1
             lo, hi = initial_value(low), initial_value(up)
-    slack = ROUNDING_PER_SWEEP * max(sweeps, 1)
+    slack = ROUNDING_SLACK
     return ChainInterval(lower=max(lo - slack, 0.0), upper=min(hi + slack, 1.0), iterations=sweeps,
                          lower_values=one + low, seconds=time.perf_counter() - start)
