@@ -1,12 +1,16 @@
 """Explicit numeric solving of reach-avoid games, MDPs and Markov chains (paper section 2).
 
 Every algorithm works on `SparseGame` (`symgame.solving.sparse`) and the objective
-``P [ !bad U goal ]`` (goal wins over bad, SEMANTICS.md section 3):
+``P [ !bad U goal ]`` (goal wins over bad, docs/semantics.md section 3):
 
 * `symgame.solving.qualitative` -- value-0 / value-1 states by graph fixpoints;
 * `symgame.solving.bellman` -- Bellman operators on the undecided states, block Gauss-Seidel;
-* `symgame.solving.numeric` -- value iteration (`solve_game`, `mdp_max_reach`);
-* `symgame.solving.strategy` -- optimal memoryless strategies, induced chains;
+* `symgame.solving.interval` -- interval iteration: lower and upper bounds, end-component
+  deflation, Player-2 replies (docs/certified.md);
+* `symgame.solving.numeric` -- certified value iteration (`solve_game`, `certified_game`,
+  `mdp_max_reach`);
+* `symgame.solving.strategy` -- optimal memoryless strategies, strategies that guarantee a
+  lower iterate, induced chains;
 * `symgame.solving.markov` -- reach probabilities of Markov chains by a linear solve.
 """
 

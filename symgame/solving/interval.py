@@ -1,6 +1,7 @@
 """Interval iteration: a lower and an upper bound of every value, iterated until they meet.
 
-Paper section 2 (objective ``P [ !bad U goal ]``, docs/semantics.md section 3). Value
+Paper section 2 (objective ``P [ !bad U goal ]``, docs/semantics.md section 3); user-facing
+description and measurements in docs/certified.md. Value
 iteration from 0 gives lower bounds only; its classic stopping rule ("the last change was
 small") proves nothing. This module adds a sound upper bound that converges, so that the
 solvers can stop when ``upper - lower <= precision`` at the initial state.
@@ -64,7 +65,8 @@ An allowance, not a proof: it covers the rounding of a few evaluations; errors o
 sweeps are damped by the iteration (a monotone contraction on the undecided states) rather
 than added up. tests/test_certified.py checks the intervals against exact rationals."""
 
-__all__ = ["Deflation", "Sweeper", "closed_rows", "end_components", "local_rows", "player2_reply", "restrict"]
+__all__ = ["ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "Deflation", "IntervalRun", "Sweeper", "closed_rows",
+           "end_components", "interval_iteration", "local_rows", "player2_reply", "restrict"]
 
 
 def local_rows(graph: ChoiceGraph, states: np.ndarray) -> np.ndarray:
