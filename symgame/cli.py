@@ -24,7 +24,7 @@ from symgame.model import Refinement, Scenario
 from symgame.progress import Progress
 from symgame.controller import ControllerError
 from symgame.files import OutputError, check_output, write_text
-from symgame.solver import InternalError, ModelTooLarge, SolveOptions, UnsupportedError
+from symgame.solver import DEFAULT_PRECISION, InternalError, ModelTooLarge, SolveOptions, UnsupportedError
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
 
@@ -133,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="engine to use (default: auto, by size; every engine builds every refinement; "
                         "-o needs the explicit engine)")
     p.add_argument("--regions", default=None, metavar="KxK", help="generate K x K block regions for the regions step")
-    p.add_argument("--tolerance", type=float, default=1e-8)
+    _add_precision_args(p)
     p.add_argument("-o", "--output", default=None, help="write the controller of the chosen strategy here")
     p.add_argument("--json", action="store_true", help="print the steps and the answer as one JSON object")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
@@ -149,6 +149,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_precision_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--precision", type=float, default=None, metavar="EPS",
+                   help="iterate every model until upper - lower <= EPS at its initial state (default 1e-6)")
+    p.add_argument("--tolerance", type=float, default=None, metavar="EPS",
+                   help="deprecated: the old name of --precision")
+
+
+def _precision(args: argparse.Namespace) -> float:
+    """Return the precision of ``--precision`` (or of the deprecated ``--tolerance``), checked."""
+    value, name = args.precision, "--precision"
+    if args.tolerance is not None:
+        if value is not None:
+            raise UnsupportedError("give --precision or its deprecated alias --tolerance, not both")
+        value, name = args.tolerance, "--tolerance"
+        print("symgame: --tolerance is deprecated, use --precision (the same number: the width of every "
+              "certified interval)", file=sys.stderr)
+    if value is None:
+        return DEFAULT_PRECISION
+    if not (math.isfinite(value) and 0 < value < 1):
+        raise UnsupportedError(f"{name} {value}: expected a number strictly between 0 and 1, e.g. 1e-6")
+    return value
+
+
 def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
     from symgame.engines import ENGINE_NAMES
 
@@ -160,8 +183,7 @@ def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
                    help="multi-step history cap (default: the scenario's cap, else the mover graph's diameter)")
     p.add_argument("--regions", default=None, metavar="KxK",
                    help="replace the scenario's regions by generated K x K blocks (for --refine regions)")
-    p.add_argument("--tolerance", type=float, default=1e-8,
-                   help="value iteration stops when no value changes by more than this (default 1e-8)")
+    _add_precision_args(p)
     if not minimal:
         p.add_argument("--no-lift", action="store_true", help="do not build and solve the lifted chain")
         p.add_argument("--no-mdp", action="store_true", help="do not build and solve the fully observable MDP")
@@ -186,11 +208,6 @@ def _load(args: argparse.Namespace) -> Scenario:
     return scenario
 
 
-def _check_tolerance(tolerance: float) -> None:
-    if not (math.isfinite(tolerance) and 0 < tolerance < 1):
-        raise UnsupportedError(f"--tolerance {tolerance}: expected a number strictly between 0 and 1, e.g. 1e-8")
-
-
 def _clamp_cap(cap: int | None, scenario: Scenario, quiet: bool) -> int | None:
     """Return ``cap``, clamped to the number of free cells (no graph distance is longer)."""
     limit = max(scenario.free_cell_count, 1)
@@ -207,7 +224,7 @@ def _options(args: argparse.Namespace, scenario: Scenario) -> SolveOptions:
         refinement = Refinement(args.refine)
     else:
         refinement = scenario.refinement or Refinement.ONE_STEP
-    _check_tolerance(args.tolerance)
+    precision = _precision(args)
     cap = getattr(args, "cap", None)
     if cap is not None and cap < 1:
         raise UnsupportedError(f"--cap {cap}: expected a positive number of moves")
@@ -221,7 +238,7 @@ def _options(args: argparse.Namespace, scenario: Scenario) -> SolveOptions:
     return SolveOptions(refinement=refinement, history_cap=cap,
                         lift=not getattr(args, "no_lift", False),
                         mdp=not getattr(args, "no_mdp", False), naive=not getattr(args, "no_naive", False),
-                        tolerance=args.tolerance)
+                        precision=precision)
 
 
 def _solve(args: argparse.Namespace, scenario: Scenario, options: SolveOptions):
@@ -281,7 +298,7 @@ def cmd_strategy(args: argparse.Namespace) -> int:
     scenario = _load(args)
     base = _options(args, scenario)
     options = SolveOptions(refinement=base.refinement, history_cap=base.history_cap, lift=args.format == "controller",
-                           mdp=False, naive=False, tolerance=args.tolerance)
+                           mdp=False, naive=False, precision=base.precision)
     if args.format == "table" and options.refinement not in (Refinement.NONE, Refinement.ONE_STEP):
         raise UnsupportedError(f"--format table needs a memoryless strategy (refinement none or one-step), "
                                f"not {options.refinement.value}; use --format controller")
@@ -323,7 +340,7 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
 
     if args.output:
         check_output(args.output, [args.file])
-    _check_tolerance(args.tolerance)
+    precision = _precision(args)  # checked before anything is built
     if args.max_states < 1:
         raise UnsupportedError(f"--max-states {args.max_states}: expected a positive number of states")
     if args.budget_seconds is not None and not (math.isfinite(args.budget_seconds) and args.budget_seconds > 0):
@@ -360,7 +377,7 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     if not args.json:
         print(f"engine: {engine.name} ({reason}); threshold p = {threshold:g}")
     result = synthesize(scenario, engine, threshold, budget_seconds=args.budget_seconds, max_states=args.max_states,
-                        tolerance=args.tolerance, progress=progress, report=report)
+                        precision=precision, progress=progress, report=report)
     if args.output and result.chosen is not None and result.chosen.result is not None:
         # with --json, stdout carries the JSON document only
         _write_controller(result.chosen.result, scenario, args.output, sys.stderr if args.json else sys.stdout)

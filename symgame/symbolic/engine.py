@@ -16,7 +16,7 @@ from symgame.progress import Progress
 from symgame.solver import ModelResult, SolveOptions, SolveResult, check_bounds
 from symgame.symbolic.construct import build_lifted_chain, build_naive_chain, build_world_mdp, model_counts, prepare_game
 from symgame.symbolic.model import SymbolicModel
-from symgame.symbolic.solve import evaluate_chain, solve_symbolic
+from symgame.symbolic.solve import certify_chain, solve_symbolic
 from symgame.world.routes import naive_actions
 
 
@@ -25,17 +25,23 @@ def node_counts(model: SymbolicModel) -> dict[str, int]:
     return {"add_nodes": int(model.transitions.dag_size()), "bdd_nodes": int(model.reachable.dag_size)}
 
 
-def _chain(phase: str, build, progress: Progress, tolerance: float) -> ModelResult:
-    """Return the result of a chain built and evaluated symbolically (phases ``build/solve <phase>``)."""
+def _chain(phase: str, build, progress: Progress, precision: float) -> ModelResult:
+    """Return the result of a chain built and certified symbolically (phases ``build/solve <phase>``).
+
+    A lower and an upper ADD are iterated until ``precision`` apart at the initial state
+    (`certify_chain`).
+    """
     with progress.phase(f"build {phase}"):
         chain = build()
         counts = model_counts(chain)
     with progress.phase(f"solve {phase}"):
-        values = evaluate_chain(chain, tolerance=tolerance * 1e-2)
+        bounds = certify_chain(chain, precision=precision)
     return ModelResult(
-        states=counts.states, choices=None, transitions=counts.transitions, value=float(values.initial_value),
+        states=counts.states, choices=None, transitions=counts.transitions, value=bounds.lower,
+        lower=bounds.lower, upper=bounds.upper,
         build_seconds=progress.times[f"build {phase}"], solve_seconds=progress.times[f"solve {phase}"],
-        details={"iterations": int(values.iterations), **node_counts(chain)})
+        details={"iterations": int(bounds.iterations), "upper_iterations": int(bounds.iterations),
+                 **node_counts(chain)})
 
 
 class SymbolicEngine:
@@ -52,7 +58,7 @@ class SymbolicEngine:
         world, sw, game, counts = prepared.world, prepared.sw, prepared.game, prepared.counts
         result = SolveResult(engine=self.name, engine_reason="", refinement=options.refinement)
         with progress.phase("solve game"):
-            sol = solve_symbolic(game, tolerance=options.tolerance)
+            sol = solve_symbolic(game, tolerance=options.precision)
         result.stopping_rule = sol.stopping_rule
         result.game = ModelResult(
             states=counts.states, choices=counts.choices, transitions=counts.transitions,
@@ -65,20 +71,22 @@ class SymbolicEngine:
         result.strategy = sol.strategy
         if options.lift:
             result.lifted = _chain("lifted", lambda: build_lifted_chain(sw, sol.strategy, options.refinement),
-                                   progress, options.tolerance)
+                                   progress, options.precision)
         if options.mdp:
             with progress.phase("build mdp"):
                 mdp = build_world_mdp(sw)
                 mc = model_counts(mdp)
             with progress.phase("solve mdp"):
-                ms = solve_symbolic(mdp, tolerance=options.tolerance, strategy=False)
+                ms = solve_symbolic(mdp, tolerance=options.precision, strategy=False)
             result.mdp = ModelResult(
                 states=mc.states, choices=mc.choices, transitions=mc.transitions, value=float(ms.initial_value),
                 build_seconds=progress.times["build mdp"], solve_seconds=progress.times["solve mdp"],
                 details={"iterations": int(ms.iterations), **node_counts(mdp)})
         if options.naive:
             result.naive = _chain("naive", lambda: build_naive_chain(sw, naive_actions(world)), progress,
-                                  options.tolerance)
+                                  options.precision)
         result.times = dict(progress.times)
-        check_bounds(result, tolerance=max(1e-6, 100 * options.tolerance))
+        # the game's and the MDP's MTBDD iteration has no upper ADD yet: their values are
+        # lower bounds, checked with the old slack (docs/certified.md); the chains are certified
+        check_bounds(result, uncertified_slack=max(1e-6, 100 * options.precision))
         return result
