@@ -133,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="engine to use (default: auto, by size; every engine builds every refinement; "
                         "-o needs the explicit engine)")
     p.add_argument("--regions", default=None, metavar="KxK", help="generate K x K block regions for the regions step")
-    _add_precision_args(p)
+    add_precision_args(p)
     p.add_argument("-o", "--output", default=None, help="write the controller of the chosen strategy here")
     p.add_argument("--json", action="store_true", help="print the steps and the answer as one JSON object")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
@@ -149,7 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_precision_args(p: argparse.ArgumentParser) -> None:
+def add_precision_args(p: argparse.ArgumentParser) -> None:
+    """Add ``--precision`` and its deprecated alias ``--tolerance`` (read by `_precision`)."""
     p.add_argument("--precision", type=float, default=None, metavar="EPS",
                    help="iterate every model until upper - lower <= EPS at its initial state (default 1e-6)")
     p.add_argument("--tolerance", type=float, default=None, metavar="EPS",
@@ -183,7 +184,7 @@ def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
                    help="multi-step history cap (default: the scenario's cap, else the mover graph's diameter)")
     p.add_argument("--regions", default=None, metavar="KxK",
                    help="replace the scenario's regions by generated K x K blocks (for --refine regions)")
-    _add_precision_args(p)
+    add_precision_args(p)
     if not minimal:
         p.add_argument("--no-lift", action="store_true", help="do not build and solve the lifted chain")
         p.add_argument("--no-mdp", action="store_true", help="do not build and solve the fully observable MDP")

@@ -251,7 +251,7 @@ def consistency(sim: Simulation, lifted: float | None, level: float) -> tuple[bo
 
 def add_parser(sub) -> None:
     """Register ``symgame simulate`` on the CLI's subparsers."""
-    from symgame.cli import _add_scenario_args
+    from symgame.cli import _add_scenario_args, add_precision_args
     from symgame.model import Refinement
 
     p = sub.add_parser("simulate", help="Monte-Carlo runs of the synthesised (or a given) controller in the POMDP",
@@ -273,7 +273,7 @@ def add_parser(sub) -> None:
                    help="refinement of the game the controller is synthesised from (default: the scenario's, "
                         "else one-step)")
     p.add_argument("--cap", type=int, default=None, help="multi-step history cap")
-    p.add_argument("--tolerance", type=float, default=1e-8, help="value iteration tolerance")
+    add_precision_args(p)
     p.add_argument("--json", action="store_true", help="print the results as one JSON object")
     p.add_argument("--gif", default=None, metavar="OUT.gif", help="write an animation of one run (needs the viz extra)")
     p.add_argument("--frames-of", type=int, default=0, metavar="RUN", help="the run to animate (default 0)")
@@ -353,7 +353,7 @@ def _synthesise(args: argparse.Namespace, scenario):
 
     base = _options(args, scenario)
     options = SolveOptions(refinement=base.refinement, history_cap=base.history_cap, lift=True, mdp=False,
-                           naive=False, tolerance=base.tolerance)
+                           naive=False, precision=base.precision)
     args.engine = "explicit"  # the engine whose strategies become controllers
     result = _solve(args, scenario, options)
     tables = result.strategy.controller()
