@@ -127,6 +127,10 @@ def build_parser() -> argparse.ArgumentParser:
                                    "world POMDP.")
     p.add_argument("controller", help="controller JSON file")
     p.add_argument("--json", action="store_true")
+
+    from symgame.sweep.command import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub)
     return parser
 
 
@@ -151,7 +155,11 @@ def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
 
 
 def _load(args: argparse.Namespace) -> Scenario:
-    scenario = lang.load_file(args.file, _parse_constants(args.const))
+    return with_regions(lang.load_file(args.file, _parse_constants(args.const)), args)
+
+
+def with_regions(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """Return ``scenario`` with its regions replaced by ``--regions KxK`` blocks if given."""
     if getattr(args, "regions", None):
         from symgame.regions import block_regions, parse_block_size
 
@@ -210,18 +218,29 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from symgame.report import format_result
 
     scenario = _load(args)
+    if args.json:
+        print(json.dumps(solve_json(args, scenario), indent=1))
+        return EXIT_OK
     options = _options(args, scenario)
     result = _solve(args, scenario, options)
     holds = scenario.spec.holds(result.game.value) if result.game is not None else None
-    if args.json:
-        doc = result.to_json()
-        doc["specification"] = {"comparison": scenario.spec.comparison.value, "threshold": scenario.spec.threshold,
-                                "guaranteed": holds}
-        print(json.dumps(doc, indent=1))
-    else:
-        text = "" if scenario.spec.threshold is None else f"{scenario.spec.comparison.value} {scenario.spec.threshold:g}"
-        print(format_result(result, holds, text))
+    text = "" if scenario.spec.threshold is None else f"{scenario.spec.comparison.value} {scenario.spec.threshold:g}"
+    print(format_result(result, holds, text))
     return EXIT_OK
+
+
+def solve_json(args: argparse.Namespace, scenario: Scenario) -> dict:
+    """Return the object ``symgame solve --json`` prints for ``scenario`` (loaded) under ``args``.
+
+    `symgame.sweep` calls this for each case, so a sweep row holds exactly what the command prints.
+    """
+    options = _options(args, scenario)
+    result = _solve(args, scenario, options)
+    holds = scenario.spec.holds(result.game.value) if result.game is not None else None
+    doc = result.to_json()
+    doc["specification"] = {"comparison": scenario.spec.comparison.value, "threshold": scenario.spec.threshold,
+                            "guaranteed": holds}
+    return doc
 
 
 def cmd_strategy(args: argparse.Namespace) -> int:
@@ -340,8 +359,15 @@ def cmd_export(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run ``symgame sweep`` (symgame/sweep/command.py)."""
+    from symgame.sweep.command import cmd_sweep as run_sweep
+
+    return run_sweep(args)
+
+
 _COMMANDS = {"check": cmd_check, "solve": cmd_solve, "strategy": cmd_strategy, "export": cmd_export,
-             "synthesize": cmd_synthesize, "evaluate": cmd_evaluate}
+             "synthesize": cmd_synthesize, "evaluate": cmd_evaluate, "sweep": cmd_sweep}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,149 @@
+"""Sweeps: many independent ``symgame solve`` runs on Dask, stored as they finish, resumable.
+
+A spec (`symgame.sweep.spec`) expands into cases; `run` submits one Dask task per case that is
+not stored yet, to the client it is given, or to a scheduler at an address, or to a
+`LocalCluster` on this machine, and stores every outcome in the output directory's SQLite file
+the moment it arrives (`as_completed`; `symgame.sweep.store`). Each case runs in a process of
+its own with the spec's time and memory limits (`symgame.sweep.case`): a case over them or
+crashing is a failed row with its reason, and the sweep goes on. A Dask worker that dies has
+its task rescheduled by the scheduler; a task whose workers keep dying is a failed row too.
+What a case computes is docs/semantics.md section 8 (game, lifted and MDP values).
+
+Needs the ``sweep`` extra (``pip install 'symgame[sweep]'``: dask[distributed], matplotlib).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+from symgame.errors import SymgameError
+from symgame.sweep.spec import Case, Limits, SpecError, SweepSpec, load_spec, parse_spec
+from symgame.sweep.store import RESULTS_FILE, ResultStore
+
+__all__ = ["Case", "ExtraMissing", "Limits", "SpecError", "SweepError", "SweepSpec", "load_spec", "parse_spec",
+           "run", "table_row"]
+
+EXTRA_HINT = "pip install 'symgame[sweep]'"
+
+
+class SweepError(SymgameError):
+    """A sweep cannot run as asked (an output directory in use, an unreachable scheduler)."""
+
+
+class ExtraMissing(SweepError):
+    """A package of the ``sweep`` extra is not installed (named in the message)."""
+
+
+def require(module: str) -> Any:
+    """Import and return ``module``; raise `ExtraMissing` naming the extra if it is absent."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        top = module.split(".")[0]
+        raise ExtraMissing(f"symgame sweep needs {top}, which is not installed: {EXTRA_HINT}") from None
+
+
+def table_row(row: dict[str, Any]) -> dict[str, Any]:
+    """Return a stored row as a row of the sweep's table (JSON columns decoded)."""
+    out = {"key": row["key"], "source": row["source"], "scenario_hash": row["scenario_hash"],
+           "constants": json.loads(row["constants"]), "options": json.loads(row["options"]),
+           "status": row["status"]}
+    if row["status"] == "ok":
+        out["result"] = json.loads(row["result"])
+    else:
+        out["reason"] = row["reason"]
+    for name in ("seconds", "peak_memory", "worker", "version", "finished"):
+        out[name] = row.get(name)
+    return out
+
+
+def run(spec: SweepSpec | str | os.PathLike[str], client: Any = None, *, out: str | os.PathLike[str] = "sweep-out",
+        resume: bool = False, scheduler: str | None = None, workers: int | None = None,
+        report: bool = True, on_case: Callable[[dict[str, Any], int, int], None] | None = None,
+        ) -> list[dict[str, Any]]:
+    """Run the sweep ``spec`` (a `SweepSpec` or the path of a TOML spec) and return its table.
+
+    The table is a list of dicts, one per case of the spec in the spec's order, with
+    ``constants``, ``options``, ``status`` ("ok" or "failed"), ``result`` (the object
+    ``symgame solve --json`` prints) or ``reason``, and ``seconds``, ``peak_memory``, ``key``.
+    ``client`` is a ``dask.distributed.Client`` to use as it is; without one, ``scheduler``
+    (an address such as ``tcp://host:8786``) is connected to, else a `LocalCluster` with
+    ``workers`` single-threaded worker processes (default: the number of cores) is started
+    and closed afterwards. Cases already in ``out``'s store are not computed again when
+    ``resume`` is true; without it a directory that holds results is refused (`SweepError`).
+    ``report`` writes ``summary.md`` and the PNG plots into ``out``. ``on_case(row, done,
+    total)`` is called after each stored case.
+    """
+    if not isinstance(spec, SweepSpec):
+        spec = load_spec(spec)
+    distributed = require("dask.distributed")
+    store = ResultStore(out)
+    try:
+        stored = store.keys()
+        if stored and not resume:
+            raise SweepError(f"{store.path} already holds {len(stored)} cases; use --resume (resume=True) to "
+                             f"continue that sweep, or another output directory")
+        positions = {c.key: i for i, c in enumerate(spec.cases)}
+        todo = [c for c in spec.cases if c.key not in stored]
+        if todo:
+            _compute(todo, positions, spec.limits, store, distributed, client, scheduler, workers, on_case)
+        keys = set(positions)
+        table = [table_row(r) for r in store.rows() if r["key"] in keys]
+    finally:
+        store.close()
+    if report:
+        from symgame.sweep.report import write_report
+
+        write_report(table, out)
+    return table
+
+
+def _compute(todo: list[Case], positions: dict[str, int], limits: Limits, store: ResultStore, distributed: Any,
+             client: Any, scheduler: str | None, workers: int | None,
+             on_case: Callable[[dict[str, Any], int, int], None] | None) -> None:
+    """Submit ``todo`` and store each outcome as it arrives."""
+    from symgame.sweep.case import run_case
+
+    own: list[Any] = []  # what this call started and must close
+    try:
+        if client is None:
+            if scheduler is not None:
+                try:
+                    client = distributed.Client(scheduler, timeout="10s")
+                except OSError as err:
+                    raise SweepError(f"cannot connect to the Dask scheduler at {scheduler}: {err}") from None
+            else:
+                # single-threaded worker processes: a case is one core's work, in its own child process;
+                # no worker memory limit, since each case process has its own (spec [limits])
+                cluster = distributed.LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                                   processes=True, memory_limit=0, dashboard_address=None)
+                own.append(cluster)
+                client = distributed.Client(cluster)
+            own.insert(0, client)
+        futures = {}
+        for case in todo:
+            payload = {"source": case.source, "text": case.text, "argv": case.solve_argv()}
+            future = client.submit(run_case, payload, limits.seconds, limits.memory,
+                                   key=f"symgame-case-{case.key}", pure=False)
+            futures[future] = case
+        for done, future in enumerate(distributed.as_completed(futures), start=1):
+            case = futures[future]
+            try:
+                outcome = future.result()
+            except Exception as err:  # e.g. KilledWorker: the workers running it died too often
+                outcome = {"status": "failed", "reason": f"{type(err).__name__}: {err}"}
+            row = store.add(case, positions[case.key], outcome)
+            if on_case is not None:
+                on_case(table_row(row), done, len(todo))
+    finally:
+        for thing in own:
+            try:
+                thing.close()
+            except Exception:  # closing after an interrupt may fail; the results are already stored
+                print(f"symgame sweep: could not close {type(thing).__name__} cleanly", file=sys.stderr)
