@@ -82,13 +82,13 @@ def run(spec: SweepSpec | str | os.PathLike[str], client: Any = None, *, out: st
     """
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec)
-    distributed = require("dask.distributed")
     store = ResultStore(out)
     try:
         stored = store.keys()
         if stored and not resume:
             raise SweepError(f"{store.path} already holds {len(stored)} cases; use --resume (resume=True) to "
                              f"continue that sweep, or another output directory")
+        distributed = require("dask.distributed")
         positions = {c.key: i for i, c in enumerate(spec.cases)}
         todo = [c for c in spec.cases if c.key not in stored]
         if todo:
@@ -122,7 +122,7 @@ def _compute(todo: list[Case], positions: dict[str, int], limits: Limits, store:
                 # single-threaded worker processes: a case is one core's work, in its own child process;
                 # no worker memory limit, since each case process has its own (spec [limits])
                 cluster = distributed.LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                                   processes=True, memory_limit=0, dashboard_address=None)
+                                                   processes=True, memory_limit=0, dashboard_address=":0")
                 own.append(cluster)
                 client = distributed.Client(cluster)
             own.insert(0, client)
