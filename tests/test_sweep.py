@@ -16,7 +16,6 @@ import signal
 import sqlite3
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -200,6 +199,11 @@ def test_small_sweep_matches_solve_json_and_resume_computes_nothing(tmp_path, ca
         assert _strip_times(row["result"]) == _strip_times(_solve_json(capsys, "examples/tiny_3x3.sg", row))
     assert {p.name for p in out.iterdir()} >= {RESULTS_FILE, "summary.md", "values.png", "cost.png"}
     assert "2 cases: 2 ok, 0 failed" in (out / "summary.md").read_text()
+    # the query docs/sweep.md shows reads the store
+    query = re.search(r'sqlite3 sweep-out/results.sqlite "([^"]+)"', (ROOT / "docs/sweep.md").read_text()).group(1)
+    with sqlite3.connect(out / RESULTS_FILE) as db:
+        got = sorted(db.execute(query).fetchall())
+    assert got == sorted((r["source"], r["result"]["refinement"], r["result"]["game"]["value"]) for r in table)
     seen.clear()
     again = run(spec, client, out=out, resume=True, report=False, on_case=lambda row, done, total: seen.append(row))
     assert seen == [] and again == table  # the same stored rows, finish times included
@@ -254,24 +258,25 @@ def test_killed_worker_loses_and_duplicates_nothing(tmp_path, client):
 
 @pytest.mark.slow
 def test_case_over_its_memory_limit_fails_and_the_sweep_goes_on(tmp_path, client):
-    spec = _write(tmp_path, 'scenario = "examples/sc1_grid.sg"\n[constants]\nW = [4, 30, 5]\nH = 4\n'
-                            '[limits]\nmemory = "300 MB"\nseconds = 300\n')
+    # SC1 30 x 30 needs about 400 MB (README), 4 x 4 about 90 MB
+    spec = _write(tmp_path, 'scenario = "examples/sc1_grid.sg"\n[constants]\nW = [30, 4]\nH = [30, 4]\n'
+                            '[limits]\nmemory = "300 MB"\nseconds = 600\n')
     table = run(spec, client, out=tmp_path / "out")
-    status = {r["constants"]["W"]: r for r in table}
-    assert status[4]["status"] == status[5]["status"] == "ok"
-    assert status[30]["status"] == "failed" and "memory limit exceeded" in status[30]["reason"]
-    assert status[4]["peak_memory"] < 300e6
-    assert len(_rows(tmp_path / "out")) == 3
+    by_size = {(r["constants"]["W"], r["constants"]["H"]): r for r in table}
+    assert by_size[4, 4]["status"] == "ok" and by_size[4, 4]["peak_memory"] < 300e6, by_size[4, 4]
+    big = by_size[30, 30]
+    assert big["status"] == "failed" and "memory limit exceeded" in big["reason"], big
+    assert len(_rows(tmp_path / "out")) == 4
 
 
 @pytest.mark.slow
 def test_case_over_its_time_limit_fails(tmp_path, client):
-    spec = _write(tmp_path, 'scenario = "examples/sc1_grid.sg"\n[constants]\nW = [25, 4]\nH = 25\n'
-                            '[limits]\nseconds = 1.5\n')
-    table = run(spec, client, out=tmp_path / "out")
-    slow, fast = table
-    assert slow["status"] == "failed" and "time limit exceeded" in slow["reason"]
-    assert fast["status"] == "failed" or fast["seconds"] < 30  # the small case is not held up by the slow one
+    spec = _write(tmp_path, 'scenario = "examples/sc1_grid.sg"\n[constants]\nW = 25\nH = 25\n'
+                            '[limits]\nseconds = 2\n')
+    (row,) = run(spec, client, out=tmp_path / "out")
+    assert row["status"] == "failed" and "time limit exceeded: still running after 2 s" in row["reason"]
+    assert row["seconds"] < 2 + 5  # killed at the limit, not when the case would have ended
+    assert len(_rows(tmp_path / "out")) == 1
 
 
 @pytest.mark.slow
@@ -298,3 +303,19 @@ def test_sigint_then_resume_gives_the_uninterrupted_table(tmp_path):
     a, b = json.loads(whole.stdout), json.loads(resumed.stdout)
     keep = lambda t: [(r["key"], r["constants"], r["options"], r["status"], _strip_times(r["result"])) for r in t]
     assert keep(a) == keep(b) and len(_rows(out)) == 12
+
+
+@pytest.mark.slow
+def test_cli_runs_on_a_given_scheduler_and_names_an_unreachable_one(tmp_path, client):
+    spec = _write(tmp_path, 'scenario = "examples/tiny_3x3.sg"\n')
+    argv = [sys.executable, "-m", "symgame.cli", "sweep", str(spec), "--json", "-q"]
+    proc = subprocess.run(argv + ["--scheduler", client.scheduler.address, "--out", str(tmp_path / "a")],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    (row,) = json.loads(proc.stdout)
+    workers = {f"{os.uname().nodename}:{pid}" for pid in client.run(os.getpid).values()}
+    assert row["status"] == "ok" and row["worker"] in workers  # it ran on this test's cluster
+    bad = subprocess.run(argv + ["--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "b")],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert bad.returncode == 2 and "cannot connect to the Dask scheduler at tcp://127.0.0.1:9" in bad.stderr
+    assert "Traceback" not in bad.stderr

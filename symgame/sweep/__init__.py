@@ -24,7 +24,7 @@ from symgame.errors import SymgameError
 from symgame.sweep.spec import Case, Limits, SpecError, SweepSpec, load_spec, parse_spec
 from symgame.sweep.store import RESULTS_FILE, ResultStore
 
-__all__ = ["Case", "ExtraMissing", "Limits", "SpecError", "SweepError", "SweepSpec", "load_spec", "parse_spec",
+__all__ = ["RESULTS_FILE", "Case", "ExtraMissing", "Limits", "SpecError", "SweepError", "SweepSpec", "load_spec", "parse_spec",
            "run", "table_row"]
 
 EXTRA_HINT = "pip install 'symgame[sweep]'"
