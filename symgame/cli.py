@@ -1,8 +1,8 @@
-"""The ``symgame`` command line: check, solve, synthesize, strategy, evaluate and export.
+"""The ``symgame`` command line: check, solve, synthesize, strategy, evaluate, export and sweep.
 
 Exit status: 0 success; 2 bad input (scenario errors as ``file:line:col: message``, bad
 options, unsupported requests, a model above an engine's size limit); 3 an internal error
-(a violated invariant: a bug).
+(a violated invariant: a bug); 130 an interrupted sweep (symgame/sweep/command.py).
 """
 
 from __future__ import annotations
