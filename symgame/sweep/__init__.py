@@ -18,6 +18,7 @@ import json
 import os
 import sys
 from collections.abc import Callable
+from concurrent.futures import CancelledError
 from typing import Any
 
 from symgame.errors import SymgameError
@@ -136,6 +137,11 @@ def _compute(todo: list[Case], positions: dict[str, int], limits: Limits, store:
             case = futures[future]
             try:
                 outcome = future.result()
+            except (CancelledError, OSError, TimeoutError) as err:
+                # the cluster is gone (scheduler killed, connection lost): the case was not computed, so it is
+                # not stored as failed; --resume computes it later
+                raise SweepError(f"lost the Dask cluster ({type(err).__name__}: {err}); {done - 1} cases were "
+                                 f"stored by this run; continue with --resume") from None
             except Exception as err:  # e.g. KilledWorker: the workers running it died too often
                 outcome = {"status": "failed", "reason": f"{type(err).__name__}: {err}"}
             row = store.add(case, positions[case.key], outcome)
