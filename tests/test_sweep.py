@@ -149,9 +149,15 @@ def _documented_sweeps() -> list[list[str]]:
     """Return the ``symgame sweep FILE ...`` commands (FILE a real spec) of the README and the docs."""
     found = []
     for doc in ("README.md", "docs/sweep.md", "examples/README.md", "bench/results/sc3-sweep.md"):
-        text = " ".join((ROOT / doc).read_text().split())  # commands may wrap across lines
-        for m in re.finditer(r"symgame sweep ([\w./-]+\.toml)([^`\n]*)", text):
-            found.append([m.group(1), *m.group(2).split()])
+        text = (ROOT / doc).read_text()
+        blocks = re.findall(r"```[a-z]*\n(.*?)```", text, re.S)
+        lines = [line for b in blocks for line in b.splitlines()]  # a command per line in code blocks
+        prose = re.sub(r"```[a-z]*\n.*?```", "", text, flags=re.S)
+        lines += [" ".join(span.split()) for span in re.findall(r"`([^`]+)`", prose)]  # inline, maybe wrapped
+        for line in lines:
+            m = re.match(r"\s*symgame sweep (\S+\.toml)(.*)", line)
+            if m and m.group(1) != "SPEC.toml":  # the usage line's placeholder
+                found.append([m.group(1), *m.group(2).split()])
     return found
 
 
