@@ -1,4 +1,5 @@
-"""The ``symgame`` command line: check, solve, synthesize, strategy, evaluate, export, render, simulate, paper.
+"""The ``symgame`` command line: check, solve, synthesize, strategy, evaluate,
+export, shield, render, simulate, paper and sweep.
 
 Exit status: 0 success; 2 bad input (scenario errors as ``file:line:col: message``, bad
 options, unsupported requests, a model above an engine's size limit, an output file that
@@ -198,6 +199,11 @@ def _load(args: argparse.Namespace) -> Scenario:
     _enter("reading the scenario")
     scenario = lang.load_file(args.file, _parse_constants(args.const))
     check_world(scenario)  # before anything per cell is built
+    return with_regions(scenario, args)
+
+
+def with_regions(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """Return ``scenario`` with its regions replaced by ``--regions KxK`` blocks if given."""
     if getattr(args, "regions", None):
         from symgame.regions import block_regions, parse_block_size
 
@@ -277,18 +283,29 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from symgame.report import format_result
 
     scenario = _load(args)
+    if args.json:
+        print(json.dumps(solve_json(args, scenario), indent=1))
+        return EXIT_OK
     options = _options(args, scenario)
     result = _solve(args, scenario, options)
     holds = scenario.spec.holds(result.game.value) if result.game is not None else None
-    if args.json:
-        doc = result.to_json()
-        doc["specification"] = {"comparison": scenario.spec.comparison.value, "threshold": scenario.spec.threshold,
-                                "guaranteed": holds}
-        print(json.dumps(doc, indent=1))
-    else:
-        text = "" if scenario.spec.threshold is None else f"{scenario.spec.comparison.value} {scenario.spec.threshold:g}"
-        print(format_result(result, holds, text))
+    text = "" if scenario.spec.threshold is None else f"{scenario.spec.comparison.value} {scenario.spec.threshold:g}"
+    print(format_result(result, holds, text))
     return EXIT_OK
+
+
+def solve_json(args: argparse.Namespace, scenario: Scenario) -> dict:
+    """Return the object ``symgame solve --json`` prints for ``scenario`` (loaded) under ``args``.
+
+    `symgame.sweep` calls this for each case, so a sweep row holds exactly what the command prints.
+    """
+    options = _options(args, scenario)
+    result = _solve(args, scenario, options)
+    holds = scenario.spec.holds(result.game.value) if result.game is not None else None
+    doc = result.to_json()
+    doc["specification"] = {"comparison": scenario.spec.comparison.value, "threshold": scenario.spec.threshold,
+                            "guaranteed": holds}
+    return doc
 
 
 def cmd_strategy(args: argparse.Namespace) -> int:
@@ -438,7 +455,7 @@ _COMMANDS = {"check": cmd_check, "solve": cmd_solve, "strategy": cmd_strategy, "
              "synthesize": cmd_synthesize, "evaluate": cmd_evaluate}
 
 _EXTRA_COMMANDS = {"render": "symgame.viz.render", "simulate": "symgame.simulate", "paper": "symgame.paper",
-                   "shield": "symgame.shield_cmd"}
+                   "shield": "symgame.shield_cmd", "sweep": "symgame.sweep.command"}
 """Commands implemented in their own modules: each has ``add_parser(sub)`` and ``run(args)``."""
 
 
