@@ -217,24 +217,27 @@ def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
         key_chunks.append(frontier)
         dst_chunks.append(e.dst[order])
         prob_chunks.append(e.prob[order])
-        count_chunks.append(counts)
+        count_chunks.append(counts.astype(np.int32))  # a state has few entries: half the bytes of int64
         action_chunks.append(action[first].astype(np.int8))
     keys = np.concatenate(key_chunks) if key_chunks else np.zeros(0, dtype=np.int64)
-    counts = np.concatenate(count_chunks) if count_chunks else np.zeros(0, dtype=np.int64)
-    n_entries = int(counts.sum())
+    counts = np.concatenate(count_chunks) if count_chunks else np.zeros(0, dtype=np.int32)
+    del count_chunks
+    n_entries = int(counts.sum(dtype=np.int64))
     index_type = np.int32 if max(keys.size, n_entries) < 2**31 - 1 else np.int64
     index = seen.indexer(keys)
-    # translate layer by layer into one preallocated array (no second full-size copy)
+    # translate layer by layer into preallocated arrays, freeing each layer's chunk as
+    # soon as it is copied: no second full-size copy of the keys or the probabilities
     indices = np.empty(n_entries, dtype=index_type)
+    data = np.empty(n_entries)
     at = 0
     for k in range(len(dst_chunks)):  # one iteration per BFS layer
         d = dst_chunks[k]
         indices[at:at + d.size] = index(d)
+        data[at:at + d.size] = prob_chunks[k]
         at += d.size
-        dst_chunks[k] = None  # free the keys as soon as they are translated
+        dst_chunks[k] = prob_chunks[k] = None
     indptr = np.zeros(keys.size + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
-    data = np.concatenate(prob_chunks) if prob_chunks else np.zeros(0)
     action = np.concatenate(action_chunks) if action_chunks else np.zeros(0, dtype=np.int8)
     return ExploredChain(keys=keys, indptr=indptr, indices=indices, data=data, action=action,
                          layers=len(key_chunks))

@@ -65,7 +65,10 @@ An allowance, not a proof: it covers the rounding of a few evaluations; errors o
 sweeps are damped by the iteration (a monotone contraction on the undecided states) rather
 than added up. tests/test_certified.py checks the intervals against exact rationals."""
 
-__all__ = ["ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "Deflation", "IntervalRun", "Sweeper", "closed_rows",
+MEASURE_EVERY = 4
+"""The lower iterate of a game measures its change every this many sweeps before the first reply."""
+
+__all__ = ["MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "Deflation", "IntervalRun", "Sweeper", "closed_rows",
            "end_components", "interval_iteration", "local_rows", "player2_reply", "restrict"]
 
 
@@ -104,12 +107,17 @@ class Sweeper:
         """Return the iterate on the system's states (a view)."""
         return self.x[:-1]
 
-    def sweep(self) -> float:
-        """Run one sweep and return the largest absolute change."""
+    def sweep(self, measure: bool = True) -> float:
+        """Run one sweep and return the largest absolute change (0.0 without ``measure``).
+
+        Measuring costs a subtraction, an absolute value and a maximum per block (a
+        fifth of a chain's sweep, docs/performance.md), so callers that do not look at
+        the change pass ``measure=False``.
+        """
         self.sweeps += 1
         if self.parts is None:
             new = self.system.apply(self.values)
-            largest = float(np.abs(new - self.values).max(initial=0.0))
+            largest = float(np.abs(new - self.values).max(initial=0.0)) if measure else 0.0
             self.x[:-1] = new
             return largest
         largest = 0.0
@@ -117,7 +125,8 @@ class Sweeper:
         for part in self.parts:
             new = part.apply(x)
             where = slice(part.first, part.stop) if part.order is None else part.first + part.order
-            largest = max(largest, float(np.abs(new - x[where]).max(initial=0.0)))
+            if measure:
+                largest = max(largest, float(np.abs(new - x[where]).max(initial=0.0)))
             x[where] = new
         return largest
 
@@ -298,9 +307,13 @@ def interval_iteration(
     best = np.ones(n)
     game = system.has_minimiser
     if game:
-        # a reply to the zero vector is arbitrary: first let the lower iterate find its shape
-        while low.sweeps < max_sweeps and low.sweep() > precision:
-            pass
+        # a reply to the zero vector is arbitrary: first let the lower iterate find its shape.
+        # Its change is measured only every MEASURE_EVERY sweeps (the reply may come a few
+        # sweeps later than needed, which changes no bound): docs/performance.md
+        while low.sweeps < max_sweeps:
+            measure = (low.sweeps + 1) % MEASURE_EVERY == 0
+            if low.sweep(measure=measure) <= precision and measure:
+                break
     keep = player2_reply(system, low.values) if game else None
 
     def upper_for(keep: np.ndarray | None) -> tuple[Sweeper, Deflation | None]:
@@ -320,12 +333,14 @@ def interval_iteration(
     while True:
         if width() <= goal or low.sweeps >= max_sweeps:
             break
-        low.sweep()
-        moved = up.sweep()
+        # only a game looks at how far the upper iterate moved (to decide on a new reply)
+        low.sweep(measure=False)
+        moved = up.sweep(measure=game)
         if deflation is not None:
-            before = up.values.copy()
+            before = up.values.copy() if game else None
             deflation.apply(up.x)
-            moved = max(moved, float((before - up.values).max(initial=0.0)))
+            if before is not None:
+                moved = max(moved, float((before - up.values).max(initial=0.0)))
         np.minimum(best, up.values, out=best)  # every upper iterate is sound: keep the least
         if game and moved <= precision / 4 and width() > goal:
             # the upper iterate has (nearly) reached the value of the MDP against this reply,

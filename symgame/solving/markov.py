@@ -117,9 +117,14 @@ def solve_chain(
         states = np.flatnonzero(undecided)
         states = states[np.argsort(ranks[states], kind="stable")]
         system = BellmanSystem.build(chain, states, almost_sure, graph)
+        bounds = layer_bounds(ranks[states])
+        # the iteration needs only the operator: the graph (successor and predecessor
+        # arrays, about 1.5x the chain's own matrix) goes before the vectors of the two
+        # iterates and the Gauss-Seidel blocks are allocated (docs/performance.md)
+        del graph, ranks
         where = np.flatnonzero(states == chain.initial)
         watch = int(where[0]) if where.size and at_initial else None
-        run = interval_iteration(system, layer_bounds(ranks[states]), np.zeros(states.size, dtype=bool), watch,
+        run = interval_iteration(system, bounds, np.zeros(states.size, dtype=bool), watch,
                                  tolerance, max_iterations, deflate=False)
         residual = float(np.abs(system.apply(run.lower) - run.lower).max())
         values[states] = run.lower
