@@ -77,26 +77,36 @@ class BellmanSystem:
             entry_mask = np.repeat(selected[graph.owner], np.diff(full.indptr))
             data, indices = full.data[entry_mask], full.indices[entry_mask]
             lengths = np.diff(full.indptr)[selected[graph.owner]]
+            del entry_mask
         else:
             rows = np.repeat(lo - starts, counts) + np.arange(n_rows, dtype=np.int64)
             lengths = full.indptr[rows + 1] - full.indptr[rows]
             entries = ranges(full.indptr[rows], lengths)
+            del rows
             data, indices = full.data[entries], full.indices[entries]
+            # every temporary of the transition size goes as soon as it is used: on a large
+            # lifted chain they add up to several times the matrix (docs/performance.md)
+            del entries
         indptr = np.concatenate([[0], np.cumsum(lengths)])
+        del lengths
         index_type = np.int32 if max(n, data.size) < 2**31 - 1 else np.int64
+        # b(row) = probability of moving into a value-1 state
+        constant = sp.csr_array((data, indices, indptr), shape=(n_rows, n)) @ np.asarray(one, dtype=np.float64)
         column = np.full(n, -1, dtype=index_type)
         column[states] = np.arange(states.size, dtype=index_type)
         local = column[indices]
+        del indices, column
         inside = local >= 0
-        # b(row) = probability of moving into a value-1 state
-        rows_all = sp.csr_array((data, indices, indptr), shape=(n_rows, n))
-        constant = rows_all @ np.asarray(one, dtype=np.float64)
         # (bool -> int64 cumsum is slow; a uint8 view with an int64 accumulator is not)
-        kept = np.concatenate([[0], inside.view(np.uint8).cumsum(dtype=np.int64)])[indptr]
-        matrix = sp.csr_array(
-            (data[inside], local[inside], kept.astype(index_type)),
-            shape=(n_rows, states.size),
-        )
+        running = np.empty(inside.size + 1, dtype=np.int64)
+        running[0] = 0
+        np.cumsum(inside.view(np.uint8), dtype=np.int64, out=running[1:])
+        kept = running[indptr].astype(index_type)
+        del running
+        data = data[inside]
+        local = local[inside]
+        del inside
+        matrix = sp.csr_array((data, local, kept), shape=(n_rows, states.size))
         minimiser = np.asarray(game.player)[states] == PLAYER2
         state_sign = np.where(minimiser, -1.0, 1.0)
         return cls(

@@ -319,7 +319,15 @@ def interval_iteration(
     def upper_for(keep: np.ndarray | None) -> tuple[Sweeper, Deflation | None]:
         target = system if keep is None else restrict(system, keep)
         rows_closed = closed if keep is None else closed[keep]
-        return Sweeper.start(target, bounds, 1.0), Deflation.of(target, rows_closed) if deflate else None
+        if keep is None:
+            # the same operator as the lower iterate: share its (read-only) blocks instead of
+            # a second copy of the whole matrix (docs/performance.md)
+            x = extended_zeros(n)
+            x[:-1] = 1.0
+            up = Sweeper(system, low.parts, x)
+        else:
+            up = Sweeper.start(target, bounds, 1.0)
+        return up, Deflation.of(target, rows_closed) if deflate else None
 
     def width() -> float:
         if watch is None:
