@@ -111,3 +111,9 @@ def test_phases_bench_reports_every_phase() -> None:
     for phase in doc["phases"].values():
         assert phase["seconds"] >= 0 and phase["peak_mb"] >= phase["end_mb"] > 0
     assert doc["peak_mb"] == max(p["peak_mb"] for p in doc["phases"].values())
+    table = subprocess.run([sys.executable, str(ROOT / "bench" / "phases.py"), "--size", "5", "--profile", "3"],
+                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert table.returncode == 0, table.stderr
+    assert "bytes per game state" in table.stdout
+    for name in doc["phases"]:
+        assert f"--- {name} ---" in table.stdout and "tottime" in table.stdout
