@@ -129,7 +129,7 @@ def simulate(world: World, tables: CellTables, ctrl: ControllerTables, runs: int
     cc = compile_controller(world, ctrl)
     rng = np.random.default_rng(seed)
     n = len(world.mover.initial)
-    nbr = world.grid.neighbours
+    nbr = world.mover.moves  # the VCs' move table
     succ, rcell_of, goal_of = world.robot.succ, world.robot.cell, world.robot.goal
 
     outcome = np.zeros(runs, dtype=np.int8)

@@ -266,7 +266,7 @@ def _successors(world: World, tables: CellTables, space: BlockSpace, history: Hi
 
 def _support_sizes(world: World, tables: CellTables, rcell: np.ndarray, cell: np.ndarray) -> np.ndarray:
     """Return the number of distinct successor statuses of a mover at ``cell`` seen from ``rcell``."""
-    nbr = world.grid.neighbours[cell]
+    nbr = world.mover.moves[cell]
     has = nbr >= 0
     vis = has & tables.visible(np.repeat(rcell[:, None], 4, axis=1), np.where(has, nbr, 0))
     hidden = has & ~vis

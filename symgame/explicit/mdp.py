@@ -83,17 +83,7 @@ def mover_steps(world: World, cells: np.ndarray, mover: int) -> tuple[np.ndarray
 
     Uniform over free 4-neighbours; a mover with none stays put (docs/semantics.md section 2).
     """
-    nbr = world.grid.neighbours[cells[:, mover]]  # (N, 4)
-    deg = (nbr >= 0).sum(axis=1)
-    rows, dirs = np.nonzero(nbr >= 0)
-    new = nbr[rows, dirs]
-    prob = 1.0 / deg[rows]
-    stuck = np.flatnonzero(deg == 0)
-    if stuck.size:
-        rows = np.concatenate([rows, stuck])
-        new = np.concatenate([new, cells[stuck, mover]])
-        prob = np.concatenate([prob, np.ones(stuck.size)])
-    return rows.astype(np.int64), new.astype(np.int64), prob
+    return world.mover.steps(cells[:, mover])  # the world's move table
 
 
 def mover_successors(world: World, cells: np.ndarray, idx: np.ndarray, mover: int

@@ -95,7 +95,7 @@ class RevealTables:
     @cached_property
     def fwd_ok(self) -> np.ndarray:
         """Return the bool ``(F, 4)``: R at cell ``q`` facing ``h`` can step forward."""
-        return self.world.grid.neighbours >= 0
+        return self.world.robot.ahead.reshape(-1, 4) >= 0
 
     def _is_visible(self, keys: np.ndarray) -> np.ndarray:
         """Return whether the pairs ``q * F + c`` are visible."""
@@ -112,7 +112,7 @@ class RevealTables:
         F = self.n_cells
         out = []
         for h in range(4):
-            ahead = self.world.grid.neighbours[:, h]
+            ahead = self.world.robot.ahead.reshape(-1, 4)[:, h]
             q = np.flatnonzero(ahead >= 0)
             step = sp.csr_array((np.ones(q.size), (q, ahead[q])), shape=(F, F))
             keys = _sparse_keys(step @ self.world.visible, F)  # row q: vis(q')
@@ -139,7 +139,7 @@ class RevealTables:
         """Return the sorted keys ``q * F + c``: ``c`` is hidden from ``q`` and has a free
         neighbour visible from ``q`` (a far mover on ``c`` may appear in one move)."""
         F = self.n_cells
-        nb = self.world.grid.neighbours
+        nb = self.world.mover.moves  # a far mover appears by one of its moves
         src, d = np.nonzero(nb >= 0)
         adjacency = sp.csr_array((np.ones(src.size), (nb[src, d], src)), shape=(F, F))  # [n, c]: n next to c
         keys = _sparse_keys(self.world.visible @ adjacency, F)  # row q: cells next to a visible cell
@@ -279,7 +279,7 @@ class _GameText:
 
     def move_from(self, j: int, c: int) -> str:
         """Return mover ``j``'s uniform move from cell ``c`` (docs/semantics.md section 2)."""
-        nb = self.grid.neighbours[c]
+        nb = self.world.mover.moves[c]
         nb = nb[nb >= 0]
         if nb.size == 0:
             return self.land(j, c)  # no free neighbour: it stays put

@@ -108,7 +108,7 @@ class WorldText:
 
     def fwd_expr(self, heading: int) -> str:
         """Return "the cell ahead of R is free" for R facing ``heading``, over ``x``, ``y``."""
-        ok = np.flatnonzero(self.world.grid.neighbours[:, heading] >= 0)
+        ok = np.flatnonzero(self.world.robot.ahead.reshape(-1, 4)[:, heading] >= 0)
         return self.cells(self.cell_mask(ok))
 
     def fwd_update(self, heading: int) -> str:
@@ -131,7 +131,7 @@ class WorldText:
         (docs/semantics.md section 2).
         """
         mx, my = mover_vars(j)
-        nb = self.world.grid.neighbours >= 0  # (F, 4) in heading order N, E, S, W
+        nb = self.world.mover.moves >= 0  # (F, 4) in heading order N, E, S, W
         shape = nb @ (1 << np.arange(4))
         out: list[tuple[str, str]] = []
         for code in np.unique(shape):
@@ -250,10 +250,11 @@ class WorldText:
         mx, my = mover_vars(j)
         grid = self.world.grid
         table = {}
+        ahead = self.world.robot.ahead.reshape(-1, 4)
         for p in range(grid.n_free):  # output formatting: one expression per R position
             px, py = (int(v) for v in grid.free_cells[p])
             for h in range(4):
-                q = int(grid.neighbours[p, h])
+                q = int(ahead[p, h])
                 if q >= 0:
                     table[(px, py, h)] = self._window_expr(q, mx, my, cameras_matter=False)
         if not table:

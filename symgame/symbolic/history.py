@@ -134,9 +134,7 @@ class SymbolicHistory:
 
     def _forward_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(e, p, q)`` of R's forward steps ``e = p * 4 + d`` between free cells."""
-        nbr = self.world.grid.neighbours
-        e = np.flatnonzero(nbr.reshape(-1) >= 0)
-        return e, e // 4, nbr.reshape(-1)[e]
+        return self.world.robot.forward_edges()
 
     def _mask_table(self, key: tuple, rows: np.ndarray, masks: np.ndarray, cols, n_bits: int) -> list[Any]:
         """Return per bit ``b`` the BDD of the rows whose ``masks`` have bit ``b`` (``cols(rows)`` columns)."""

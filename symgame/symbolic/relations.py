@@ -36,16 +36,10 @@ class WorldRelations:
         self.world, self.enc = world, enc
         grid = world.grid
         self._xy = grid.free_cells  # (F, 2): x, y of free cell i
-        nbr = grid.neighbours
-        has = nbr >= 0
-        deg = has.sum(axis=1)
-        # a mover's move targets: every free 4-neighbour, or its own cell when it has none
-        rows = np.repeat(np.arange(grid.n_free), 4)[has.ravel()]
-        cols = nbr[has]
-        stuck = np.flatnonzero(deg == 0)
-        self._move_src = np.concatenate([rows, stuck]).astype(np.int64)
-        self._move_dst = np.concatenate([cols, stuck]).astype(np.int64)
-        self._move_deg = np.maximum(deg, 1).astype(np.int64)
+        # a mover's move table (every free 4-neighbour, or its own cell when it has none)
+        self._move_src = world.mover.move_src
+        self._move_dst = world.mover.move_dst
+        self._move_deg = np.maximum(world.mover.degree, 1).astype(np.int64)
         vis = sp.coo_array(world.visible)
         self._vis_p = vis.row.astype(np.int64)
         self._vis_c = vis.col.astype(np.int64)
@@ -118,11 +112,10 @@ class WorldRelations:
     def cell_step(self, pos: Cell, nxt: Cell) -> Any:
         """Return the BDD of cell pairs R's position can move between in one step (or stay)."""
         def build() -> Any:
-            grid = self.world.grid
-            nbr = grid.neighbours
-            has = nbr >= 0
-            src = np.concatenate([np.repeat(np.arange(grid.n_free), 4)[has.ravel()], np.arange(grid.n_free)])
-            dst = np.concatenate([nbr[has], np.arange(grid.n_free)])
+            n_free = self.world.grid.n_free
+            _, p, q = self.world.robot.forward_edges()  # R's forward steps, or it stays
+            src = np.concatenate([p, np.arange(n_free)])
+            dst = np.concatenate([q, np.arange(n_free)])
             return self.enc.relation({**self.columns(pos, src), **self.columns(nxt, dst)})
         return self.cached(("cell_step", pos, nxt), build)
 

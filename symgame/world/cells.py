@@ -77,10 +77,9 @@ def cell_tables(world: World) -> CellTables:
     visible_keys = np.sort(rows * F + vis.indices.astype(np.int64))
     n_visible = np.diff(vis.indptr).astype(np.int64)
 
-    nbr = world.grid.neighbours  # (F, 4), -1 where no free neighbour
-    # Forward edges e = p*4 + d with target q = nbr[p, d]; rows of absent edges stay empty.
+    # R's forward edges e = p*4 + d with target q = ahead[e]; rows of absent edges stay empty.
     src = np.repeat(np.arange(F, dtype=np.int64), 4)
-    dst = nbr.reshape(-1)
+    dst = world.robot.ahead
     ok = dst >= 0
     sel_q = sp.csr_array((np.ones(int(ok.sum())), (np.flatnonzero(ok), dst[ok])), shape=(4 * F, F))
     sel_p = sp.csr_array((np.ones(int(ok.sum())), (np.flatnonzero(ok), src[ok])), shape=(4 * F, F))
@@ -97,7 +96,7 @@ def cell_tables(world: World) -> CellTables:
 
     # Boundary of the invisible area: hidden cells b with a visible 4-neighbour.
     adj_rows = np.repeat(np.arange(F, dtype=np.int64), 4)
-    adj_cols = nbr.reshape(-1)
+    adj_cols = world.mover.moves.reshape(-1)  # a hidden VC reaches the view by one of its moves
     has = adj_cols >= 0
     adjacency = sp.csr_array((np.ones(int(has.sum())), (adj_rows[has], adj_cols[has])), shape=(F, F))
     near = sp.csr_array((vis_f @ adjacency).astype(bool))  # some neighbour of b is visible from p
@@ -175,7 +174,7 @@ def invisible_components(world: World, tables: CellTables, max_components: int =
     bitmasks are int64).
     """
     F = tables.n_cells
-    nbr = world.grid.neighbours
+    nbr = world.mover.moves  # the VCs' move table, columns in heading order N, E, S, W
     vis = sp.csr_array(world.visible, dtype=bool)
     dtype = np.int16 if F < 2**15 else np.int32
     labels = np.full((F, F), -1, dtype=dtype)

@@ -4,6 +4,13 @@ Implements docs/semantics.md section 2 (the paper's Definition "World Graph"): R
 (cell, heading) pairs with the movements ``fwd``, ``left`` and ``right``; a VC's positions
 are the free cells and it moves to a uniformly chosen free 4-neighbour (staying put with
 probability 1 only when it has none).
+
+These graphs are the world tables: R's move table (`RobotGraph.succ`, `RobotGraph.ahead`)
+and the VCs' move distribution (`MoverGraph.moves`, the flat `move_src/move_dst/move_prob`
+and `MoverGraph.steps`) are computed here once; the engines, the history rules, the
+exporters, the simulator and the controller checks read them, and nothing else derives a
+movement rule from the grid's neighbours. A new movement model of the VCs changes
+`mover_graph` (and the language that names it), nothing else.
 """
 
 from __future__ import annotations
@@ -39,6 +46,23 @@ class RobotGraph:
     goal: np.ndarray
     initial: int
 
+    @property
+    def ahead(self) -> np.ndarray:
+        """Return the ``(4F,)`` cell a ``fwd`` from position ``p`` reaches (-1: ``fwd`` disabled).
+
+        Indexed like positions (``cell * 4 + heading``), so ``ahead.reshape(F, 4)[c, h]`` is
+        the cell ahead of R at ``c`` facing ``h``; every user of R's forward steps reads this
+        table instead of the grid's neighbours.
+        """
+        fwd = self.succ[:, FWD]
+        return np.where(fwd >= 0, fwd // 4, -1)
+
+    def forward_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(e, p, q)``: R's enabled forward steps ``e = p * 4 + h`` from cell ``p`` to ``q``."""
+        ahead = self.ahead
+        e = np.flatnonzero(ahead >= 0)
+        return e, e // 4, ahead[e]
+
 
 def robot_graph(scenario: Scenario, grid: GridIndex) -> RobotGraph:
     """Return R's world graph on ``grid`` with ``scenario``'s goal cells and start."""
@@ -71,6 +95,44 @@ class MoverGraph:
     transition: sp.csr_array
     degree: np.ndarray
     initial: tuple[int, ...]
+    moves: np.ndarray
+    """``(F, 4)`` int64: the cells a VC at cell ``c`` may move to (-1 padding); a VC whose
+    row is empty stays put (``stuck``)."""
+    move_src: np.ndarray
+    """Flat move table, one entry per move with positive probability: ``move_src[k] ->
+    move_dst[k]`` with ``move_prob[k]``; the moves of ``moves`` row by row, then the stay of
+    every stuck cell (the entry order every engine has always used)."""
+    move_dst: np.ndarray
+    move_prob: np.ndarray
+
+    @property
+    def stuck(self) -> np.ndarray:
+        """Return the bool ``(F,)``: the cells without a free move (the VC stays put there)."""
+        return self.degree == 0
+
+    @property
+    def stay_prob(self) -> np.ndarray:
+        """Return the ``(F,)`` probability of each single move from cell ``c`` (1 when stuck)."""
+        return 1.0 / np.maximum(self.degree, 1)
+
+    def steps(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(row, new_cell, prob)``: every move of a VC from each entry of ``cells``.
+
+        The moves of the rows in row order, then the stays of the stuck rows (so the sparse
+        matrices built from it keep their entry order, and sums their rounding).
+        """
+        cells = np.asarray(cells, dtype=np.int64)
+        nbr = self.moves[cells]  # (N, 4)
+        deg = self.degree[cells]
+        rows, dirs = np.nonzero(nbr >= 0)
+        new = nbr[rows, dirs]
+        prob = 1.0 / deg[rows]
+        stuck = np.flatnonzero(deg == 0)
+        if stuck.size:
+            rows = np.concatenate([rows, stuck])
+            new = np.concatenate([new, cells[stuck]])
+            prob = np.concatenate([prob, np.ones(stuck.size)])
+        return rows.astype(np.int64), new.astype(np.int64), prob
 
     def adjacency(self) -> sp.csr_array:
         """Return the bool ``(F, F)`` adjacency of free 4-neighbours (no self-loops)."""
@@ -118,4 +180,5 @@ def mover_graph(scenario: Scenario, grid: GridIndex) -> MoverGraph:
     transition = sp.csr_array((probs, (rows, cols)), shape=(n_free, n_free), dtype=np.float64)
     transition.sort_indices()
     initial = tuple(grid.index(m.start) for m in scenario.movers)
-    return MoverGraph(transition, degree, initial)
+    moves = nb.astype(np.int64, copy=True)
+    return MoverGraph(transition, degree, initial, moves, rows.astype(np.int64), cols.astype(np.int64), probs)

@@ -348,7 +348,7 @@ class RegionHistory(_MaskHistory):
         newly = np.bincount(ep * K + region_of[tables.edge_cells], minlength=E * K).reshape(E, K)
         powers = np.left_shift(np.int64(1), np.arange(K, dtype=np.int64))
         both = (self.hidden_count[np.arange(E) // 4] - newly) > 0
-        both &= (world.grid.neighbours.reshape(-1) >= 0)[:, None]
+        both &= (world.robot.ahead >= 0)[:, None]
         self.keep = both.astype(np.int64) @ powers
         vis = sp.csr_array(world.visible, dtype=bool)
         # reach[p, a]: regions with a hidden cell one move from a hidden cell of region a
