@@ -317,7 +317,7 @@ def cmd_strategy(args: argparse.Namespace) -> int:
     base = _options(args, scenario)
     options = SolveOptions(refinement=base.refinement, history_cap=base.history_cap, lift=args.format == "controller",
                            mdp=False, naive=False, precision=base.precision)
-    if args.format == "table" and options.refinement not in (Refinement.NONE, Refinement.ONE_STEP):
+    if args.format == "table" and not options.refinement.memoryless:
         raise UnsupportedError(f"--format table needs a memoryless strategy (refinement none or one-step), "
                                f"not {options.refinement.value}; use --format controller")
     if args.engine == "auto":

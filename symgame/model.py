@@ -49,6 +49,15 @@ class Refinement(enum.Enum):
     REGIONS = "regions"
     COMPONENTS = "components"
 
+    @property
+    def memoryless(self) -> bool:
+        """Whether the far blocks carry no history, so a strategy is a table keyed by observation.
+
+        True for ``none`` and ``one-step`` (docs/semantics.md section 7): their Player-1
+        strategies are memoryless observation-based strategies of the POMDP.
+        """
+        return self in (Refinement.NONE, Refinement.ONE_STEP)
+
 
 class Comparison(enum.Enum):
     """The bound of ``P ~ p [ ... ]``; ``QUERY`` is ``Pmax=?`` (no threshold)."""

@@ -7,8 +7,10 @@ Python breadth-first search, the model's own `Scenario.is_free`).
 from __future__ import annotations
 
 from collections import deque
+from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -298,3 +300,41 @@ def test_start_on_obstacle_rejected() -> None:
     s = make_scenario(3, 3, {(1, 1)}, start=(1, 1))
     with pytest.raises(WorldError, match="obstacle"):
         build_world(s)
+
+
+# -- the world tables every engine reads (issue 10) ------------------------------------
+
+
+@pytest.mark.parametrize("name", ["tiny_3x3.sg", "sc2_cross.sg", "sc4_rooms.sg"])
+def test_move_tables_agree_with_the_transition_matrix(name):
+    """The flat move table, `MoverGraph.steps` and the transition matrix are one distribution."""
+    import lang
+    from symgame.world import build_world
+
+    world = build_world(lang.load_file(Path(__file__).resolve().parent.parent / "examples" / name))
+    mg, F = world.mover, world.grid.n_free
+    flat = sp.csr_array((mg.move_prob, (mg.move_src, mg.move_dst)), shape=(F, F)).toarray()
+    np.testing.assert_array_equal(flat, mg.transition.toarray())
+    rows, new, prob = mg.steps(np.arange(F))
+    stepped = sp.csr_array((prob, (rows, new)), shape=(F, F)).toarray()
+    np.testing.assert_array_equal(stepped, mg.transition.toarray())
+    np.testing.assert_array_equal(mg.stuck, mg.transition.diagonal() == 1.0)
+    # R's forward table: every enabled fwd keeps the heading and lands on `ahead`
+    e, p, q = world.robot.forward_edges()
+    np.testing.assert_array_equal(world.robot.succ[e, 0], q * 4 + e % 4)
+    assert np.all(world.robot.succ[world.robot.ahead < 0, 0] == -1)
+    assert np.all(p == world.robot.cell[e])
+
+
+def test_memoryless_refinements():
+    from symgame.model import Refinement
+
+    assert {r for r in Refinement if r.memoryless} == {Refinement.NONE, Refinement.ONE_STEP}
+
+
+def test_only_the_world_reads_grid_neighbours():
+    """docs/architecture.md: movement rules come from the world tables, not from the grid."""
+    pkg = Path(__file__).resolve().parent.parent / "symgame"
+    readers = sorted(str(f.relative_to(pkg)) for f in pkg.rglob("*.py")
+                     if ".neighbours" in f.read_text() and f.parent.name != "world")
+    assert readers == []

@@ -20,7 +20,7 @@ from symgame.explicit.lifting import LiftedChain, block_actions, build_lifted_ch
 from symgame.world.routes import naive_actions
 from symgame.controller import ControllerTables
 from symgame.explicit.mdp import build_fixed_policy_chain, build_world_mdp
-from symgame.model import Heading, Refinement, Scenario
+from symgame.model import Heading, Scenario
 from symgame.progress import Progress
 from symgame.solver import InternalError, ModelResult, ModelTooLarge, UnsupportedError, SolveOptions, SolveResult, check_bounds
 from symgame.strategy import ObservationStrategy
@@ -140,7 +140,7 @@ class ExplicitEngine:
 def observation_strategy(strategy: BlockStrategy, scenario_name: str | None = None) -> ObservationStrategy:
     """Return the strategy as a table keyed by observation (R's turn, non-absorbing blocks)."""
     abstract, world = strategy.abstract, strategy.world
-    if abstract.refinement not in (Refinement.NONE, Refinement.ONE_STEP):
+    if not abstract.refinement.memoryless:
         raise UnsupportedError(f"a table keyed by observation needs a memoryless strategy (refinement none or "
                                f"one-step), not {abstract.refinement.value}: export a controller instead")
     space = abstract.space

@@ -46,6 +46,7 @@ from symgame.export import ExportError
 from symgame.export.expr import cells_expr, conjoin, disjoin
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Refinement, Scenario
+from symgame.world.history import FAR, KNOWN, VISIBLE
 from symgame.world import World, build_world
 
 if TYPE_CHECKING:
@@ -54,10 +55,11 @@ if TYPE_CHECKING:
 PROPERTY = '<<p1>> Pmax=? [ !"collision" U "goal" ]'
 """The game property (PRISM-games rPATL); Player 2 minimises."""
 
-VISIBLE, KNOWN, FAR, PENDING = 0, 1, 2, 3
-"""The values of a mover's status variable ``k{j}``."""
+PENDING = 3
+"""The value of a mover's status variable ``k{j}`` between R's step and the reveal; the
+others are the observation kinds `VISIBLE`, `KNOWN`, `FAR` of `symgame.world.history`."""
 
-REFINEMENTS = (Refinement.NONE, Refinement.ONE_STEP)
+REFINEMENTS = tuple(r for r in Refinement if r.memoryless)
 """The refinements the smg export encodes (their far blocks carry no history)."""
 
 

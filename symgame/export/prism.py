@@ -36,7 +36,7 @@ from symgame.world.graphs import MOVEMENTS
 FORMATS: tuple[str, ...] = ("prism-mdp", "prism-pomdp", "prism-dtmc", "prism-smg")
 """The export formats, as named on the command line."""
 
-STRATEGY_REFINEMENTS: tuple[Refinement, ...] = (Refinement.NONE, Refinement.ONE_STEP)
+STRATEGY_REFINEMENTS: tuple[Refinement, ...] = tuple(r for r in Refinement if r.memoryless)
 """Refinements whose strategy is keyed by the observation alone (`symgame.strategy`)."""
 
 PROPERTY = 'Pmax=? [ !"collision" U "goal" ]'

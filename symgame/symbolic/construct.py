@@ -69,8 +69,7 @@ class SymbolicWorld:
         a world built for it (its encoding declares the history variables).
         """
         refinement = self.refinement if refinement is None else refinement
-        plain = (Refinement.NONE, Refinement.ONE_STEP)
-        if refinement is not self.refinement and not (refinement in plain and self.refinement in plain):
+        if refinement is not self.refinement and not (refinement.memoryless and self.refinement.memoryless):
             raise ValueError(f"this symbolic world is built for refinement {self.refinement.value!r}, "
                              f"not {refinement.value!r}; build it with symbolic_world(..., refinement=...)")
         return refinement, self.history

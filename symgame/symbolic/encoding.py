@@ -49,9 +49,9 @@ import numpy as np
 
 from symgame.symbolic._cudd import LIB
 from symgame.symbolic.add import ADD, AddManager
+from symgame.world.history import FAR, KNOWN, VISIBLE
 
-VISIBLE, KNOWN, FAR = 0, 1, 2
-"""Values of the status-kind variables ``k<j>``."""
+# VISIBLE, KNOWN, FAR: the values of the status-kind variables ``k<j>`` (the observation kinds)
 
 MOVE = 3
 """Action value of a mover's move (the paper's bottom action)."""

@@ -52,7 +52,7 @@ def history_tables(world: World, refinement: Refinement, history_cap: int | None
     ``None`` for ``none`` and ``one-step``, which keep no history (and so need no cell
     tables: they are quadratic in the free cells).
     """
-    if refinement in (Refinement.NONE, Refinement.ONE_STEP):
+    if refinement.memoryless:
         return None
     return make_history(world, cell_tables(world), refinement, history_cap, regions)
 

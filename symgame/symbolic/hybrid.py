@@ -62,7 +62,7 @@ class SymbolicStrategy:
         Only a memoryless strategy (refinement ``none`` or ``one-step``) is such a table; the
         history refinements' strategies need their memory (a controller).
         """
-        if self.refinement not in (Refinement.NONE, Refinement.ONE_STEP):
+        if not self.refinement.memoryless:
             raise UnsupportedError(f"a {self.refinement.value} strategy keeps a history and is not a table "
                                    f"keyed by observation")
         st = self.states

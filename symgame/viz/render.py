@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
                          f"initial {solved.value:.4f}")
         if args.strategy:
             arrows = strategy_arrows(solved)
-            memo = "" if refinement in (Refinement.NONE, Refinement.ONE_STEP) else " in the 'no mover seen' memory"
+            memo = "" if refinement.memoryless else " in the 'no mover seen' memory"
             parts.append(f"R's move per cell and heading{memo}, {refinement.value}")
     if pose is not None:
         parts.append(f"cells visible from ({pose.x}, {pose.y}) facing {Heading(pose.heading).name}, "

@@ -37,7 +37,9 @@ from symgame.world import World
 from symgame.world.cells import CellTables, ComponentTables, expand_csr, invisible_components
 
 VISIBLE, KNOWN, FAR = 0, 1, 2
-"""Status kinds (see `status_kind`)."""
+"""The observation kinds of a mover (docs/semantics.md section 5): seen, known cell while
+hidden, far. Defined here once; the symbolic encoding's ``k<j>`` variables and the PRISM
+export's status variables use these values (see `status_kind`)."""
 
 MAX_MASK_BITS = 62
 """Regions or components a bitmask history can hold (int64 keys)."""
@@ -454,7 +456,7 @@ def make_history(world: World, tables: CellTables, refinement: Refinement, histo
     ``history_cap`` (multi-step) defaults to the scenario's cap, else the diameter of the
     mover's world graph; ``regions`` (regions) defaults to the scenario's regions.
     """
-    if refinement in (Refinement.NONE, Refinement.ONE_STEP):
+    if refinement.memoryless:
         return History(world, tables, refinement)
     if refinement is Refinement.MULTI_STEP:
         cap = world.scenario.history_cap if history_cap is None else history_cap
