@@ -32,3 +32,12 @@ def test_readme_quick_start_and_test_commands():
     assert "pip install . && symgame solve examples/sc1_grid.sg" in README
     assert "pip install '.[test]' && pytest" in README
     assert "pip install '.[test]' && pytest" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_architecture_names_files_that_exist():
+    """docs/architecture.md stays true: every file or folder it names is in the repository."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    named = set(re.findall(r"`((?:symgame|lang|tests)/[\w/.]+?)(?:::\w+)?`", text))
+    assert len(named) >= 10
+    missing = sorted(n for n in named if not (ROOT / n).exists())
+    assert missing == []
