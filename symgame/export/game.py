@@ -46,6 +46,7 @@ from symgame.export import ExportError
 from symgame.export.expr import cells_expr, conjoin, disjoin
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Refinement, Scenario
+from symgame.world.history import FAR, KNOWN, VISIBLE
 from symgame.world import World, build_world
 
 if TYPE_CHECKING:
@@ -54,10 +55,11 @@ if TYPE_CHECKING:
 PROPERTY = '<<p1>> Pmax=? [ !"collision" U "goal" ]'
 """The game property (PRISM-games rPATL); Player 2 minimises."""
 
-VISIBLE, KNOWN, FAR, PENDING = 0, 1, 2, 3
-"""The values of a mover's status variable ``k{j}``."""
+PENDING = 3
+"""The value of a mover's status variable ``k{j}`` between R's step and the reveal; the
+others are the observation kinds `VISIBLE`, `KNOWN`, `FAR` of `symgame.world.history`."""
 
-REFINEMENTS = (Refinement.NONE, Refinement.ONE_STEP)
+REFINEMENTS = tuple(r for r in Refinement if r.memoryless)
 """The refinements the smg export encodes (their far blocks carry no history)."""
 
 
@@ -95,7 +97,7 @@ class RevealTables:
     @cached_property
     def fwd_ok(self) -> np.ndarray:
         """Return the bool ``(F, 4)``: R at cell ``q`` facing ``h`` can step forward."""
-        return self.world.grid.neighbours >= 0
+        return self.world.robot.ahead.reshape(-1, 4) >= 0
 
     def _is_visible(self, keys: np.ndarray) -> np.ndarray:
         """Return whether the pairs ``q * F + c`` are visible."""
@@ -112,7 +114,7 @@ class RevealTables:
         F = self.n_cells
         out = []
         for h in range(4):
-            ahead = self.world.grid.neighbours[:, h]
+            ahead = self.world.robot.ahead.reshape(-1, 4)[:, h]
             q = np.flatnonzero(ahead >= 0)
             step = sp.csr_array((np.ones(q.size), (q, ahead[q])), shape=(F, F))
             keys = _sparse_keys(step @ self.world.visible, F)  # row q: vis(q')
@@ -139,7 +141,7 @@ class RevealTables:
         """Return the sorted keys ``q * F + c``: ``c`` is hidden from ``q`` and has a free
         neighbour visible from ``q`` (a far mover on ``c`` may appear in one move)."""
         F = self.n_cells
-        nb = self.world.grid.neighbours
+        nb = self.world.mover.moves  # a far mover appears by one of its moves
         src, d = np.nonzero(nb >= 0)
         adjacency = sp.csr_array((np.ones(src.size), (nb[src, d], src)), shape=(F, F))  # [n, c]: n next to c
         keys = _sparse_keys(self.world.visible @ adjacency, F)  # row q: cells next to a visible cell
@@ -279,7 +281,7 @@ class _GameText:
 
     def move_from(self, j: int, c: int) -> str:
         """Return mover ``j``'s uniform move from cell ``c`` (docs/semantics.md section 2)."""
-        nb = self.grid.neighbours[c]
+        nb = self.world.mover.moves[c]
         nb = nb[nb >= 0]
         if nb.size == 0:
             return self.land(j, c)  # no free neighbour: it stays put

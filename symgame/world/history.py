@@ -37,7 +37,9 @@ from symgame.world import World
 from symgame.world.cells import CellTables, ComponentTables, expand_csr, invisible_components
 
 VISIBLE, KNOWN, FAR = 0, 1, 2
-"""Status kinds (see `status_kind`)."""
+"""The observation kinds of a mover (docs/semantics.md section 5): seen, known cell while
+hidden, far. Defined here once; the symbolic encoding's ``k<j>`` variables and the PRISM
+export's status variables use these values (see `status_kind`)."""
 
 MAX_MASK_BITS = 62
 """Regions or components a bitmask history can hold (int64 keys)."""
@@ -348,7 +350,7 @@ class RegionHistory(_MaskHistory):
         newly = np.bincount(ep * K + region_of[tables.edge_cells], minlength=E * K).reshape(E, K)
         powers = np.left_shift(np.int64(1), np.arange(K, dtype=np.int64))
         both = (self.hidden_count[np.arange(E) // 4] - newly) > 0
-        both &= (world.grid.neighbours.reshape(-1) >= 0)[:, None]
+        both &= (world.robot.ahead >= 0)[:, None]
         self.keep = both.astype(np.int64) @ powers
         vis = sp.csr_array(world.visible, dtype=bool)
         # reach[p, a]: regions with a hidden cell one move from a hidden cell of region a
@@ -454,7 +456,7 @@ def make_history(world: World, tables: CellTables, refinement: Refinement, histo
     ``history_cap`` (multi-step) defaults to the scenario's cap, else the diameter of the
     mover's world graph; ``regions`` (regions) defaults to the scenario's regions.
     """
-    if refinement in (Refinement.NONE, Refinement.ONE_STEP):
+    if refinement.memoryless:
         return History(world, tables, refinement)
     if refinement is Refinement.MULTI_STEP:
         cap = world.scenario.history_cap if history_cap is None else history_cap
