@@ -204,8 +204,10 @@ class Shield:
 
     def save(self, path: str | Path) -> None:
         """Write the shield as ``symgame-shield/1`` JSON."""
+        from symgame.files import write_text  # atomic, like every other output file
+
         # json.dumps uses the C encoder, json.dump to a file does not
-        Path(path).write_text(json.dumps(self.tables.to_json(), separators=(",", ":")) + "\n")
+        write_text(str(path), json.dumps(self.tables.to_json(), separators=(",", ":")) + "\n")
 
     @staticmethod
     def load(path: str | Path) -> "Shield":

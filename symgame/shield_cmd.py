@@ -41,13 +41,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``symgame shield``."""
-    import lang
-    from symgame.cli import _parse_constants
+    from symgame.cli import _load
+    from symgame.files import check_output
     from symgame.explicit.shield import build_shield_tables
     from symgame.shield import Shield
     from symgame.solver import UnsupportedError
 
-    scenario = lang.load_file(args.file, _parse_constants(args.const))
+    check_output(args.output, [args.file])  # before the computation, as every command that writes
+    scenario = _load(args)  # with the size checks of the other commands
     threshold = args.threshold if args.threshold is not None else scenario.spec.threshold
     if threshold is None:
         raise UnsupportedError("shield needs a threshold p in [0, 1]: give --threshold p or a scenario "
