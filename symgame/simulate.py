@@ -289,6 +289,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.runs < 1:
         raise UnsupportedError(f"--runs {args.runs}: expected at least 1 run")
+    if args.gif:
+        from symgame.files import check_output
+
+        check_output(args.gif, [args.file])  # before the runs, as every command that writes
     if not 0 < args.level < 1:
         raise UnsupportedError(f"--level {args.level}: expected a confidence level strictly between 0 and 1")
     if args.gif is not None:

@@ -124,6 +124,7 @@ def save_figure(img: np.ndarray, scenario: Scenario, path: str | Path, title: st
 def run(args: argparse.Namespace) -> int:
     """Run ``symgame render``."""
     from symgame.cli import _load
+    from symgame.files import check_output
     from symgame.viz.layers import solve_for_pictures, strategy_arrows, value_map
     from symgame.world import build_world
 
@@ -131,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
     if suffix not in (".png", ".svg"):
         raise UnsupportedError(f"-o {args.output}: expected a .png or .svg file name")
     require("matplotlib")
+    check_output(args.output, [args.file])  # before the computation, as every command that writes
     if args.cell_px is not None and not 2 <= args.cell_px <= 200:
         raise UnsupportedError(f"--cell-px {args.cell_px}: expected 2 .. 200 pixels")
     scenario = _load(args)
