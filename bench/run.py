@@ -90,7 +90,7 @@ else:
     from symgame.symbolic.construct import build_game, model_counts, symbolic_world
     game = build_game(symbolic_world(world, refinement=refine))
     c = model_counts(game)
-    nodes = {"bdd_nodes": int(game.info["relation"].dag_size), "add_nodes": int(game.transitions.dag_size())}
+    nodes = {"bdd_nodes": int(game.relation.dag_size), "add_nodes": int(game.transitions.dag_size())}
 print(json.dumps({"player1_states": c.player1_states, "player2_states": c.player2_states, "choices": c.choices,
                   "transitions": c.transitions, "seconds": time.perf_counter() - t0, "nodes": nodes}))
 """

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from symgame.symbolic import _cudd
+from symgame.symbolic.dd_adapter import var_index
 from symgame.symbolic.add import (
     ADD,
     EXACT_EPSILON,
@@ -440,7 +441,7 @@ def make_bdd(n: int) -> tuple[dd.cudd.BDD, list[str]]:
     bdd.configure(reordering=False)
     names = [f"x{i}" for i in range(n)]
     bdd.declare(*names)
-    assert [bdd.var(name)._index for name in names] == list(range(n))
+    assert [var_index(bdd, name) for name in names] == list(range(n))
     return bdd, names
 
 

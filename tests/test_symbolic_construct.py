@@ -31,8 +31,9 @@ from symgame.symbolic.construct import (
     model_counts,
     symbolic_world,
 )
-from symgame.symbolic.encoding import FAR, KNOWN, ORDERS, VISIBLE
+from symgame.symbolic.encoding import FAR, KNOWN, VISIBLE
 from symgame.symbolic.sparse_convert import chain_to_sparse, state_index, strategy_bdd
+from symbolic_orders import ORDERS
 from symgame.world import build_world
 
 REFINEMENTS = (Refinement.NONE, Refinement.ONE_STEP)
@@ -117,7 +118,7 @@ def check_world(s: Scenario, refinements=REFINEMENTS) -> None:
         assert (c.player1_states, c.player2_states, c.choices, c.transitions) == \
                (x.player1_states, x.player2_states, x.choices, x.transitions), ref
         assert c.states == x.states
-        assert g.info["layers"] == ab.layers  # same breadth-first depth
+        assert g.layers == ab.layers  # same breadth-first depth
         keys, _ = explicit_block_keys(sw, g, ab)
         np.testing.assert_array_equal(np.sort(keys), np.sort(ab.block_keys))
 
@@ -160,7 +161,7 @@ def test_transitions_are_distributions_on_valid_choices(name, refinement):
     assert mass.equal_sup_norm(enc.to_add(g.valid), 1e-12)
     # the representatives are valid choices, and every Player-2 state keeps at least one
     assert g.choice_reps & ~g.valid == enc.false
-    x, a, c = g.info["x_vars"], g.info["a_vars"], g.info["c_vars"]
+    x, a, c = g.x_vars, g.a_vars, g.c_vars
     assert enc.exist(c, g.choice_reps) == enc.exist(c, g.valid)
     m = build_world_mdp(sw)
     assert m.transitions.exist(m.y_bits).equal_sup_norm(enc.to_add(m.valid), 1e-12)
@@ -234,4 +235,4 @@ def test_initial_block_forgets_an_unseen_mover():
     g = build_game(sw, Refinement.ONE_STEP)
     enc = sw.enc
     assert g.initial & enc.eq("k0", FAR) & enc.eq("mx0", 0) & enc.eq("my0", 0) == g.initial
-    assert enc.count(g.initial, g.info["x_vars"]) == 1
+    assert enc.count(g.initial, g.x_vars) == 1

@@ -11,8 +11,10 @@ import itertools
 import numpy as np
 import pytest
 
+from symbolic_orders import ORDERS
 from symgame.symbolic.add import bdd_to_add
-from symgame.symbolic.encoding import ORDERS, Encoding, EncodingError, HistoryVars, bdd_to_add_fast
+from symgame.symbolic.dd_adapter import var_index
+from symgame.symbolic.encoding import Encoding, EncodingError, HistoryVars
 
 
 @pytest.fixture
@@ -54,7 +56,7 @@ def test_every_order_declares_each_bit_once_with_next_bits_adjacent():
                 for i, j in zip(e.bits(name), e.bits(name + "'")):
                     assert j == i + 1  # current and next bit side by side
         # dd index == level == ADD index
-        assert all(e.bdd.level_of_var(n) == e.bdd._index_of_var[n] for n in e._names)
+        assert all(e.bdd.level_of_var(n) == var_index(e.bdd, n) for n in e._names)
         assert not e.adds.reordering_enabled()
         e.adds.close()
 
@@ -182,7 +184,7 @@ def test_lex_min_keeps_the_least_choice_per_context(enc):
         assert kept == min(cands, key=level_key)
 
 
-def test_fast_bdd_to_add_equals_the_reference_conversion():
+def test_bdd_to_add_agrees_with_the_bdd_on_every_assignment():
     rng = np.random.default_rng(11)
     e = Encoding(9, 7, 2)
     for trial in range(8):
@@ -193,10 +195,15 @@ def test_fast_bdd_to_add_equals_the_reference_conversion():
             u = ~u
         if trial % 3 == 0:
             u = u | e.eq("a", 1)
-        fast, ref = bdd_to_add_fast(e.adds, u), bdd_to_add(e.adds, u)
-        assert fast == ref
-        del fast, ref
-    e.adds.close()  # raises if the fast conversion left references behind
+        f = bdd_to_add(e.adds, u)
+        refs = ("rx", "k0", "mx1", "a")
+        bits = e.bits(*refs)
+        dense = f.to_dense(bits).reshape(-1)  # bits[0] most significant
+        for k, values in enumerate(assignments(e, refs)):
+            assert dense[k] == (1.0 if holds(e, u, values) else 0.0)
+        del f
+    e.adds.close()  # raises if the conversion left references behind
+
 
 
 def test_rename_refuses_targets_in_the_support(enc):

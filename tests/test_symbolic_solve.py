@@ -27,7 +27,7 @@ from symgame.solving import (
 )
 from symgame.symbolic.add import AddManager, bdd_to_add
 from test_solving_games import make_game
-from symgame.symbolic.from_sparse import (
+from symbolic_from_sparse import (
     ConversionError,
     add_from_minterms,
     bdd_from_minterms,
@@ -132,7 +132,7 @@ def check_against_explicit(game: SparseGame, *, collapse: bool = True) -> None:
     explicit = solve_game(game, tolerance=TOL)
     model = symbolic_from_sparse(game, collapse=collapse)
     sol = solve_symbolic(model, tolerance=TOL)
-    states = model.info["sparse_state"]
+    states = model.sparse_state
     values = dense_state_values(model, sol.values)
     np.testing.assert_allclose(values, explicit.values[states], atol=1e-6)
     assert sol.initial_value == pytest.approx(explicit.values[game.initial], abs=1e-6)
@@ -283,7 +283,7 @@ def test_unused_encodings_and_junk_are_masked() -> None:
     rng = np.random.default_rng(11)
     game = random_collapsible_game(rng, 9, p2_share=0.4)
     model = symbolic_from_sparse(game)
-    n = model.info["n_states"]
+    n = model.n_states
     assert n < 2 ** len(model.x_bits)
     reference = dense_state_values(model, solve_symbolic(model, tolerance=TOL).values)
     # junk outside the reachable set: a goal code and valid triples at unused codes
@@ -323,8 +323,8 @@ def test_mapping_of_states_actions_choices() -> None:
         goal=[2], bad=[], initial=1,
     )
     model = symbolic_from_sparse(game)
-    assert model.info["sparse_state"].tolist() == [1, 2]
-    assert model.info["code_of_state"].tolist() == [-1, 0, 1, -1]
+    assert model.sparse_state.tolist() == [1, 2]
+    assert model.code_of_state.tolist() == [-1, 0, 1, -1]
     assert model.kind == "game" and len(model.a_bits) == 2 and len(model.c_bits) == 1
     # P(state 1 = code 0, a = 1, c = 0, y = code 1) = 0.25 (via P2 state 3's only row)
     p = model.transitions.to_dense(model.x_bits + model.a_bits + model.c_bits + model.y_bits)
@@ -517,7 +517,7 @@ def test_relation_parts_are_used_only_when_they_partition_the_relation() -> None
     for parts, used in (([(relation & bit, None), (relation & ~bit, None)], 2),
                         ([(relation, None), (relation & bit, None)], 1),  # overlap
                         ([(relation & bit, None)], 1)):  # does not cover
-        model.info["parts"] = parts
+        model.parts = tuple(parts)
         system = BellmanSystem.build(model, view, undecided, one)
         assert system.info["relation_parts"] == used
         sol = solve_symbolic(model, tolerance=TOL)

@@ -42,6 +42,8 @@ from symgame.symbolic._cudd import (
     libc_free,
     node_array,
 )
+from symgame.symbolic.dd_adapter import CONST_INDEX, bdd_nodes, index_levels
+from symgame.symbolic.dd_adapter import var_names_by_index as dd_names_by_index
 
 if TYPE_CHECKING:
     import dd.cudd
@@ -866,43 +868,68 @@ def ite(cond: ADD, then: Operand, else_: Operand) -> ADD:
 def bdd_to_add(mgr: AddManager, u: dd.cudd.Function) -> ADD:
     """Return the 0/1 ADD of the dd.cudd BDD `u`; BDD var index i is ADD var i.
 
-    Memoised traversal of the BDD DAG, one Cudd_addIte per (node, polarity):
-    O(DAG size) CUDD calls.  The BDD manager must not reorder meanwhile.
+    The one BDD -> ADD conversion of the symbolic engine. The BDD is read through raw
+    CUDD node pointers (`symgame.symbolic.dd_adapter.bdd_nodes`), and one raw
+    ``Cudd_addIte`` is made per needed (node, polarity), lowest BDD level first:
+    O(DAG size) CUDD calls. Every intermediate result is referenced straight away (CUDD
+    may collect garbage inside any call) and released once the root is wrapped as an
+    `ADD`, so the one-reference-per-ADD discipline holds on return.
     """
-    # dd's `low`/`high` are the children of the *regular* node, and `negated`
-    # tells whether the edge to it is complemented.  The function of
-    # (edge w, parity p) is p XOR w, i.e. (regular node, q = p ^ w.negated):
-    # a node is visited at most once per polarity q.
-    memo: dict[tuple[int, bool], ADD] = {}
-    variables: dict[int, ADD] = {}
-
-    def key(w: dd.cudd.Function, p: bool) -> tuple[int, bool]:
-        return (int(w) & ~1, p ^ w.negated)
-
-    stack: list[tuple[dd.cudd.Function, bool]] = [(u, False)]
-    while stack:
-        w, p = stack[-1]
-        k = key(w, p)
-        if k in memo:
-            stack.pop()
-            continue
-        q = k[1]
-        if w.var is None:  # the regular constant node is TRUE
-            memo[k] = mgr.constant(0.0 if q else 1.0)
-            stack.pop()
-            continue
-        hi, lo = w.high, w.low
-        k_hi, k_lo = key(hi, q), key(lo, q)
-        pending = [(c, q) for c, kc in ((hi, k_hi), (lo, k_lo)) if kc not in memo]
-        if pending:
-            stack.extend(pending)
-            continue
-        stack.pop()
-        index = w._index
-        if index not in variables:
-            variables[index] = mgr.var(index)
-        memo[k] = variables[index].ite(memo[k_hi], memo[k_lo])
-    return memo[key(u, False)]
+    nodes = bdd_nodes(u)
+    index, then_, else_, neg = nodes.index, nodes.then, nodes.else_, nodes.neg
+    n = len(index)
+    # parents before children: sort by the BDD's level (index order unless dd reordered)
+    level = index_levels(u.bdd, {i for i in index if i != CONST_INDEX})
+    level[CONST_INDEX] = CONST_INDEX
+    by_level = sorted(range(n), key=lambda i: level[index[i]])
+    need = [0] * n  # bit q set: the polarity-q function of node i is needed
+    need[0] = 1 << nodes.root_neg
+    for i in by_level:
+        m = need[i]
+        if m and index[i] != CONST_INDEX:
+            need[then_[i]] |= m
+            need[else_[i]] |= (((m & 1) << 1) | (m >> 1)) if neg[i] else m
+    lib = mgr._lib
+    dd_ptr = mgr.ptr
+    pos = [0] * n  # raw ADD node of polarity 0 / 1
+    inv = [0] * n
+    owned: list[int] = []
+    variables: dict[int, int] = {}
+    try:
+        for i in reversed(by_level):
+            m = need[i]
+            if not m:
+                continue
+            if index[i] == CONST_INDEX:
+                pos[i] = lib.Cudd_ReadOne(dd_ptr)
+                inv[i] = lib.Cudd_ReadZero(dd_ptr)
+                continue
+            var = variables.get(index[i])
+            if var is None:
+                var = lib.Cudd_addIthVar(dd_ptr, index[i])
+                if not var:
+                    mgr._raise_null("Cudd_addIthVar")
+                lib.Cudd_Ref(var)
+                owned.append(var)
+                variables[index[i]] = var
+            t, e = then_[i], else_[i]
+            if neg[i]:
+                children = ((pos, pos, inv), (inv, inv, pos))
+            else:
+                children = ((pos, pos, pos), (inv, inv, inv))
+            for q, (out, hi_tab, lo_tab) in enumerate(children):
+                if m >> q & 1:
+                    r = lib.Cudd_addIte(dd_ptr, var, hi_tab[t], lo_tab[e])
+                    if not r:
+                        mgr._raise_null("Cudd_addIte")
+                    lib.Cudd_Ref(r)
+                    owned.append(r)
+                    out[i] = r
+        root = inv[0] if nodes.root_neg else pos[0]
+        return mgr._wrap(root, "Cudd_addIte")
+    finally:
+        for r in owned:
+            lib.Cudd_RecursiveDeref(dd_ptr, r)
 
 
 def add_to_bdd(
@@ -917,7 +944,7 @@ def add_to_bdd(
     `bdd.ite` per node.  Raises AddArgumentError on a leaf other than 0 or 1.
     """
     names: Mapping[int, str] | Sequence[str]
-    names = bdd._var_with_index if var_names_by_index is None else var_names_by_index
+    names = dd_names_by_index(bdd) if var_names_by_index is None else var_names_by_index
     mgr = f._mgr
     lib = mgr._lib
     mgr.ptr

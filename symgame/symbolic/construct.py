@@ -179,8 +179,7 @@ def _to_add_parts(enc: Encoding, parts: list[tuple[Any, ADD | None]], reach: Any
 
 def _finish(sw: SymbolicWorld, kind: str, x_vars: tuple[str, ...], a_vars: tuple[str, ...],
             c_vars: tuple[str, ...], initial: Any, goal: Any, bad: Any, absorbing: Any,
-            parts: list[tuple[Any, ADD | None]], info: dict[str, Any] | None = None,
-            reached: tuple[Any, int] | None = None) -> SymbolicModel:
+            parts: list[tuple[Any, ADD | None]], reached: tuple[Any, int] | None = None) -> SymbolicModel:
     """Return the reachable model of relation ``parts`` (BDD, probability ADD or None).
 
     ``reached`` is ``(reachable states, layers)`` when the caller computed them already.
@@ -197,16 +196,14 @@ def _finish(sw: SymbolicWorld, kind: str, x_vars: tuple[str, ...], a_vars: tuple
     support = support & reach
     valid = enc.exist(y_vars, support)
     transitions = _to_add_parts(enc, parts, reach)
-    info = dict(info or {})
-    info.update(layers=layers, relation=support, x_vars=x_vars, a_vars=a_vars, c_vars=c_vars,
-                parts=parts)
     model = SymbolicModel(
         bdd=enc.bdd, adds=enc.adds,
         x_bits=enc.bits(*x_vars), y_bits=enc.bits(*y_vars),
         a_bits=enc.bits(*a_vars), c_bits=enc.bits(*c_vars),
         reachable=reach, initial=initial, goal=goal & reach, bad=bad & ~goal & reach,
-        valid=valid, transitions=transitions, absorbing=absorbing & reach, kind=kind, info=info,
-        encoding=enc,
+        valid=valid, transitions=transitions, absorbing=absorbing & reach, kind=kind, encoding=enc,
+        x_vars=tuple(x_vars), a_vars=tuple(a_vars), c_vars=tuple(c_vars), relation=support,
+        parts=tuple(parts), layers=layers,
     )
     return model
 
@@ -380,9 +377,9 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
     for r in reps:
         rep_all = rep_all | r
     model = _finish(sw, "game", x_vars, ("a",), c_vars, _game_initial(sw, history), goal, collision, absorbing,
-                    parts, info={"refinement": refinement})
+                    parts)
     # representatives may mention R's next cell: keep (x, a, c) of the valid choices they allow
-    support = model.info["relation"]
+    support = model.relation
     model.choice_reps = enc.exist(primed(x_vars), support & rep_all)
     return model
 
@@ -502,10 +499,9 @@ class SymbolicCounts:
 def model_counts(model: SymbolicModel) -> SymbolicCounts:
     """Return the sizes of ``model`` by minterm counting on its BDDs (no enumeration)."""
     enc: Encoding = model.encoding
-    info = model.info
-    x, a, c = info["x_vars"], info["a_vars"], info["c_vars"]
+    x, a, c = model.x_vars, model.a_vars, model.c_vars
     y = primed(x)
-    support = info["relation"]
+    support = model.relation
     n_states = enc.count(model.reachable, x)
     if model.kind == "chain":
         return SymbolicCounts(n_states, None, enc.count(support, x + y))

@@ -86,8 +86,8 @@ class SymbolicStrategy:
 
 def _nodes(model: SymbolicModel) -> dict[str, int]:
     """Return the BDD and ADD node counts worth reporting for ``model``."""
-    return {"bdd_nodes": int(model.info["relation"].dag_size), "reachable_nodes": int(model.reachable.dag_size),
-            "add_nodes": int(model.transitions.dag_size()), "layers": int(model.info["layers"])}
+    return {"bdd_nodes": int(model.relation.dag_size), "reachable_nodes": int(model.reachable.dag_size),
+            "add_nodes": int(model.transitions.dag_size()), "layers": int(model.layers)}
 
 
 CONVERSION_LIMIT = 100_000_000

@@ -15,11 +15,13 @@ An MDP has no choice bits (``c_bits == ()``); a Markov chain has neither action 
 choice bits. Variables are identified by their index, the same in the dd BDD manager and
 in the ADD manager (``bdd`` has reordering off so that index order is level order).
 Only `symgame.symbolic.encoding` knows what a bit means; this holder just groups them.
+The models of `symgame.symbolic.construct` also carry their variable names, their
+transition relation (whole and in parts) and their breadth-first depth as typed fields.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 
@@ -51,11 +53,23 @@ class SymbolicModel:
     """States with a single self-loop (goal or collision): they have no Player-2 state."""
     kind: str = "game"
     """``"game"``, ``"mdp"`` or ``"chain"``."""
-    info: dict[str, Any] = field(default_factory=dict)
-    """Free-form facts for reports (node counts, iterations of reachability, ...)."""
     encoding: Any = None
     """The `symgame.symbolic.encoding.Encoding` the bits belong to (decoding, counting)."""
     choice_reps: Any = None
     """Games only (optional): BDD over ``x_bits + a_bits + c_bits``, a subset of ``valid`` with
     at least one choice per distinct distribution of each Player-2 state ``(s, a)``, so that
     Player 2 restricted to it has the same value (the explicit engine's merged choices)."""
+    x_vars: tuple[str, ...] = ()
+    """The encoding's names of the state variables (``x_bits`` are their bits); empty without an encoding."""
+    a_vars: tuple[str, ...] = ()
+    """The names of the action variables (``a_bits``)."""
+    c_vars: tuple[str, ...] = ()
+    """The names of Player 2's choice variables (``c_bits``)."""
+    relation: Any = None
+    """BDD over ``x + a + c + y``: the transition relation restricted to ``reachable`` (``None``: not kept)."""
+    parts: tuple[tuple[Any, Any], ...] = ()
+    """The relation as the construction built it: ``(BDD, probability ADD or None)`` per part (R's
+    turn, each mover's turn, the self-loops), not restricted to ``reachable``; the MTBDD solver
+    splits its Bellman sums by them where they are disjoint on ``(x, a, c)``. Empty: no parts known."""
+    layers: int | None = None
+    """Breadth-first layers of the reachability search (``None``: not searched)."""

@@ -38,6 +38,7 @@ from typing import Any
 import dd.cudd
 
 from symgame.symbolic.add import add_to_bdd
+from symgame.symbolic.dd_adapter import var_names_by_index
 from symgame.symbolic.model import SymbolicModel
 
 __all__ = [
@@ -88,7 +89,7 @@ class GameView:
         """Return the masked BDD view of ``model`` (one ADD -> BDD conversion of P > 0)."""
         bdd = model.bdd
         check_model(model)
-        names = bdd._var_with_index
+        names = var_names_by_index(bdd)
         x = tuple(names[i] for i in model.x_bits)
         y = tuple(names[i] for i in model.y_bits)
         reachable = model.reachable
@@ -176,7 +177,7 @@ def check_model(model: SymbolicModel) -> None:
     flat = [i for group in groups for i in group]
     if len(set(flat)) != len(flat):
         raise SymbolicSolvingError(f"bit groups x, y, a, c must be disjoint, got {groups}")
-    names = model.bdd._var_with_index
+    names = var_names_by_index(model.bdd)
     missing = [i for i in flat if i not in names]
     if missing:
         raise SymbolicSolvingError(f"bit indices {missing} are not variables of model.bdd")

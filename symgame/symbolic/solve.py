@@ -171,7 +171,7 @@ class BellmanSystem:
       group. ``Q = min(Q_single, Q_multi)``, each ``+inf`` on the other's pairs.
     * Player 2 keeps only ``model.choice_reps`` (one choice per distinct distribution,
       identical sums, so ``min_c`` is unchanged), which moves more pairs into ``single``.
-    * Each group is split by the model's relation parts (``info["parts"]``, e.g. R's turn
+    * Each group is split by the model's relation parts (``model.parts``, e.g. R's turn
       and each mover's turn, disjoint on ``(x, a, c)``) into `BellmanPiece` s: next-state
       bits that are constant or copied from ``x`` on a part are dropped from its product.
 
@@ -284,12 +284,12 @@ def _choice_reps(model: SymbolicModel, view: GameView, valid: Function, enabled:
 def _relation_parts(model: SymbolicModel, view: GameView, edges: Function) -> list[Function]:
     """Return the model's relation parts on ``edges``, or ``[edges]``.
 
-    The parts (``model.info["parts"]``: BDD, probability) are used only if they cover
+    The parts (``model.parts``: BDD, probability) are used only if they cover
     ``edges`` and are disjoint on ``(x, a, c)``, so that every sum over ``y`` stays within
     one part.
     """
     bdd = view.bdd
-    raw = model.info.get("parts")
+    raw = model.parts
     if not raw:
         return [edges]
     parts = [rel & edges for rel, _ in raw]
@@ -636,7 +636,12 @@ def fix_player1(model: SymbolicModel, strategy: Function) -> SymbolicModel:
         transitions=model.transitions * bdd_to_add(mgr, strategy),
         absorbing=model.absorbing,
         kind=model.kind,
-        info={**model.info, "fixed_player1": True},
+        x_vars=model.x_vars,
+        a_vars=model.a_vars,
+        c_vars=model.c_vars,
+        relation=model.relation,
+        parts=model.parts,
+        layers=model.layers,
     )
 
 

@@ -84,7 +84,7 @@ class StateIndex:
 def state_index(model: SymbolicModel) -> StateIndex:
     """Return the sorted keys of ``model``'s reachable states."""
     enc: Encoding = model.encoding
-    x_vars = model.info["x_vars"]
+    x_vars = model.x_vars
     m = enc.enumerate(model.reachable, [x_vars])
     return StateIndex(enc, x_vars, np.sort(m.key(0)))
 
@@ -120,7 +120,7 @@ class SparseView:
 def _one_player(model: SymbolicModel) -> SparseView:
     """Return the sparse MDP or chain of ``model`` (one choice row per (state, action))."""
     enc: Encoding = model.encoding
-    x_vars, a_vars = model.info["x_vars"], model.info["a_vars"]
+    x_vars, a_vars = model.x_vars, model.a_vars
     states = state_index(model)
     groups = [x_vars, primed(x_vars)] + ([a_vars] if a_vars else [])
     m = enc.enumerate(model.transitions, groups)
@@ -185,7 +185,7 @@ def game_to_sparse(model: SymbolicModel, merged: bool = True) -> SparseView:
     if model.kind != "game":
         raise ConversionError(f"expected a game, got a model of kind {model.kind!r}")
     enc: Encoding = model.encoding
-    x_vars, a_vars, c_vars = model.info["x_vars"], model.info["a_vars"], model.info["c_vars"]
+    x_vars, a_vars, c_vars = model.x_vars, model.a_vars, model.c_vars
     states = state_index(model)
     nb = states.n
     trans = model.transitions

@@ -1,10 +1,11 @@
-"""Convert an explicit `SparseGame` into a `SymbolicModel`, and decode results back.
+"""Test helper: convert an explicit `SparseGame` into a `SymbolicModel`, and decode results back.
 
 Test infrastructure for the symbolic solvers (`symgame.symbolic.qualitative`,
 `symgame.symbolic.solve`): random explicit games (paper section 2, Definition
 "Probabilistic Game") become symbolic models whose values can be compared with
-`symgame.solving.solve_game` state by state. Also a generic "minterm arrays -> diagram"
-builder (`add_from_minterms`, `bdd_from_minterms`) that others may reuse.
+`symgame.solving.solve_game` state by state; its own "minterm arrays -> diagram" builder
+(`add_from_minterms`, `bdd_from_minterms`) is independent of `symgame.symbolic.minterms`,
+so the two check each other.
 
 **Mapping (collapsed form, the default).** The `SymbolicModel` has Player-1 states only;
 Player 2's states are folded into the pairs ``(x, a)``:
@@ -45,6 +46,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import dd.cudd
@@ -54,11 +56,13 @@ import scipy.sparse as sp
 from symgame.solving.qualitative import ChoiceGraph
 from symgame.solving.sparse import PLAYER1, SparseGame
 from symgame.symbolic.add import ADD, AddManager, bdd_to_add
+from symgame.symbolic.dd_adapter import var_names_by_index
 from symgame.symbolic.model import SymbolicModel
 from symgame.symbolic.qualitative import SymbolicSolvingError
 
 __all__ = [
     "ConversionError",
+    "SparseSymbolicModel",
     "add_from_minterms",
     "bdd_from_minterms",
     "decode_strategy",
@@ -204,7 +208,7 @@ def bdd_from_minterms(bdd: dd.cudd.BDD, columns: Sequence[Column]) -> Any:
     ``columns`` as in `add_from_minterms`; variable ``i`` is the dd variable with CUDD
     index ``i``. One ``bdd.ite`` per BDD node.
     """
-    names = bdd._var_with_index
+    names = var_names_by_index(bdd)
     codes, order = _level_codes(columns, lambda i: bdd.level_of_var(names[i]))
     codes = np.unique(codes)
     owned = [bdd.false, bdd.true]
@@ -293,12 +297,24 @@ def _triples(
     return is_p1, state[order], action[order], choice[order], row[order]
 
 
-def symbolic_from_sparse(game: SparseGame, *, collapse: bool = True) -> SymbolicModel:
-    """Return ``game`` as a `SymbolicModel` with fresh dd and ADD managers.
+@dataclass(eq=False)
+class SparseSymbolicModel(SymbolicModel):
+    """A `SymbolicModel` made by `symbolic_from_sparse`, with the map back to the `SparseGame`."""
 
-    The mapping of states, actions and choices is the module docstring's. ``model.info``
-    holds ``"sparse_state"`` (code -> SparseGame state), ``"code_of_state"`` (SparseGame
-    state -> code, -1 if not encoded), ``"n_states"``, ``"collapsed"`` and node counts.
+    collapsed: bool = True
+    """Whether Player-2 states were folded into the pairs ``(x, a)`` (the module docstring)."""
+    n_states: int = 0
+    """The number of state codes in use (``0 .. n_states - 1``)."""
+    sparse_state: Any = None
+    """int array: state code -> SparseGame state."""
+    code_of_state: Any = None
+    """int array: SparseGame state -> state code, -1 if not encoded."""
+
+
+def symbolic_from_sparse(game: SparseGame, *, collapse: bool = True) -> SparseSymbolicModel:
+    """Return ``game`` as a `SparseSymbolicModel` with fresh dd and ADD managers.
+
+    The mapping of states, actions and choices is the module docstring's.
     """
     ChoiceGraph.of(game)  # validates sizes, players and rows
     matrix = sp.csr_array(game.matrix, copy=True)
@@ -353,7 +369,7 @@ def symbolic_from_sparse(game: SparseGame, *, collapse: bool = True) -> Symbolic
     kind = "game" if n_c else ("mdp" if n_a else "chain")
     initial = np.zeros(game.n_states, dtype=bool)
     initial[game.initial] = True
-    return SymbolicModel(
+    return SparseSymbolicModel(
         bdd=bdd,
         adds=mgr,
         x_bits=x_bits,
@@ -368,15 +384,10 @@ def symbolic_from_sparse(game: SparseGame, *, collapse: bool = True) -> Symbolic
         transitions=transitions,
         absorbing=states(absorbing),
         kind=kind,
-        info={
-            "source": "symbolic_from_sparse",
-            "collapsed": collapse,
-            "n_states": n,
-            "sparse_state": sparse_state,
-            "code_of_state": code_of_state,
-            "transition_nodes": transitions.dag_size(),
-            "valid_nodes": valid.dag_size,
-        },
+        collapsed=collapse,
+        n_states=n,
+        sparse_state=sparse_state,
+        code_of_state=code_of_state,
     )
 
 
@@ -387,7 +398,7 @@ def symbolic_from_sparse(game: SparseGame, *, collapse: bool = True) -> Symbolic
 def dense_state_values(model: SymbolicModel, f: ADD) -> np.ndarray:
     """Return ``f`` (an ADD over the x bits) at every state code ``0 .. n - 1``."""
     table = f.to_dense(model.x_bits).reshape(-1)
-    return table[: model.info.get("n_states", table.size)]
+    return table[: getattr(model, "n_states", table.size)]
 
 
 def dense_state_set(model: SymbolicModel, u: Any) -> np.ndarray:
@@ -401,10 +412,10 @@ def dense_relation(model: SymbolicModel, u: Any) -> np.ndarray:
     table = f.to_dense(model.x_bits + model.a_bits)
     n_a = 2 ** len(model.a_bits)
     table = table.reshape(-1, n_a)
-    return table[: model.info.get("n_states", table.shape[0])] != 0
+    return table[: getattr(model, "n_states", table.shape[0])] != 0
 
 
-def decode_strategy(model: SymbolicModel, game: SparseGame, strategy: Any) -> np.ndarray:
+def decode_strategy(model: SparseSymbolicModel, game: SparseGame, strategy: Any) -> np.ndarray:
     """Return a symbolic Player-1 strategy as global SparseGame rows (-1 elsewhere).
 
     ``model`` must come from `symbolic_from_sparse` of ``game``. A Player-1 state with
@@ -418,7 +429,7 @@ def decode_strategy(model: SymbolicModel, game: SparseGame, strategy: Any) -> np
             f"strategy is not a function: state code {code} has actions "
             f"{np.flatnonzero(relation[code]).tolist()}"
         )
-    sparse_state = model.info["sparse_state"]
+    sparse_state = model.sparse_state
     result = np.full(game.n_states, -1, dtype=np.int64)
     chosen = np.argmax(relation, axis=1)
     is_p1 = np.asarray(game.player)[sparse_state] == PLAYER1
