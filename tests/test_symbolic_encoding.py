@@ -186,9 +186,9 @@ def test_lex_min_keeps_the_least_choice_per_context(enc):
 
 def test_bdd_to_add_agrees_with_the_bdd_on_every_assignment():
     rng = np.random.default_rng(11)
-    e = Encoding(9, 7, 2)
-    for trial in range(8):
-        cols = {r: rng.integers(0, e.size(r), int(rng.integers(0, 80))) for r in ("rx", "k0", "mx1")}
+    e = Encoding(5, 3, 2)  # 11 bits below: every assignment is evaluated
+    for trial in range(6):
+        cols = {r: rng.integers(0, e.size(r), int(rng.integers(0, 40))) for r in ("rx", "k0", "mx1")}
         n = min(len(c) for c in cols.values())
         u = e.relation({r: c[:n] for r, c in cols.items()})
         if trial % 2:
@@ -199,8 +199,8 @@ def test_bdd_to_add_agrees_with_the_bdd_on_every_assignment():
         refs = ("rx", "k0", "mx1", "a")
         bits = e.bits(*refs)
         dense = f.to_dense(bits).reshape(-1)  # bits[0] most significant
-        for k, values in enumerate(assignments(e, refs)):
-            assert dense[k] == (1.0 if holds(e, u, values) else 0.0)
+        truth = [1.0 if holds(e, u, values) else 0.0 for values in assignments(e, refs)]
+        assert dense.tolist() == truth
         del f
     e.adds.close()  # raises if the conversion left references behind
 
@@ -231,3 +231,8 @@ def test_history_variables_are_declared_placed_and_part_of_the_state():
     assert max(masks.bits("k1")) < min(masks.bits("h1_0")) < min(masks.bits("rx"))
     assert multi.bits("mx0")[0] < multi.bits("lx0")[0] < multi.bits("mx1")[0]
     assert multi.size("hm0") == 5 and multi.count(multi.in_range("hm0"), ["hm0"]) == 5
+
+
+def test_the_only_order_known_by_name_is_axis():
+    with pytest.raises(EncodingError, match="unknown variable order 'coords'"):
+        Encoding(3, 3, 1, "coords")

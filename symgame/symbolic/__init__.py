@@ -1,9 +1,11 @@
 """The symbolic engines: models as BDDs (dd, CUDD) and ADDs (CUDD's MTBDDs through ctypes).
 
-`_cudd`/`add` (the typed ADD layer), `encoding` (the only module that knows bit names),
-`relations` (visibility and movements as BDDs), `construct` (world MDP, abstract game,
-lifted and naive chains by image computation), `model` (the data holder), `qualitative`
-and `solve` (BDD fixpoints and MTBDD value iteration), `engine` (the symbolic engine),
-`sparse_convert` and `hybrid` (symbolic construction, sparse numeric solving),
-`from_sparse` (sparse games made symbolic, for tests).
+`_cudd`/`add` (the typed ADD layer, with the one BDD -> ADD conversion), `dd_adapter`
+(the only module using dd's private interface), `variables` (the variables and their bit
+order), `encoding` (the only module that knows bit names), `minterms` (numpy arrays to
+diagrams and back), `relations` (visibility and movements as BDDs), `history` (the
+refinements' history rules as BDDs), `construct` (world MDP, abstract game, lifted and
+naive chains by image computation), `model` (the data holder), `qualitative` and `solve`
+(BDD fixpoints and MTBDD value iteration), `engine` (the symbolic engine),
+`sparse_convert` and `hybrid` (symbolic construction, sparse numeric solving).
 """

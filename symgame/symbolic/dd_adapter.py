@@ -56,9 +56,9 @@ def index_levels(bdd: Any, indices: Iterable[int]) -> dict[int, int]:
     return {i: int(bdd.level_of_var(names[i])) for i in indices}
 
 
-def swap(bdd: Any, u: Any, pairs: Mapping[str, str]) -> Any:
+def swap(bdd: Any, u: Any, pairs: dict[str, str]) -> Any:
     """Return ``u`` with each variable ``k`` of ``pairs`` exchanged with ``pairs[k]`` (one CUDD swap)."""
-    return bdd._swap(u, dict(pairs))
+    return bdd._swap(u, pairs)
 
 
 def node_pointer(u: Any) -> int:
