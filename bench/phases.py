@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     from lang import load_file
     from symgame.explicit.engine import ExplicitEngine
     from symgame.model import Refinement
-    from symgame.solver import SolveOptions
+    from symgame.results import SolveOptions
 
     scenario = load_file(args.scenario, {"W": args.size, "H": args.size})
     options = SolveOptions(refinement=Refinement.ONE_STEP, lift=not args.no_lift, mdp=args.mdp, naive=False,

@@ -25,7 +25,7 @@ from symgame.model import Refinement, Scenario
 from symgame.progress import Progress
 from symgame.controller import ControllerError
 from symgame.files import OutputError, check_output, write_text
-from symgame.solver import DEFAULT_PRECISION, InternalError, ModelTooLarge, SolveOptions, UnsupportedError
+from symgame.results import DEFAULT_PRECISION, InternalError, ModelTooLarge, SolveOptions, UnsupportedError
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
 
@@ -131,8 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-states", type=int, default=2_000_000,
                    help="skip refinements whose game has more states (default 2,000,000)")
     p.add_argument("--engine", default="auto", choices=ENGINE_NAMES + ("auto",),
-                   help="engine to use (default: auto, by size; every engine builds every refinement; "
-                        "-o needs the explicit engine)")
+                   help="engine to use (default: auto, by size; every engine builds every refinement "
+                        "and exports its strategy)")
     p.add_argument("--regions", default=None, metavar="KxK", help="generate K x K block regions for the regions step")
     add_precision_args(p)
     p.add_argument("-o", "--output", default=None, help="write the controller of the chosen strategy here")
@@ -309,9 +309,7 @@ def solve_json(args: argparse.Namespace, scenario: Scenario) -> dict:
 
 
 def cmd_strategy(args: argparse.Namespace) -> int:
-    """Run ``symgame strategy``."""
-    from symgame.explicit.engine import BlockStrategy, observation_strategy
-
+    """Run ``symgame strategy`` (any engine: every engine's strategy is a `symgame.strategy.Strategy`)."""
     check_output(args.output, [args.file])
     scenario = _load(args)
     base = _options(args, scenario)
@@ -320,14 +318,10 @@ def cmd_strategy(args: argparse.Namespace) -> int:
     if args.format == "table" and not options.refinement.memoryless:
         raise UnsupportedError(f"--format table needs a memoryless strategy (refinement none or one-step), "
                                f"not {options.refinement.value}; use --format controller")
-    if args.engine == "auto":
-        args.engine = "explicit"  # the engine whose strategies export as tables and controllers
     result = _solve(args, scenario, options)
-    if not isinstance(result.strategy, BlockStrategy):
-        raise UnsupportedError(f"strategy export is not available for the {result.engine} engine yet; "
-                               f"use --engine explicit")
     if args.format == "table":
-        strategy = observation_strategy(result.strategy, scenario.name)
+        _enter("listing the strategy")
+        strategy = result.strategy.observation_table(scenario.name)
         _enter(f"writing {args.output}")
         strategy.save(args.output)
         print(f"wrote {len(strategy.table)} observations to {args.output} (game value {result.game.value:.6f})")
@@ -337,9 +331,10 @@ def cmd_strategy(args: argparse.Namespace) -> int:
 
 
 def _write_controller(result, scenario: Scenario, path: str, stream=None) -> None:
-    """Write the controller of ``result`` to ``path`` and say so on ``stream`` (stdout)."""
-    _enter(f"writing {path}")
+    """Write the controller of ``result``'s strategy to ``path`` and say so on ``stream`` (stdout)."""
+    _enter("computing the controller")
     tables = result.strategy.controller()
+    _enter(f"writing {path}")
     tables.scenario = lang.format_scenario(scenario)
     tables.refinement = result.refinement.value
     tables.game_value = result.game.value
@@ -368,11 +363,6 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     if threshold is None or not 0 <= threshold <= 1:
         raise UnsupportedError("synthesize needs a threshold p in [0, 1]: give --threshold p or a scenario "
                                "'spec P >= p [ ... ];'")
-    if args.output and args.engine not in ("explicit", "auto"):
-        raise UnsupportedError(f"-o writes a controller, which only the explicit engine's strategies export "
-                               f"so far; use --engine explicit (or auto) with -o, not {args.engine}")
-    if args.output:
-        args.engine = "explicit"  # the engine whose strategies export as controllers
     engine, reason = choose_engine(args.engine, scenario)
     check_engine(scenario, engine.name)
     _enter(f"refining with the {engine.name} engine")
@@ -443,8 +433,15 @@ def cmd_export(args: argparse.Namespace) -> int:
     check_output(args.output, [args.file])
     scenario = _load(args)
     options = _options(args, scenario)
+    strategy = value = None
+    if args.format == "prism-dtmc":  # the lifted chain of a strategy: solve first, with the chosen engine
+        prism.check_refinement(options.refinement, args.format)
+        result = _solve(args, scenario, SolveOptions(refinement=options.refinement, history_cap=options.history_cap,
+                                                     lift=False, mdp=False, naive=False,
+                                                     precision=options.precision))
+        strategy, value = result.strategy, float(result.game.value)
     _enter(f"building the {args.format} model")
-    text = prism.export(scenario, args.format, options)
+    text = prism.export(scenario, args.format, options, strategy, value)
     _enter(f"writing {args.output}")
     write_text(args.output, text)
     print(f"wrote {args.format} model to {args.output}")

@@ -1,7 +1,8 @@
-"""The engine registry: which engines exist and how ``--engine auto`` picks one.
+"""The `Engine` protocol, the engine registry, and how ``--engine auto`` picks one.
 
-Engines implement `symgame.solver.Engine`; this module is the only place that knows them
-all, so the CLI depends on it and not on any engine's internals.
+An engine is a builder and a checker driven by `symgame.pipeline` (`PipelineEngine`);
+this module is the only place that knows them all, so the CLI depends on it and not on
+any engine's internals.
 
 ``auto`` picks by the scenario's size (measured in bench/, 2026-12-12); every engine
 builds every refinement. The explicit engine is the fastest end to end at every size it
@@ -15,9 +16,13 @@ which is the case on these grids.
 
 from __future__ import annotations
 
+from typing import Protocol
+
 from symgame.explicit.engine import ExplicitEngine
 from symgame.model import Scenario
-from symgame.solver import Engine
+from symgame.progress import Progress
+from symgame.results import SolveOptions, SolveResult
+from symgame.world import World
 
 ENGINE_NAMES = ("explicit", "symbolic", "hybrid")
 """Engines selectable with ``--engine`` (besides ``auto``)."""
@@ -25,6 +30,19 @@ ENGINE_NAMES = ("explicit", "symbolic", "hybrid")
 AUTO_EXPLICIT_MAX_FREE_CELLS = 12_000
 """``auto`` uses the explicit engine up to this many free cells (about 110 x 110)."""
 
+
+class Engine(Protocol):
+    """A way to build and solve the models of a scenario."""
+
+    name: str
+
+    def solve(self, scenario: Scenario, options: SolveOptions, progress: Progress) -> SolveResult:
+        """Return the bounds and values of ``scenario`` under ``options``."""
+        ...
+
+    def world(self, scenario: Scenario) -> World:
+        """Return the world of ``scenario`` (built once per engine and scenario)."""
+        ...
 
 
 def get_engine(name: str) -> Engine:

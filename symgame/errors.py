@@ -1,7 +1,7 @@
 """The errors every layer of symgame raises (the CLI maps them to exit statuses).
 
 They live at the bottom of the package so that the world layer, the engines and the
-solver interface (`symgame.solver`, which re-exports them) share one hierarchy.
+solver interface (`symgame.results`, which re-exports them) share one hierarchy.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Human-readable reports: the scenario summary of `symgame check` and the table of `solve`.
 
-Pure formatting of `symgame.solver.SolveResult` and of a world summary; no computation.
+Pure formatting of `symgame.results.SolveResult` and of a world summary; no computation.
 Every model value is printed with its certified interval (docs/certified.md).
 """
 
@@ -10,7 +10,7 @@ import math
 from typing import Any
 
 from symgame.model import Scenario
-from symgame.solver import ModelResult, SolveResult
+from symgame.results import ModelResult, SolveResult
 
 
 def scenario_summary(scenario: Scenario, visible_pairs: int) -> dict[str, Any]:

@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from symgame.files import check_output
     from symgame.explicit.shield import build_shield_tables
     from symgame.shield import Shield
-    from symgame.solver import UnsupportedError
+    from symgame.results import UnsupportedError
 
     check_output(args.output, [args.file])  # before the computation, as every command that writes
     scenario = _load(args)  # with the size checks of the other commands

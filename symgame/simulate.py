@@ -353,7 +353,7 @@ def run(args: argparse.Namespace) -> int:
 def _synthesise(args: argparse.Namespace, scenario):
     """Return the explicit strategy, its controller tables, lifted and game value."""
     from symgame.cli import _options, _solve
-    from symgame.solver import SolveOptions
+    from symgame.results import SolveOptions
 
     base = _options(args, scenario)
     options = SolveOptions(refinement=base.refinement, history_cap=base.history_cap, lift=True, mdp=False,

@@ -1,4 +1,9 @@
-"""Strategies as tables keyed by R's observation (docs/semantics.md sections 4 and 8).
+"""Strategies of a solve (`Strategy`) and tables keyed by R's observation (docs/semantics.md sections 4, 8).
+
+`Strategy` is what every engine's `SolveResult.strategy` offers: its table keyed by
+observation (memoryless refinements), its finite-memory controller and the exact
+evaluation of that controller on the world POMDP. Exporters and the ``strategy`` command
+take a scenario and a `Strategy`; none of them runs an engine.
 
 With no refinement and with the one-step refinement, a block at R's turn is exactly an
 observation: R's position, and for each mover the cell where R sees it or "far" (the
@@ -22,27 +27,61 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from symgame.files import write_text
-from symgame.model import Heading
+from symgame.model import Heading, Refinement
 from symgame.world.graphs import MOVEMENTS
+
+if TYPE_CHECKING:
+    from symgame.controller import ControllerTables
+    from symgame.world import World
 
 FORMAT = "symgame-strategy/1"
 
-Observation = tuple[tuple[int, int, str], tuple[tuple[int, int] | str, ...]]
-"""``((x, y, heading), (mover observation, ...))`` with ``"far"`` for a hidden mover."""
+TableKey = tuple[tuple[int, int, str], tuple[tuple[int, int] | str, ...]]
+"""``((x, y, heading), (mover observation, ...))`` with ``"far"`` for a hidden mover: the
+`symgame.controller.Observation` at R's turn (turn 0), as the key of a table."""
+
+
+class Strategy(Protocol):
+    """A Player-1 strategy of an abstract game, whichever engine synthesised it."""
+
+    @property
+    def refinement(self) -> Refinement:
+        """Return the refinement of the game the strategy was synthesised on."""
+        ...
+
+    @property
+    def world(self) -> "World":
+        """Return the world the strategy plays in."""
+        ...
+
+    def observation_table(self, scenario_name: str | None = None) -> "ObservationStrategy":
+        """Return the strategy as a table observation -> movement (none and one-step only).
+
+        Raises `symgame.errors.UnsupportedError` for a strategy that needs memory.
+        """
+        ...
+
+    def controller(self) -> "ControllerTables":
+        """Return the strategy as a finite-memory controller (memory: the game's block)."""
+        ...
+
+    def evaluate(self) -> float:
+        """Return the exact ``P [ !collision U goal ]`` of `controller` on the world POMDP."""
+        ...
 
 
 @dataclass(frozen=True)
 class ObservationStrategy:
     """A memoryless observation-based strategy: one movement per observation."""
 
-    table: dict[Observation, str]
+    table: dict[TableKey, str]
     refinement: str
     scenario: str | None = None
 
-    def action(self, observation: Observation) -> str:
+    def action(self, observation: TableKey) -> str:
         """Return the movement for ``observation`` (``KeyError`` if it is not in the table)."""
         return self.table[observation]
 
@@ -63,7 +102,7 @@ class ObservationStrategy:
         """Return the strategy of a JSON document written by `to_json`."""
         if doc.get("format") != FORMAT:
             raise ValueError(f"not a symgame strategy file: format {doc.get('format')!r}, expected {FORMAT!r}")
-        table: dict[Observation, str] = {}
+        table: dict[TableKey, str] = {}
         for e in doc["entries"]:
             x, y, h = e["robot"]
             if h not in Heading.__members__:
@@ -78,6 +117,6 @@ class ObservationStrategy:
         return ObservationStrategy.from_json(json.loads(Path(path).read_text()))
 
 
-def _sort_key(obs: Observation) -> tuple:
+def _sort_key(obs: TableKey) -> tuple:
     robot, movers = obs
     return (robot, tuple((-1, -1) if m == "far" else m for m in movers))

@@ -26,7 +26,8 @@ from typing import Any
 
 from symgame.model import Refinement, Scenario
 from symgame.progress import Progress
-from symgame.solver import Engine, ModelTooLarge, SolveOptions, SolveResult, SymgameError
+from symgame.engines import Engine
+from symgame.results import ModelTooLarge, SolveOptions, SolveResult, SymgameError
 
 
 @dataclass(frozen=True)
@@ -109,9 +110,7 @@ def synthesize(scenario: Scenario, engine: Engine, threshold: float, *, budget_s
     """
     start = time.perf_counter()
     if diameter is None:
-        from symgame.world import build_world
-
-        diameter = build_world(scenario).mover.diameter()
+        diameter = engine.world(scenario).mover.diameter()  # the world every step reuses
     # the fully observable optimum bounds every strategy: check it first
     mdp_value: float | None = None
     try:

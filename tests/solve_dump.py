@@ -17,7 +17,7 @@ import lang
 from symgame.engines import get_engine
 from symgame.model import Refinement
 from symgame.progress import silent
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = {"W": 4, "H": 4, "N": 6, "L": 5}

@@ -29,7 +29,7 @@ from symgame.engines import get_engine
 from symgame.explicit.engine import ExplicitEngine
 from symgame.model import Refinement
 from symgame.progress import silent
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 from symgame.solving import PLAYER1, PLAYER2, SparseGame, fix_strategies, solve_chain, solve_game
 from symgame.solving.bellman import BellmanSystem
 from symgame.solving.numeric import certified_game

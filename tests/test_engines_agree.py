@@ -17,7 +17,7 @@ import lang
 from symgame.engines import get_engine
 from symgame.model import Heading, Mover, Refinement, Robot, Scenario
 from symgame.progress import silent
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 from test_explicit_engine import small_worlds
 
 ROOT = Path(__file__).resolve().parent.parent

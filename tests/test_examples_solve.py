@@ -15,7 +15,7 @@ import lang
 from symgame.explicit.engine import ExplicitEngine
 from symgame.model import Refinement
 from symgame.progress import silent
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = {"W": 6, "H": 5, "N": 8, "L": 8}

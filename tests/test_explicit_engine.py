@@ -14,13 +14,13 @@ from hypothesis import strategies as st
 from worlds import draw_grid
 
 from symgame.world.cells import cell_tables
-from symgame.explicit.engine import ExplicitEngine, observation_strategy
+from symgame.explicit.engine import ExplicitEngine
 from symgame.explicit.game import build_abstract_game
 from symgame.world.routes import naive_actions
 from symgame.explicit.mdp import build_world_mdp
 from symgame.model import Heading, Mover, Refinement, Robot, Scenario
 from symgame.progress import silent
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 from symgame.world import build_world
 
 TOL = 1e-6
@@ -113,7 +113,7 @@ def test_naive_route_is_a_shortest_route():
 def test_observation_strategy_covers_reachable_decisions():
     s = sc1(5, 5, view=1)
     r = solve(s, lift=False, mdp=False, naive=False)
-    table = observation_strategy(r.strategy).table
+    table = r.strategy.observation_table().table
     assert table  # decisions exist
     robot0 = (0, 0, "E")
     assert (robot0, ("far",)) in table  # the mover starts out of view

@@ -29,11 +29,28 @@ from symgame.explicit.mdp import build_world_mdp
 from symgame.export import ExportError
 from symgame.export.expr import cells_expr, lookup_tree
 from symgame.export.game import SmgCounts, game_counts, predicted_counts
-from symgame.export.prism import FORMATS, export, lifted_dtmc, synthesise
+from symgame.explicit.engine import ExplicitEngine
+from symgame.export.prism import FORMATS, export, lifted_dtmc
 from symgame.export.world import WorldText, mover_vars
 from symgame.model import Cell, Heading, Mover, Refinement, Robot, Scenario
-from symgame.solver import SolveOptions, UnsupportedError
+from symgame.results import SolveOptions, UnsupportedError
 from symgame.world import build_world
+
+
+
+def solved(scenario: Scenario, options: SolveOptions):
+    """Return the explicit engine's game solve of ``scenario`` (the exporter runs no engine itself)."""
+    from symgame.progress import silent
+
+    opts = SolveOptions(refinement=options.refinement, lift=False, mdp=False, naive=False, precision=options.precision)
+    return ExplicitEngine().solve(scenario, opts, silent())
+
+
+def synthesise(scenario: Scenario, options: SolveOptions):
+    """Return the explicit engine's strategy table for ``scenario`` and its game value."""
+    result = solved(scenario, options)
+    return result.strategy.observation_table(scenario.name), float(result.game.value)
+
 
 # --- scenarios -----------------------------------------------------------------------------
 
@@ -374,7 +391,8 @@ def test_world_pomdp_observations(name: str) -> None:
 @pytest.mark.parametrize("name", list(SCENARIOS))
 def test_lifted_dtmc_builds(name: str, refinement: Refinement) -> None:
     """The lifted chain is a DTMC whose every state has exactly one distribution."""
-    text = export(SCENARIOS[name], "prism-dtmc", SolveOptions(refinement=refinement))
+    options = SolveOptions(refinement=refinement)
+    text = export(SCENARIOS[name], "prism-dtmc", options, solved(SCENARIOS[name], options).strategy)
     model, _ = storm_model(text)
     assert model.model_type == ModelType.DTMC
     assert model.nr_choices == model.nr_states

@@ -16,9 +16,9 @@ from scipy.stats import beta
 import lang
 from conftest import ROOT
 from symgame.env import ENV_ID, ScenarioEnv, ShieldedEnv
-from symgame.explicit.engine import ExplicitEngine, observation_strategy
+from symgame.explicit.engine import ExplicitEngine
 from symgame.progress import Progress
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 from symgame.shield import observation_from_gym
 from symgame.viz import frame as fr
 
@@ -110,7 +110,7 @@ def test_environment_matches_the_model():
     """The game strategy run in the environment succeeds as often as its exact lifted value says."""
     scenario = lang.load_file(SC1, {"W": 4, "H": 4})
     res = ExplicitEngine().solve(scenario, SolveOptions(mdp=False, naive=False), Progress(stream=None))
-    table = observation_strategy(res.strategy).table
+    table = res.strategy.observation_table().table
     moves = {"fwd": 0, "left": 1, "right": 2}
 
     def strategy(obs, info, rng):

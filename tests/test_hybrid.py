@@ -17,13 +17,13 @@ from hypothesis import HealthCheck, given, settings
 
 import lang
 from symgame.world.cells import cell_tables
-from symgame.explicit.engine import ExplicitEngine, observation_strategy
+from symgame.explicit.engine import ExplicitEngine
 from symgame.explicit.explore import index_of_keys
 from symgame.explicit.game import build_abstract_game
 from symgame.explicit.lifting import build_lifted_chain
 from symgame.model import Mover, Refinement, Region, Scenario
 from symgame.progress import silent
-from symgame.solver import ModelTooLarge, SolveOptions, UnsupportedError
+from symgame.results import ModelTooLarge, SolveOptions, UnsupportedError
 from symgame.solving import reach_probabilities, solve_game
 from symgame.symbolic.construct import build_game, build_world_mdp, model_counts, symbolic_world
 from symgame.symbolic.encoding import KNOWN, VISIBLE
@@ -135,8 +135,8 @@ def test_merged_choices_do_not_change_the_game_value():
 def test_observation_strategy_covers_the_same_observations():
     s = WORLDS["5x5-obstacles-camera"]
     e, h = both(s, Refinement.ONE_STEP, lift=False, mdp=False, naive=False)
-    mine = h.strategy.observation_strategy("x")
-    theirs = observation_strategy(e.strategy, "x")
+    mine = h.strategy.observation_table("x")
+    theirs = e.strategy.observation_table("x")
     assert mine.table.keys() == theirs.table.keys()
     assert set(mine.table.values()) <= {"fwd", "left", "right"}
 
@@ -150,7 +150,7 @@ def test_state_limit_and_unsupported_options_are_refused():
     # a strategy with memory is not an observation table
     r = HybridEngine().solve(s, SolveOptions(refinement=Refinement.COMPONENTS, mdp=False, naive=False), silent())
     with pytest.raises(UnsupportedError, match="keeps a history"):
-        r.strategy.observation_strategy()
+        r.strategy.observation_table()
     with pytest.raises(ModelTooLarge):
         HybridEngine(conversion_limit=1000).solve(s, SolveOptions(), silent())  # the game: 2662 states
 

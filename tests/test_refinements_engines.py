@@ -30,7 +30,7 @@ from symgame.explicit.game import build_abstract_game
 from symgame.world.history import MultiStepHistory
 from symgame.model import Heading, Mover, Refinement, Region, Scenario
 from symgame.progress import silent
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 from symgame.symbolic.construct import build_game, model_counts, symbolic_world
 from symgame.world import build_world
 

@@ -29,7 +29,7 @@ from symgame.world.history import FAR, KNOWN, VISIBLE, REST_REGION, ComponentHis
 from symgame.explicit.lifting import block_actions, build_lifted_chain
 from symgame.explicit.mdp import build_world_mdp
 from symgame.model import Heading, Mover, Refinement, Region, Robot, Scenario
-from symgame.solver import UnsupportedError
+from symgame.results import UnsupportedError
 from symgame.solving import reach_probabilities, solve_game
 from symgame.world import build_world, is_visible
 

@@ -21,7 +21,7 @@ from symgame.explicit.engine import ExplicitEngine
 from symgame.model import Heading, Refinement
 from symgame.progress import Progress
 from symgame.simulate import COLLISION, SUCCESS, TIMEOUT, clopper_pearson, consistency, simulate
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 from symgame.world import build_world
 from symgame.world.cells import cell_tables
 

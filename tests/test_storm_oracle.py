@@ -33,12 +33,12 @@ import stormpy
 from hypothesis import HealthCheck, given, settings
 from test_export_prism import SC1_3, SC1_4, SCENARIOS, make, small_worlds, storm_model, storm_smg_counts
 
-from symgame.explicit.engine import ExplicitEngine, observation_strategy
+from symgame.explicit.engine import ExplicitEngine
 from symgame.export.game import predicted_counts
 from symgame.export.prism import export, lifted_dtmc
 from symgame.model import Heading, Refinement, Scenario
 from symgame.progress import Progress
-from symgame.solver import SolveOptions, SolveResult
+from symgame.results import SolveOptions, SolveResult
 
 TOL = 1e-6
 MDP_PROPERTY = 'Pmax=? [ !"collision" U "goal" ]'
@@ -74,7 +74,7 @@ def explicit(scenario: Scenario, refinement: Refinement = Refinement.ONE_STEP) -
 
 def lifted_text(scenario: Scenario, result: SolveResult) -> str:
     """Return the exported lifted chain of the strategy in ``result``."""
-    return lifted_dtmc(scenario, observation_strategy(result.strategy))
+    return lifted_dtmc(scenario, result.strategy.observation_table())
 
 
 # --- the abstract game: Storm builds, this test solves ---------------------------------------
@@ -271,7 +271,8 @@ def test_sc1_4x4_game_matches_semantics() -> None:
     """SC1 4x4 end to end through the CLI-facing `export`: all three exported values agree."""
     result = explicit(SC1_4)
     assert game_value(export(SC1_4, "prism-smg", SolveOptions())) == pytest.approx(0.955596, abs=TOL)
-    assert storm_value(export(SC1_4, "prism-dtmc", SolveOptions()), CHAIN_PROPERTY, exact=True) == pytest.approx(
+    assert storm_value(export(SC1_4, "prism-dtmc", SolveOptions(), result.strategy), CHAIN_PROPERTY,
+                       exact=True) == pytest.approx(
         result.lifted.value, abs=TOL)
 
 

@@ -1,7 +1,7 @@
 """Pixel checks of `symgame render` and its frame renderer, read back from the image arrays.
 
 The expected facts come from the scenario and from the strategy table of the explicit
-engine (`observation_strategy`), not from the drawing code: the goal and obstacle cells
+engine (`Strategy.observation_table`), not from the drawing code: the goal and obstacle cells
 have their colours, the view shades exactly the cells the semantics makes visible (checked
 on cells chosen by hand), and each arrow's head lies on the side of the strategy's move.
 """
@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 
 import lang
-from symgame.explicit.engine import ExplicitEngine, observation_strategy
+from symgame.explicit.engine import ExplicitEngine
 from symgame.model import Heading, Refinement
 from symgame.progress import Progress
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 from symgame.viz import frame as fr
 from symgame.viz.layers import solve_for_pictures, strategy_arrows, value_map
 from symgame.world import build_world
@@ -74,7 +74,7 @@ def _arrow_direction(img: np.ndarray, x: int, y: int, slot: int) -> tuple[int | 
 def test_arrows_point_the_strategy_way():
     scenario = lang.load_file(EX / "sc1_grid.sg", {"W": "5", "H": "5"})
     result = ExplicitEngine().solve(scenario, SolveOptions(lift=False, mdp=False, naive=False), Progress(None))
-    table = observation_strategy(result.strategy).table
+    table = result.strategy.observation_table().table
     solved = solve_for_pictures(scenario, Refinement.ONE_STEP)
     img = fr.draw_frame(solved.world, cell_px=PX, arrows=strategy_arrows(solved), mover_starts=False,
                         robot=fr.Pose(4, 4, 0))  # R drawn on the goal, out of the arrows' way

@@ -21,6 +21,7 @@ from symgame.explicit.lifting import LiftedChain, _radix, block_status
 from symgame.explicit.mdp import MOVE, STAY, absorbing, chain_to_sparse_game, mover_successors
 from symgame.model import Heading
 from symgame.solving.markov import certify_chain
+from symgame.solving.sparse import SparseGame
 from symgame.world import World
 
 
@@ -60,16 +61,28 @@ def controller_from_lifted(world: World, tables: CellTables, lifted: LiftedChain
                            abstract) -> ControllerTables:
     """Return the controller whose memory is the block of each lifted state.
 
-    ``block_action`` is the action label per block of ``abstract``. The memory update
-    ``(block, next observation) -> next block`` is read off the lifted chain's
-    transitions; it is a function, which is checked.
+    ``block_action`` is the action label per block of ``abstract``; the tables come from
+    `controller_of_chain`.
     """
     block, obs, turn = lifted_blocks_and_observations(world, tables, abstract, lifted)
-    chain = lifted.chain
+    return controller_of_chain(world, lifted.chain, block, obs, turn, block_action[block])
+
+
+def controller_of_chain(world: World, chain: SparseGame, memory: np.ndarray, obs: np.ndarray, turn: np.ndarray,
+                        action: np.ndarray) -> ControllerTables:
+    """Return the controller of a lifted chain given, per chain state, its memory and observation.
+
+    ``memory`` is any int64 key of the state's block, ``obs`` its observation key
+    (`observation_keys`), ``turn`` whose turn it is and ``action`` R's action there (read
+    at R's turn outside goal and collision). Memories are renumbered densely in key order;
+    the memory update ``(memory, next observation) -> next memory`` is read off the
+    chain's transitions; it is a function, which is checked. Any engine's lifted chain
+    gives its controller this way.
+    """
     rows = np.repeat(np.arange(chain.n_states), np.diff(chain.matrix.indptr))
     dst = chain.matrix.indices.astype(np.int64)
     # memories: the blocks that occur, renumbered densely
-    used, mem = np.unique(block, return_inverse=True)
+    used, mem = np.unique(memory, return_inverse=True)
     ukeys, oid = np.unique(obs, return_inverse=True)
     src_m, dst_o, dst_m = mem[rows], oid[dst], mem[dst]
     order, gid = group_rows(src_m, dst_o, dst_m)
@@ -79,9 +92,9 @@ def controller_from_lifted(world: World, tables: CellTables, lifted: LiftedChain
     pair = trip[:, 0] * ukeys.size + trip[:, 1]
     if np.unique(pair).size != pair.size:
         raise ControllerError("the memory update is not a function of (memory, observation): internal error")
-    decide = (turn == 0) & ~lifted.chain.goal & ~lifted.chain.bad
+    decide = (turn == 0) & ~chain.goal & ~chain.bad
     act_m, first_idx = np.unique(mem[decide], return_index=True)
-    act = block_action[block[decide][first_idx]]
+    act = action[decide][first_idx]
     observations = [_observation_of_key(world, int(k)) for k in ukeys]  # output formatting only
     return ControllerTables(
         observations=observations,

@@ -1,9 +1,10 @@
-"""The explicit engine: sparse-matrix construction and numeric solving of every model.
+"""The explicit engine: the explicit builder with the sparse checker.
 
-Implements the `symgame.solver.Engine` interface with the constructions of this package
-(docs/semantics.md sections 5-8) and the algorithms of `symgame.solving`. It is the regression
-oracle for the symbolic engine. Every model is solved by interval iteration to the
-requested precision at its initial state (`symgame.solving.interval`).
+The builder (`ExplicitBuilder`) makes every model of docs/semantics.md sections 5-8 as sparse
+matrices with the constructions of this package; `symgame.pipeline` drives the phases and
+solves them with its `SparseChecker` (interval iteration to the requested precision at the
+initial state, `symgame.solving.interval`). It is the regression oracle for the symbolic
+engine. `BlockStrategy` is its strategy (`symgame.strategy.Strategy`).
 """
 
 from __future__ import annotations
@@ -15,19 +16,16 @@ import numpy as np
 from symgame.world.cells import CellTables, cell_tables
 from symgame.explicit.explore import TooManyStates
 from symgame.explicit.game import AbstractGame, build_abstract_game, is_absorbing
-from symgame.explicit.controllers import controller_from_lifted
+from symgame.explicit.controllers import controller_from_lifted, evaluate_controller
 from symgame.explicit.lifting import LiftedChain, block_actions, build_lifted_chain
 from symgame.world.routes import naive_actions
 from symgame.controller import ControllerTables
 from symgame.explicit.mdp import build_fixed_policy_chain, build_world_mdp
-from symgame.model import Heading, Scenario
-from symgame.progress import Progress
-from symgame.solver import InternalError, ModelResult, ModelTooLarge, UnsupportedError, SolveOptions, SolveResult, check_bounds
+from symgame.model import Heading, Refinement
+from symgame.pipeline import Built, PipelineEngine, SparseChecker
+from symgame.results import InternalError, ModelTooLarge, UnsupportedError, SolveOptions
 from symgame.strategy import ObservationStrategy
-from symgame.solving import solve_game
-from symgame.solving.numeric import certified_game
-from symgame.solving.markov import ChainSolution, certify_chain
-from symgame.world import World, build_world
+from symgame.world import World
 from symgame.world.graphs import MOVEMENTS
 
 
@@ -41,15 +39,23 @@ class BlockStrategy:
     tables: CellTables
     lifted: LiftedChain | None = None
 
+    @property
+    def refinement(self) -> Refinement:
+        """Return the refinement of the game the strategy was synthesised on."""
+        return self.abstract.refinement
+
+    def observation_table(self, scenario_name: str | None = None) -> ObservationStrategy:
+        """Return the strategy as a table keyed by observation (memoryless refinements only)."""
+        return observation_strategy(self, scenario_name)
+
     def controller(self) -> ControllerTables:
         """Return the finite-memory controller of this strategy (memory: the block)."""
         lifted = self.lifted or build_lifted_chain(self.world, self.tables, self.abstract, self.actions)
         return controller_from_lifted(self.world, self.tables, lifted, self.actions, self.abstract)
 
-
-def chain_details(solution: ChainSolution) -> dict[str, int]:
-    """Return the sweep counts of a certified chain solution, for `ModelResult.details`."""
-    return {"iterations": int(solution.iterations), "upper_iterations": int(solution.upper_iterations)}
+    def evaluate(self) -> float:
+        """Return the exact safety of the controller on the world POMDP (`evaluate_controller`)."""
+        return evaluate_controller(self.world, self.tables, self.controller())
 
 
 def _refinement_args(options: SolveOptions) -> dict:
@@ -57,84 +63,65 @@ def _refinement_args(options: SolveOptions) -> dict:
     return {"history_cap": options.history_cap} if options.history_cap is not None else {}
 
 
-class ExplicitEngine:
+@dataclass(eq=False)
+class ExplicitContext:
+    """The world of a solve and its cell tables, shared by the explicit models."""
+
+    world: World
+    tables: CellTables
+
+
+class ExplicitBuilder:
+    """Build every model as sparse matrices (`symgame.explicit`), for `symgame.pipeline.run`."""
+
+    def context(self, world: World, options: SolveOptions) -> ExplicitContext:
+        """Return the world with its cell tables."""
+        return ExplicitContext(world, cell_tables(world))
+
+    def game(self, ctx: ExplicitContext, options: SolveOptions) -> Built:
+        """Return the abstract game; `ModelTooLarge` as soon as its blocks pass ``options.max_states``."""
+        try:
+            # Player-2 states come on top of the blocks, so the blocks alone already bound the size
+            abstract = build_abstract_game(ctx.world, ctx.tables, options.refinement, max_blocks=options.max_states,
+                                           **_refinement_args(options))
+        except TooManyStates:
+            raise ModelTooLarge(f"the {options.refinement.value} game has more than {options.max_states:,} "
+                                f"Player-1 states, more than the limit of {options.max_states:,} states") from None
+        c = abstract.counts
+        return Built(model=abstract, states=c.states, choices=c.choices, transitions=c.transitions,
+                     details={"player1_states": c.player1_states, "player2_states": c.player2_states,
+                              "stored_choices": c.stored_choices, "stored_transitions": c.stored_transitions},
+                     sparse=abstract.game, block_actions=lambda player1: block_actions(abstract, player1))
+
+    def strategy(self, ctx: ExplicitContext, game: Built, raw: np.ndarray) -> BlockStrategy:
+        """Return the block strategy of the action labels ``raw`` (one per block)."""
+        return BlockStrategy(abstract=game.model, actions=raw, world=ctx.world, tables=ctx.tables)
+
+    def lifted(self, ctx: ExplicitContext, strategy: BlockStrategy) -> Built:
+        """Return the lifted chain of ``strategy`` (kept on the strategy for its controller)."""
+        lifted = build_lifted_chain(ctx.world, ctx.tables, strategy.abstract, strategy.actions)
+        strategy.lifted = lifted
+        return Built(model=lifted, states=lifted.chain.n_states, choices=None, transitions=lifted.chain.n_transitions,
+                     sparse=lifted.chain)
+
+    def mdp(self, ctx: ExplicitContext) -> Built:
+        """Return the fully observable world MDP."""
+        g = build_world_mdp(ctx.world).game
+        return Built(model=g, states=g.n_states, choices=g.n_choices, transitions=g.n_transitions, sparse=g)
+
+    def naive(self, ctx: ExplicitContext) -> Built:
+        """Return the chain of the naive shortest-route strategy."""
+        g = build_fixed_policy_chain(ctx.world, naive_actions(ctx.world)).game
+        return Built(model=g, states=g.n_states, choices=None, transitions=g.n_transitions, sparse=g)
+
+
+class ExplicitEngine(PipelineEngine):
     """Build every model explicitly with numpy/scipy and solve it numerically."""
 
     name = "explicit"
 
-    def solve(self, scenario: Scenario, options: SolveOptions, progress: Progress) -> SolveResult:
-        """Return game, lifted, MDP and naive results for ``scenario``."""
-        result = SolveResult(engine=self.name, engine_reason="", refinement=options.refinement)
-        with progress.phase("world"):
-            world = build_world(scenario)
-            tables = cell_tables(world)
-        with progress.phase("build game"):
-            try:
-                # Player-2 states come on top of the blocks, so the blocks alone already bound the size
-                abstract = build_abstract_game(world, tables, options.refinement, max_blocks=options.max_states,
-                                               **_refinement_args(options))
-            except TooManyStates:
-                raise ModelTooLarge(f"the {options.refinement.value} game has more than {options.max_states:,} "
-                                    f"Player-1 states, more than the limit of {options.max_states:,} states") from None
-        if options.max_states is not None and abstract.counts.states > options.max_states:
-            raise ModelTooLarge(f"the {options.refinement.value} game has {abstract.counts.states:,} states, "
-                                f"more than the limit of {options.max_states:,}")
-        with progress.phase("solve game"):
-            certified = certified_game(abstract.game, precision=options.precision)
-            sol = certified.solution
-        result.stopping_rule = certified.stopping_rule
-        c = abstract.counts
-        lo, hi = certified.lower, certified.upper
-        result.game = ModelResult(
-            states=c.states, choices=c.choices, transitions=c.transitions, value=lo, lower=lo, upper=hi,
-            build_seconds=progress.times["build game"], solve_seconds=progress.times["solve game"],
-            details={"player1_states": c.player1_states, "player2_states": c.player2_states,
-                     "stored_choices": c.stored_choices, "stored_transitions": c.stored_transitions,
-                     "iterations": int(sol.iterations), "upper_iterations": int(sol.upper_iterations)},
-        )
-        actions = block_actions(abstract, certified.player1)
-        strategy = BlockStrategy(abstract=abstract, actions=actions, world=world, tables=tables)
-        result.strategy = strategy
-        if options.lift:
-            with progress.phase("build lifted"):
-                lifted = build_lifted_chain(world, tables, abstract, actions)
-            with progress.phase("solve lifted"):
-                lv = certify_chain(lifted.chain, options.precision)
-            strategy.lifted = lifted
-            lo, hi = lv.interval(lifted.chain.initial)
-            result.lifted = ModelResult(
-                states=lifted.chain.n_states, choices=None, transitions=lifted.chain.n_transitions,
-                value=lo, lower=lo, upper=hi,
-                build_seconds=progress.times["build lifted"], solve_seconds=progress.times["solve lifted"],
-                details=chain_details(lv),
-            )
-        if options.mdp:
-            with progress.phase("build mdp"):
-                mdp = build_world_mdp(world)
-            with progress.phase("solve mdp"):
-                ms = solve_game(mdp.game, precision=options.precision, method="gauss-seidel", at_initial=True)
-            lo, hi = ms.interval(mdp.game.initial)
-            result.mdp = ModelResult(
-                states=mdp.game.n_states, choices=mdp.game.n_choices, transitions=mdp.game.n_transitions,
-                value=hi, lower=lo, upper=hi,
-                build_seconds=progress.times["build mdp"], solve_seconds=progress.times["solve mdp"],
-                details={"iterations": int(ms.iterations), "upper_iterations": int(ms.upper_iterations)},
-            )
-        if options.naive:
-            with progress.phase("build naive"):
-                naive = build_fixed_policy_chain(world, naive_actions(world))
-            with progress.phase("solve naive"):
-                nv = certify_chain(naive.game, options.precision)
-            lo, hi = nv.interval(naive.game.initial)
-            result.naive = ModelResult(
-                states=naive.game.n_states, choices=None, transitions=naive.game.n_transitions,
-                value=lo, lower=lo, upper=hi,
-                build_seconds=progress.times["build naive"], solve_seconds=progress.times["solve naive"],
-                details=chain_details(nv),
-            )
-        result.times = dict(progress.times)
-        check_bounds(result)
-        return result
+    def __init__(self) -> None:
+        super().__init__(ExplicitBuilder(), SparseChecker())
 
 
 def observation_strategy(strategy: BlockStrategy, scenario_name: str | None = None) -> ObservationStrategy:

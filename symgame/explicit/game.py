@@ -35,7 +35,7 @@ from symgame.explicit.explore import Entries, MixedRadix, explore, group_rows, l
 from symgame.world.history import FAR, History, make_history, status_cell, status_info, status_kind
 from symgame.explicit.mdp import MOVE, STAY, mover_steps
 from symgame.model import Refinement, Region
-from symgame.solver import UnsupportedError
+from symgame.results import UnsupportedError
 from symgame.solving.sparse import PLAYER1, PLAYER2, SparseGame
 from symgame.world import World
 
@@ -340,7 +340,7 @@ def build_abstract_game(world: World, tables: CellTables, refinement: Refinement
     of the mover's world graph; ``regions`` (regions) defaults to ``world.scenario.regions``
     (free cells in no region form an implicit region ``rest``). A prebuilt ``history``
     (`symgame.world.history.make_history`) replaces both. Raises
-    `symgame.solver.UnsupportedError` when the blocks do not fit the int64 key encoding.
+    `symgame.results.UnsupportedError` when the blocks do not fit the int64 key encoding.
     """
     if history is None:
         history = make_history(world, tables, refinement, history_cap=history_cap, regions=regions)

@@ -50,7 +50,7 @@ import numpy as np
 from symgame.explicit.controllers import _observation_of_key, _observation_radix
 from symgame.explicit.game import AbstractGame, is_absorbing
 from symgame.model import Refinement, Scenario
-from symgame.solver import InternalError, ModelTooLarge, UnsupportedError
+from symgame.results import InternalError, ModelTooLarge, UnsupportedError
 from symgame.solving import PLAYER2, SparseGame, solve_game
 from symgame.world import World
 from symgame.world.graphs import MOVEMENTS
@@ -296,8 +296,8 @@ def build_shield_tables(path_or_scenario: Any, threshold: float, *, constants: M
                         tolerance: float = 1e-8, rule: str = "route", max_states: int | None = None):
     """Return the `symgame.shield.ShieldTables` of a scenario file or `Scenario` (embedding the scenario).
 
-    Raises `symgame.solver.UnsupportedError` for a bad threshold, refinement or rule and
-    `symgame.solver.ModelTooLarge` when the game has more than ``max_states`` blocks.
+    Raises `symgame.results.UnsupportedError` for a bad threshold, refinement or rule and
+    `symgame.results.ModelTooLarge` when the game has more than ``max_states`` blocks.
     """
     import lang
     from symgame.explicit.explore import TooManyStates

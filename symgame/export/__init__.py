@@ -6,7 +6,7 @@ describes the formats and how to check the files with PRISM, PRISM-games and Sto
 
 from __future__ import annotations
 
-from symgame.solver import UnsupportedError
+from symgame.results import UnsupportedError
 
 
 class ExportError(UnsupportedError):

@@ -5,8 +5,9 @@ Formats (docs/export.md describes each one and how to check it):
 * ``prism-mdp``: the world MDP of docs/semantics.md section 5 (paper Definition "World MDP");
 * ``prism-pomdp``: the same with the observation function of section 4 as named
   observables (paper Definition "World POMDP");
-* ``prism-dtmc``: the lifted chain of section 8, the world POMDP under the strategy that the
-  explicit engine synthesises, R's move chosen by a lookup on its observation;
+* ``prism-dtmc``: the lifted chain of section 8, the world POMDP under a synthesised
+  strategy (any engine's `symgame.strategy.Strategy`, given by the caller), R's move
+  chosen by a lookup on its observation;
 * ``prism-smg``: the abstract game of section 6 (with the one-step refinement of section 7
   when asked), see `symgame.export.game`.
 
@@ -28,8 +29,8 @@ from symgame.export.expr import conjoin, disjoin, lookup_tree, negate, parenthes
 from symgame.export.game import abstract_game
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Heading, Refinement, Scenario
-from symgame.solver import SolveOptions
-from symgame.strategy import ObservationStrategy
+from symgame.results import SolveOptions
+from symgame.strategy import ObservationStrategy, Strategy
 from symgame.world import build_world
 from symgame.world.graphs import MOVEMENTS
 
@@ -43,44 +44,37 @@ PROPERTY = 'Pmax=? [ !"collision" U "goal" ]'
 """The specification of docs/semantics.md section 3 as a PRISM/Storm property (MDP, POMDP)."""
 
 
-def export(scenario: Scenario, fmt: str, options: SolveOptions) -> str:
+def export(scenario: Scenario, fmt: str, options: SolveOptions, strategy: Strategy | None = None,
+           game_value: float | None = None) -> str:
     """Return ``scenario``'s model in PRISM syntax; ``fmt`` is one of `FORMATS`.
 
-    ``options.refinement`` selects the abstraction for ``prism-smg`` and the strategy for
-    ``prism-dtmc`` (none or one-step); the other formats ignore ``options``.
+    ``options.refinement`` selects the abstraction for ``prism-smg``; ``prism-dtmc`` needs
+    the ``strategy`` of a solve of ``scenario`` (refinement none or one-step) and notes its
+    ``game_value``. The other formats ignore ``options``. No engine runs here.
     """
     if fmt == "prism-mdp":
         return world_mdp(scenario)
     if fmt == "prism-pomdp":
         return world_mdp(scenario, pomdp=True)
     if fmt == "prism-dtmc":
-        _check_refinement(options.refinement, fmt)
-        strategy, value = synthesise(scenario, options)
-        return lifted_dtmc(scenario, strategy, game_value=value)
+        check_refinement(options.refinement if strategy is None else strategy.refinement, fmt)
+        if strategy is None:
+            raise ExportError("prism-dtmc exports the lifted chain of a strategy: solve the scenario first and "
+                              "pass its strategy")
+        return lifted_dtmc(scenario, strategy, game_value=game_value)
     if fmt == "prism-smg":
-        _check_refinement(options.refinement, fmt)
+        check_refinement(options.refinement, fmt)
         return abstract_game(scenario, options.refinement)
     raise ExportError(f"unknown export format {fmt!r}; allowed: {', '.join(FORMATS)}")
 
 
-def _check_refinement(refinement: Refinement, fmt: str) -> None:
+def check_refinement(refinement: Refinement, fmt: str) -> None:
     """Raise `ExportError` unless ``refinement`` can be exported as ``fmt``."""
     if refinement not in STRATEGY_REFINEMENTS:
         raise ExportError(
             f"{fmt} export supports the refinements "
             f"{', '.join(r.value for r in STRATEGY_REFINEMENTS)}, not {refinement.value!r}"
         )
-
-
-def synthesise(scenario: Scenario, options: SolveOptions) -> tuple[ObservationStrategy, float]:
-    """Return the explicit engine's observation strategy for ``scenario`` and its game value."""
-    from symgame.explicit.engine import ExplicitEngine, observation_strategy
-    from symgame.progress import Progress
-
-    opts = SolveOptions(refinement=options.refinement, lift=False, mdp=False, naive=False,
-                        precision=options.precision)
-    result = ExplicitEngine().solve(scenario, opts, Progress(stream=None))
-    return observation_strategy(result.strategy, scenario.name), float(result.game.value)
 
 
 # --- the world MDP and POMDP -------------------------------------------------------------
@@ -261,8 +255,14 @@ def strategy_lookup(wt: WorldText, strategy: ObservationStrategy) -> str:
     return lookup_tree(leaves, ("x", "y", "h"))
 
 
-def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy, *, game_value: float | None = None) -> str:
-    """Return the world POMDP under ``strategy`` (a lookup on R's observation) as a PRISM dtmc."""
+def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy | Strategy, *,
+                game_value: float | None = None) -> str:
+    """Return the world POMDP under ``strategy`` (a lookup on R's observation) as a PRISM dtmc.
+
+    ``strategy`` is a table or any engine's `Strategy` (whose `observation_table` is used).
+    """
+    if not isinstance(strategy, ObservationStrategy):
+        strategy = strategy.observation_table(scenario.name)
     wt = WorldText(build_world(scenario))
     n = wt.n_movers
     notes = [

@@ -43,7 +43,7 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``symgame sweep``."""
-    from symgame.solver import UnsupportedError
+    from symgame.results import UnsupportedError
     from symgame.sweep import SweepError, load_spec, run
 
     if args.workers is not None and args.workers < 1:

@@ -540,12 +540,12 @@ class SymbolicGame:
 def prepare_game(scenario, options, progress, order: str, max_state_bits: int | None = None) -> SymbolicGame:
     """Return the symbolic game of ``scenario`` under ``options`` (phases "world" and "build game").
 
-    Raises `symgame.solver.UnsupportedError` for a refinement or a size the encoding cannot
+    Raises `symgame.results.UnsupportedError` for a refinement or a size the encoding cannot
     take (also when a state needs more than ``max_state_bits`` bits: the hybrid engine
-    packs a state into one int64 key), and `symgame.solver.ModelTooLarge` above
+    packs a state into one int64 key), and `symgame.results.ModelTooLarge` above
     ``options.max_states``.
     """
-    from symgame.solver import ModelTooLarge, UnsupportedError
+    from symgame.results import ModelTooLarge, UnsupportedError
     from symgame.symbolic.encoding import EncodingError
     from symgame.world import build_world
 

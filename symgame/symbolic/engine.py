@@ -1,22 +1,38 @@
-"""The symbolic engine: BDD construction and MTBDD value iteration, end to end.
+"""The symbolic engine: the symbolic builder with the MTBDD checker.
 
-Implements `symgame.solver.Engine` with the symbolic constructions of
-`symgame.symbolic.construct` (docs/semantics.md sections 5-8: world MDP, abstract game, lifted
-chain, naive chain) and the symbolic solvers of `symgame.symbolic.solve` (BDD fixpoints for
-the qualitative sets, ADD value iteration ``V(s) = max_a min_c sum_s' P(s,a,c,s') V(s')``,
-the strategy as a BDD). No model is ever enumerated state by state: sizes are minterm
-counts. Pure MTBDD iteration is fast when values compress and slow when they do not; the
-hybrid engine (`symgame.symbolic.hybrid`) converts to sparse matrices instead.
+`SymbolicBuilder` makes every model of docs/semantics.md sections 5-8 (world MDP, abstract
+game, lifted chain, naive chain) as BDDs/ADDs with `symgame.symbolic.construct`; the hybrid
+engine (`symgame.symbolic.hybrid`) uses it too. `MtbddChecker` solves them with
+`symgame.symbolic.solve` (BDD fixpoints for the qualitative sets, ADD value iteration
+``V(s) = max_a min_c sum_s' P(s,a,c,s') V(s')``, the strategy as a BDD). No model is ever
+enumerated state by state: sizes are minterm counts. Pure MTBDD iteration is fast when
+values compress and slow when they do not; the hybrid engine converts to sparse matrices
+instead. `symgame.pipeline` drives the phases.
 """
 
 from __future__ import annotations
 
-from symgame.model import Scenario
-from symgame.progress import Progress
-from symgame.solver import ModelResult, SolveOptions, SolveResult, check_bounds
-from symgame.symbolic.construct import build_lifted_chain, build_naive_chain, build_world_mdp, model_counts, prepare_game
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from symgame.pipeline import Built, Checked, PipelineEngine
+from symgame.results import SolveOptions, UnsupportedError
+from symgame.symbolic.construct import (
+    SymbolicWorld,
+    build_game,
+    build_lifted_chain,
+    build_naive_chain,
+    build_world_mdp,
+    model_counts,
+    symbolic_world,
+)
+from symgame.symbolic.encoding import STAY, EncodingError
 from symgame.symbolic.model import SymbolicModel
 from symgame.symbolic.solve import certify_chain, solve_symbolic
+from symgame.symbolic.strategy import SymbolicBlockStrategy
+from symgame.world import World
 from symgame.world.routes import naive_actions
 
 
@@ -25,68 +41,120 @@ def node_counts(model: SymbolicModel) -> dict[str, int]:
     return {"add_nodes": int(model.transitions.dag_size()), "bdd_nodes": int(model.reachable.dag_size)}
 
 
-def _chain(phase: str, build, progress: Progress, precision: float) -> ModelResult:
-    """Return the result of a chain built and certified symbolically (phases ``build/solve <phase>``).
+@dataclass(eq=False)
+class SymbolicContext:
+    """The symbolic world of a solve: encoding, cell relations and the refinement's history."""
 
-    A lower and an upper ADD are iterated until ``precision`` apart at the initial state
-    (`certify_chain`).
+    world: World
+    sw: SymbolicWorld
+    refinement: Any
+
+
+class SymbolicBuilder:
+    """Build every model as BDDs/ADDs (`symgame.symbolic.construct`), for `symgame.pipeline.run`.
+
+    ``max_state_bits`` refuses (`UnsupportedError`) an encoding whose state needs more bits
+    (the hybrid engine packs a state into one int64 key).
     """
-    with progress.phase(f"build {phase}"):
-        chain = build()
-        counts = model_counts(chain)
-    with progress.phase(f"solve {phase}"):
-        bounds = certify_chain(chain, precision=precision)
-    return ModelResult(
-        states=counts.states, choices=None, transitions=counts.transitions, value=bounds.lower,
-        lower=bounds.lower, upper=bounds.upper,
-        build_seconds=progress.times[f"build {phase}"], solve_seconds=progress.times[f"solve {phase}"],
-        details={"iterations": int(bounds.iterations), "upper_iterations": int(bounds.iterations),
-                 **node_counts(chain)})
+
+    def __init__(self, order: str = "axis", max_state_bits: int | None = None) -> None:
+        self.order = order
+        self.max_state_bits = max_state_bits
+
+    def context(self, world: World, options: SolveOptions) -> SymbolicContext:
+        """Return the encoding and relations of ``world`` under ``options.refinement``."""
+        try:
+            sw = symbolic_world(world, self.order, options.refinement, options.history_cap)
+        except EncodingError as error:
+            raise UnsupportedError(str(error)) from error
+        bits = len(sw.enc.bits(*sw.enc.state_vars(kinds=True)))
+        if self.max_state_bits is not None and bits > self.max_state_bits:
+            raise UnsupportedError(
+                f"a state of this {options.refinement.value} game needs {bits} bits, more than the "
+                f"{self.max_state_bits} the hybrid engine packs into one key (the history variables count "
+                f"too); use --engine explicit or symbolic")
+        return SymbolicContext(world, sw, options.refinement)
+
+    def game(self, ctx: SymbolicContext, options: SolveOptions) -> Built:
+        """Return the reachable abstract game with its minterm counts."""
+        game = build_game(ctx.sw, options.refinement)
+        c = model_counts(game)
+        return Built(model=game, states=c.states, choices=c.choices, transitions=c.transitions,
+                     details={"player1_states": c.player1_states, "player2_states": c.player2_states}, counts=c)
+
+    def strategy(self, ctx: SymbolicContext, game: Built, raw: Any) -> SymbolicBlockStrategy:
+        """Return the strategy BDD of ``raw``: a BDD (MTBDD checker) or actions per sparse block."""
+        if not isinstance(raw, np.ndarray):
+            return SymbolicBlockStrategy(bdd=raw, sw=ctx.sw, game=game.model, refinement=ctx.refinement)
+        from symgame.symbolic.sparse_convert import strategy_bdd
+
+        # a sparse checker's actions, per block of the conversion
+        states = game.view.states
+        deciding = (states.decode("t") == 0) & (raw != STAY)
+        sigma = strategy_bdd(ctx.sw.enc, states, raw, select=deciding)
+        return SymbolicBlockStrategy(bdd=sigma, sw=ctx.sw, game=game.model, refinement=ctx.refinement,
+                                     states=states, actions=raw)
+
+    def _model(self, model: SymbolicModel) -> Built:
+        c = model_counts(model)
+        return Built(model=model, states=c.states, choices=c.choices, transitions=c.transitions, counts=c)
+
+    def lifted(self, ctx: SymbolicContext, strategy: SymbolicBlockStrategy) -> Built:
+        """Return the symbolic lifted chain (kept on the strategy for its controller)."""
+        strategy.lifted = build_lifted_chain(ctx.sw, strategy.bdd, ctx.refinement)
+        return self._model(strategy.lifted)
+
+    def mdp(self, ctx: SymbolicContext) -> Built:
+        """Return the symbolic world MDP."""
+        return self._model(build_world_mdp(ctx.sw))
+
+    def naive(self, ctx: SymbolicContext) -> Built:
+        """Return the symbolic chain of the naive shortest-route strategy."""
+        return self._model(build_naive_chain(ctx.sw, naive_actions(ctx.world)))
 
 
-class SymbolicEngine:
+class MtbddChecker:
+    """Solve symbolic models by MTBDD value iteration (`symgame.symbolic.solve`).
+
+    The game's and the MDP's iteration has no upper ADD: their value is reported without
+    an interval (``certified`` False); chains are certified by a lower and an upper ADD.
+    """
+
+    certified = False
+    converts = False
+
+    def convert(self, kind: str, built: Built) -> str | None:
+        """Nothing to convert: the checker reads the diagrams."""
+        return None
+
+    def game(self, built: Built, precision: float) -> Checked:
+        """Return the game's value at the initial state and its strategy BDD."""
+        sol = solve_symbolic(built.model, tolerance=precision)
+        built.nodes = node_counts(built.model)
+        return Checked(value=float(sol.initial_value), lower=None, upper=None,
+                       details={"iterations": int(sol.iterations), "value_add_nodes": int(sol.values.dag_size())},
+                       stopping_rule=sol.stopping_rule, strategy=sol.strategy)
+
+    def chain(self, built: Built, precision: float) -> Checked:
+        """Return the certified interval of a chain (lower and upper ADD iterated to ``precision``)."""
+        bounds = certify_chain(built.model, precision=precision)
+        built.nodes = node_counts(built.model)
+        return Checked(value=bounds.lower, lower=bounds.lower, upper=bounds.upper,
+                       details={"iterations": int(bounds.iterations), "upper_iterations": int(bounds.iterations)})
+
+    def mdp(self, built: Built, precision: float) -> Checked:
+        """Return the MDP's value at the initial state (no strategy)."""
+        ms = solve_symbolic(built.model, tolerance=precision, strategy=False)
+        built.nodes = node_counts(built.model)
+        return Checked(value=float(ms.initial_value), lower=None, upper=None,
+                       details={"iterations": int(ms.iterations)})
+
+
+class SymbolicEngine(PipelineEngine):
     """Build every model as BDDs/ADDs and solve it with MTBDD value iteration."""
 
     name = "symbolic"
 
     def __init__(self, order: str = "axis") -> None:
+        super().__init__(SymbolicBuilder(order), MtbddChecker())
         self.order = order
-
-    def solve(self, scenario: Scenario, options: SolveOptions, progress: Progress) -> SolveResult:
-        """Return game, lifted, MDP and naive results for ``scenario``."""
-        prepared = prepare_game(scenario, options, progress, self.order)
-        world, sw, game, counts = prepared.world, prepared.sw, prepared.game, prepared.counts
-        result = SolveResult(engine=self.name, engine_reason="", refinement=options.refinement)
-        with progress.phase("solve game"):
-            sol = solve_symbolic(game, tolerance=options.precision)
-        result.stopping_rule = sol.stopping_rule
-        result.game = ModelResult(
-            states=counts.states, choices=counts.choices, transitions=counts.transitions,
-            value=float(sol.initial_value),
-            build_seconds=progress.times["build game"], solve_seconds=progress.times["solve game"],
-            details={"player1_states": counts.player1_states, "player2_states": counts.player2_states,
-                     "iterations": int(sol.iterations), "value_add_nodes": int(sol.values.dag_size()),
-                     **node_counts(game)},
-        )
-        result.strategy = sol.strategy
-        if options.lift:
-            result.lifted = _chain("lifted", lambda: build_lifted_chain(sw, sol.strategy, options.refinement),
-                                   progress, options.precision)
-        if options.mdp:
-            with progress.phase("build mdp"):
-                mdp = build_world_mdp(sw)
-                mc = model_counts(mdp)
-            with progress.phase("solve mdp"):
-                ms = solve_symbolic(mdp, tolerance=options.precision, strategy=False)
-            result.mdp = ModelResult(
-                states=mc.states, choices=mc.choices, transitions=mc.transitions, value=float(ms.initial_value),
-                build_seconds=progress.times["build mdp"], solve_seconds=progress.times["solve mdp"],
-                details={"iterations": int(ms.iterations), **node_counts(mdp)})
-        if options.naive:
-            result.naive = _chain("naive", lambda: build_naive_chain(sw, naive_actions(world)), progress,
-                                  options.precision)
-        result.times = dict(progress.times)
-        # the game's and the MDP's MTBDD iteration has no upper ADD yet: their values are
-        # lower bounds, checked with the old slack (docs/certified.md); the chains are certified
-        check_bounds(result, uncertified_slack=max(1e-6, 100 * options.precision))
-        return result

@@ -1,6 +1,6 @@
-"""The one small interface every engine implements, and the results it returns.
+"""What a solve returns: the options, the per-model results and the bounds check.
 
-An engine turns a checked `Scenario` into the numbers of the paper's Fig. 1
+An engine (`symgame.engines.Engine`, driven by `symgame.pipeline`) turns a checked `Scenario` into the numbers of the paper's Fig. 1
 (docs/semantics.md section 8): the abstract game's value (a guaranteed lower bound for the
 synthesised strategy), the lifted value (the exact safety of that strategy on the world
 POMDP), the fully observable MDP value (an upper bound on every strategy) and the naive
@@ -12,13 +12,15 @@ silently wrong answer.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 from symgame.errors import InternalError, ModelTooLarge, SymgameError, UnsupportedError
-from symgame.model import Refinement, Scenario
-from symgame.progress import Progress
+from symgame.model import Refinement
 
-__all__ = ["Engine", "InternalError", "ModelResult", "ModelTooLarge", "SolveOptions", "SolveResult",
+if TYPE_CHECKING:
+    from symgame.strategy import Strategy
+
+__all__ = ["InternalError", "ModelResult", "ModelTooLarge", "SolveOptions", "SolveResult",
            "SymgameError", "UnsupportedError", "check_bounds"]
 
 
@@ -87,8 +89,8 @@ class SolveResult:
     times: dict[str, float] = field(default_factory=dict)
     stopping_rule: str = ""
     checks: list[str] = field(default_factory=list)
-    strategy: Any = None
-    """Engine-specific strategy object (see `symgame.strategy`)."""
+    strategy: "Strategy | None" = None
+    """The game's Player-1 strategy (`symgame.strategy.Strategy`: table, controller, evaluation)."""
 
     def to_json(self) -> dict[str, Any]:
         """Return the machine-readable form (``null`` for models not computed)."""
@@ -113,16 +115,6 @@ class SolveResult:
             "stopping_rule": self.stopping_rule,
             "checks": list(self.checks),
         }
-
-
-class Engine(Protocol):
-    """A way to build and solve the models of a scenario."""
-
-    name: str
-
-    def solve(self, scenario: Scenario, options: SolveOptions, progress: Progress) -> SolveResult:
-        """Return the bounds and values of ``scenario`` under ``options``."""
-        ...
 
 
 def bounds_of(m: ModelResult) -> tuple[float, float]:
