@@ -95,6 +95,16 @@ class Trace:
     turn: list[int] = field(default_factory=list)
     outcome: int = RUNNING
 
+    @property
+    def reached_goal(self) -> bool:
+        """Return whether the run ended at the goal (`SUCCESS`)."""
+        return self.outcome == SUCCESS
+
+    @property
+    def collided(self) -> bool:
+        """Return whether the run ended in a collision (`COLLISION`)."""
+        return self.outcome == COLLISION
+
 
 @dataclass
 class Simulation:

@@ -28,7 +28,7 @@ from symgame.solving import (
 from symgame.symbolic.add import AddManager, bdd_to_add
 from test_solving_games import make_game
 from symgame.symbolic.from_sparse import (
-    ConversionError,
+    SparseInputError,
     add_from_minterms,
     bdd_from_minterms,
     decode_strategy,
@@ -41,7 +41,7 @@ from symgame.symbolic.qualitative import GameView, SymbolicSolvingError
 from symgame.solving.numeric import Extrapolation
 from symgame.symbolic.qualitative import almost_sure_attractor, positive_attractor
 from symgame.symbolic.solve import (
-    BellmanSystem,
+    SymbolicBellman,
     evaluate_chain,
     fix_player1,
     pick_one_action,
@@ -301,14 +301,14 @@ def test_unused_encodings_and_junk_are_masked() -> None:
 def test_conversion_errors_name_the_problem() -> None:
     mixed = make_game([PLAYER1, PLAYER2, PLAYER1],
                       [[{1: 0.5, 2: 0.5}], [{2: 1.0}], [{2: 1.0}]], goal=[2], bad=[])
-    with pytest.raises(ConversionError, match="choice row 0 of Player-1 state 0"):
+    with pytest.raises(SparseInputError, match="choice row 0 of Player-1 state 0"):
         symbolic_from_sparse(mixed)
     labelled = make_game([PLAYER1, PLAYER2, PLAYER1],
                          [[{1: 1.0}], [{2: 1.0}], [{2: 1.0}]], goal=[1], bad=[])
-    with pytest.raises(ConversionError, match="Player-2 state 1 is goal or bad"):
+    with pytest.raises(SparseInputError, match="Player-2 state 1 is goal or bad"):
         symbolic_from_sparse(labelled)
     start_p2 = make_game([PLAYER2, PLAYER1], [[{1: 1.0}], [{1: 1.0}]], goal=[1], bad=[])
-    with pytest.raises(ConversionError, match="initial state 0 is a Player-2 state"):
+    with pytest.raises(SparseInputError, match="initial state 0 is a Player-2 state"):
         symbolic_from_sparse(start_p2)
     # all three convert without collapsing
     for game in (mixed, labelled, start_p2):
@@ -362,7 +362,7 @@ def test_minterm_builders_match_dense_tables() -> None:
         u = bdd_from_minterms(bdd, [(bits, values[vals != 0]) for bits, values in cols])
         assert np.array_equal(bdd_to_add(mgr, u).to_dense(range(7)), dense != 0)
         del f, u
-    with pytest.raises(ConversionError, match="allowed are 0..3"):
+    with pytest.raises(SparseInputError, match="allowed are 0..3"):
         bdd_from_minterms(bdd, [((0, 1), np.array([4]))])
 
 
@@ -442,7 +442,7 @@ def plain_sweep(model, view, undecided, one, v):
 
     ``max_a min_c (sum_y P V(y) + b)`` on one ADD over ``(x, a, c, y)``, with ``P`` on
     ``x, y in U``, ``b = sum_y P [y almost sure]``, ``+inf`` on invalid choices and
-    ``-inf`` on disabled actions: what `BellmanSystem` must reproduce bit for bit.
+    ``-inf`` on disabled actions: what `SymbolicBellman` must reproduce bit for bit.
     """
     mgr, x, y = model.adds, model.x_bits, model.y_bits
     inside = bdd_to_add(mgr, undecided)
@@ -476,7 +476,7 @@ def sc1_game(width: int, height: int):
 def test_split_sweep_equals_the_plain_formula_on_sc1() -> None:
     model = sc1_game(5, 4)  # the smallest grid where Player 2 chooses a far mover's cell
     view, undecided, one = bellman_setup(model)
-    system = BellmanSystem.build(model, view, undecided, one)
+    system = SymbolicBellman.build(model, view, undecided, one)
     # every split is exercised: R's and the mover's parts, both groups, dropped choices
     assert system.info["relation_parts"] == 2
     assert system.info["multi_choice_pairs"] > 0 and system.info["dropped_choices"] > 0
@@ -498,7 +498,7 @@ def test_split_sweep_equals_the_plain_formula_on_random_games(seed: int) -> None
     model = symbolic_from_sparse(random_collapsible_game(rng, 30, p2_share=0.4))
     view, undecided, one = bellman_setup(model)
     assert undecided != model.bdd.false
-    system = BellmanSystem.build(model, view, undecided, one)
+    system = SymbolicBellman.build(model, view, undecided, one)
     v = model.adds.zero
     for _ in range(5):
         expected = plain_sweep(model, view, undecided, one, v)
@@ -518,7 +518,7 @@ def test_relation_parts_are_used_only_when_they_partition_the_relation() -> None
                         ([(relation, None), (relation & bit, None)], 1),  # overlap
                         ([(relation & bit, None)], 1)):  # does not cover
         model.info["parts"] = parts
-        system = BellmanSystem.build(model, view, undecided, one)
+        system = SymbolicBellman.build(model, view, undecided, one)
         assert system.info["relation_parts"] == used
         sol = solve_symbolic(model, tolerance=TOL)
         assert sol.values == reference.values and sol.iterations == reference.iterations
@@ -531,7 +531,7 @@ def test_lazy_extrapolated_stopping_matches_the_rule_on_every_sweep(seed: int) -
     model = symbolic_from_sparse(random_collapsible_game(rng, 30, p2_share=0.4))
     view, undecided, one = bellman_setup(model)
     assert undecided != model.bdd.false
-    system = BellmanSystem.build(model, view, undecided, one)
+    system = SymbolicBellman.build(model, view, undecided, one)
     tolerance = 1e-9
     estimator = Extrapolation(tolerance)
     v, sweeps = model.adds.zero, 0

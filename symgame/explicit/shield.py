@@ -50,6 +50,7 @@ import numpy as np
 from symgame.explicit.controllers import _observation_of_key, _observation_radix
 from symgame.explicit.game import AbstractGame, is_absorbing
 from symgame.model import Refinement, Scenario
+from symgame.shield_tables import ShieldTables
 from symgame.results import InternalError, ModelTooLarge, UnsupportedError
 from symgame.solving import PLAYER2, SparseGame, solve_game
 from symgame.world import World
@@ -82,7 +83,7 @@ class ShieldSets:
 
 @dataclass(frozen=True, eq=False)
 class ShieldResult:
-    """Everything a `symgame.shield.ShieldTables` is made of, per block of the game."""
+    """Everything a `symgame.shield_tables.ShieldTables` is made of, per block of the game."""
 
     sets: ShieldSets
     threshold: float
@@ -222,9 +223,7 @@ def compute_shield(abstract: AbstractGame, world: World, threshold: float, toler
 
 
 def shield_tables(abstract: AbstractGame, world: World, result: ShieldResult):
-    """Return the `symgame.shield.ShieldTables` of a computed shield (memory = block)."""
-    from symgame.shield import ShieldTables
-
+    """Return the `symgame.shield_tables.ShieldTables` of a computed shield (memory = block)."""
     game, nb = abstract.game, abstract.n_blocks
     space = abstract.space
     F = space.n_cells
@@ -294,7 +293,7 @@ def _unique_function(rows: np.ndarray) -> np.ndarray:
 def build_shield_tables(path_or_scenario: Any, threshold: float, *, constants: Mapping[str, int | str] | None = None,
                         refinement: str | Refinement | None = None, history_cap: int | None = None,
                         tolerance: float = 1e-8, rule: str = "route", max_states: int | None = None):
-    """Return the `symgame.shield.ShieldTables` of a scenario file or `Scenario` (embedding the scenario).
+    """Return the `symgame.shield_tables.ShieldTables` of a scenario file or `Scenario` (embedding the scenario).
 
     Raises `symgame.results.UnsupportedError` for a bad threshold, refinement or rule and
     `symgame.results.ModelTooLarge` when the game has more than ``max_states`` blocks.

@@ -58,7 +58,7 @@ from symgame.symbolic.model import SymbolicModel
 from symgame.symbolic.qualitative import SymbolicSolvingError
 
 __all__ = [
-    "ConversionError",
+    "SparseInputError",
     "add_from_minterms",
     "bdd_from_minterms",
     "decode_strategy",
@@ -75,7 +75,7 @@ MAX_CODE_BITS = 63
 """Most variables a minterm builder can pack into one ``uint64`` level code."""
 
 
-class ConversionError(SymbolicSolvingError):
+class SparseInputError(SymbolicSolvingError):
     """A SparseGame that cannot be written in the requested symbolic form."""
 
 
@@ -94,14 +94,14 @@ def _level_codes(
     entries: list[tuple[int, int, int, int]] = []
     sizes = {len(np.asarray(values)) for _, values in columns}
     if len(sizes) > 1:
-        raise ConversionError(f"all columns need one entry per minterm, got lengths {sizes}")
+        raise SparseInputError(f"all columns need one entry per minterm, got lengths {sizes}")
     n = sizes.pop() if sizes else 0
     arrays = []
     for k, (bits, values) in enumerate(columns):
         values = np.asarray(values, dtype=np.int64)
         width = len(bits)
         if values.size and (values.min() < 0 or values.max() >= 2**width):
-            raise ConversionError(
+            raise SparseInputError(
                 f"column {k} holds values {values.min()}..{values.max()}, allowed are "
                 f"0..{2**width - 1} on its {width} bit(s)"
             )
@@ -110,9 +110,9 @@ def _level_codes(
             entries.append((level_of(var), var, k, width - 1 - j))
     entries.sort()
     if len({var for _, var, _, _ in entries}) != len(entries):
-        raise ConversionError(f"a variable appears twice among the columns {entries}")
+        raise SparseInputError(f"a variable appears twice among the columns {entries}")
     if len(entries) > MAX_CODE_BITS:
-        raise ConversionError(
+        raise SparseInputError(
             f"{len(entries)} variables do not fit a uint64 code, at most {MAX_CODE_BITS}"
         )
     total = len(entries)
@@ -179,10 +179,10 @@ def add_from_minterms(
     """
     values = np.asarray(values, dtype=np.float64)
     if np.isnan(values).any():
-        raise ConversionError("ADD values must not be NaN")
+        raise SparseInputError("ADD values must not be NaN")
     codes, order = _level_codes(columns, mgr.level_of)
     if codes.size != values.size:
-        raise ConversionError(f"{values.size} values for {codes.size} minterms")
+        raise SparseInputError(f"{values.size} values for {codes.size} minterms")
     codes, inverse = np.unique(codes, return_inverse=True)
     sums = np.bincount(inverse.reshape(-1), weights=values, minlength=codes.size)
     keep = sums != 0
@@ -262,7 +262,7 @@ def _triples(
     dirac = (nnz == 1) & p2_mass
     if np.any(p2_mass[rows_p1] & ~dirac[rows_p1]):
         r = int(rows_p1[np.flatnonzero(p2_mass[rows_p1] & ~dirac[rows_p1])[0]])
-        raise ConversionError(
+        raise SparseInputError(
             f"choice row {r} of Player-1 state {owner[r]} puts probability on a Player-2 "
             "state without leading to it with probability 1; use collapse=False"
         )
@@ -273,7 +273,7 @@ def _triples(
     goal, bad = np.asarray(game.goal, bool), np.asarray(game.bad, bool)
     if np.any(goal[p2_states] | bad[p2_states]):
         p = int(p2_states[np.flatnonzero(goal[p2_states] | bad[p2_states])[0]])
-        raise ConversionError(
+        raise SparseInputError(
             f"Player-2 state {p} is goal or bad; the collapsed form has no state to carry "
             "its label; use collapse=False"
         )
@@ -281,7 +281,7 @@ def _triples(
     p2_rows = _ranges(row_start[p2], counts)
     if np.any(p2_mass[p2_rows]):
         r = int(p2_rows[np.flatnonzero(p2_mass[p2_rows])[0]])
-        raise ConversionError(
+        raise SparseInputError(
             f"choice row {r} of Player-2 state {owner[r]} leads to a Player-2 state; "
             "use collapse=False"
         )
@@ -309,7 +309,7 @@ def symbolic_from_sparse(game: SparseGame, *, collapse: bool = True) -> Symbolic
     sparse_state = np.flatnonzero(kept)
     n = sparse_state.size
     if code_of_state[game.initial] < 0:
-        raise ConversionError(
+        raise SparseInputError(
             f"initial state {game.initial} is a Player-2 state; the collapsed form has "
             "Player-1 states only; use collapse=False"
         )
@@ -408,13 +408,13 @@ def decode_strategy(model: SymbolicModel, game: SparseGame, strategy: Any) -> np
     """Return a symbolic Player-1 strategy as global SparseGame rows (-1 elsewhere).
 
     ``model`` must come from `symbolic_from_sparse` of ``game``. A Player-1 state with
-    no action in ``strategy`` gets -1; one with several raises `ConversionError`.
+    no action in ``strategy`` gets -1; one with several raises `SparseInputError`.
     """
     relation = dense_relation(model, strategy)
     count = relation.sum(axis=1)
     if np.any(count > 1):
         code = int(np.flatnonzero(count > 1)[0])
-        raise ConversionError(
+        raise SparseInputError(
             f"strategy is not a function: state code {code} has actions "
             f"{np.flatnonzero(relation[code]).tolist()}"
         )

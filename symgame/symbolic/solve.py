@@ -14,7 +14,7 @@ section 3: goal wins over bad). The value is the least fixpoint of
    `symgame.symbolic.qualitative`;
 2. value iteration from 0 on the undecided states only, with V = 1 fixed on the
    almost-sure states: one sweep is a handful of CUDD calls per piece of the operator
-   (rename, multiply, sum over y, then min over c, max over a; `BellmanSystem` splits
+   (rename, multiply, sum over y, then min over c, max over a; `SymbolicBellman` splits
    the operator so that each intermediate ADD stays small, without changing the iterates
    by a single bit), and the iteration stops when two iterates agree within ``tolerance``
    everywhere (``stopping="sup-norm"``, one `Cudd_EqualSupNorm` call), or when the
@@ -58,7 +58,7 @@ __all__ = [
     "STOPPING_RULES",
     "BellmanGroup",
     "BellmanPiece",
-    "BellmanSystem",
+    "SymbolicBellman",
     "ChainInterval",
     "SymbolicSolution",
     "action_values",
@@ -153,7 +153,7 @@ class BellmanGroup:
 
 
 @dataclass(frozen=True, eq=False)
-class BellmanSystem:
+class SymbolicBellman:
     """The Bellman operator on the undecided states ``U``, as ADDs.
 
     For ``V`` over the x bits and zero outside ``U``, with ``P`` restricted to valid
@@ -188,7 +188,7 @@ class BellmanSystem:
     @classmethod
     def build(
         cls, model: SymbolicModel, view: GameView, undecided: Function, one: ADD
-    ) -> BellmanSystem:
+    ) -> SymbolicBellman:
         """Return the operator on ``undecided`` with V = 1 on the 0/1 ADD ``one``."""
         mgr = model.adds
         bdd = view.bdd
@@ -402,7 +402,7 @@ def solve_symbolic(
         rule = "no undecided states: every value was decided exactly by graph analysis"
         t_setup = t_iterate = time.perf_counter()
     else:
-        system = BellmanSystem.build(model, view, undecided, one)
+        system = SymbolicBellman.build(model, view, undecided, one)
         stats["undecided_transition_nodes"] = system.transition_nodes
         stats["offset_nodes"] = system.offset_nodes
         stats.update(system.info)
@@ -454,7 +454,7 @@ def solve_symbolic(
 
 
 def _iterate(
-    system: BellmanSystem, v: ADD, tolerance: float, max_iterations: int, stopping: str
+    system: SymbolicBellman, v: ADD, tolerance: float, max_iterations: int, stopping: str
 ) -> tuple[ADD, int, bool, float, int]:
     """Return ``(v, sweeps, converged, change, peak nodes)`` of Jacobi iteration from ``v``.
 
@@ -718,7 +718,7 @@ def certify_chain(
     if undecided == bdd.false:
         lo = hi = initial_value(low)
     else:
-        system = BellmanSystem.build(model, view, undecided, one)
+        system = SymbolicBellman.build(model, view, undecided, one)
         up = bdd_to_add(mgr, undecided)
         lo, hi = initial_value(low), initial_value(up)
         goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)  # room for the widening

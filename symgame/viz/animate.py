@@ -73,11 +73,13 @@ def beliefs(world: World, tables: CellTables, strategy, rcell: int, cells: np.nd
 
 def write_gif(path: str | Path, world: World, tables: CellTables, trace, strategy=None,
               frame_ms: int = 350) -> int:
-    """Write the recorded run ``trace`` as an animated GIF; return the number of frames."""
+    """Write the recorded run ``trace`` as an animated GIF; return the number of frames.
+
+    ``trace`` is a `symgame.simulate.Trace` (read through its fields and ``reached_goal``,
+    ``collided``: this module does not import the simulator, which imports it).
+    """
     Image = require("PIL.Image")
     ImageDraw = require("PIL.ImageDraw")
-    from symgame.simulate import COLLISION, SUCCESS
-
     blocks = memory_blocks(strategy) if strategy is not None else None
     s = world.scenario
     n = len(s.movers)
@@ -104,9 +106,9 @@ def write_gif(path: str | Path, world: World, tables: CellTables, trace, strateg
         img = fr.draw_frame(world, view=pose, robot=pose, movers=mover_xy, mover_starts=False,
                             belief=mask, known=known)
         last = i == total - 1
-        if last and trace.outcome == SUCCESS:
+        if last and trace.reached_goal:
             status = "goal reached"
-        elif last and trace.outcome == COLLISION:
+        elif last and trace.collided:
             status = "collision"
         elif last:
             status = "time-out"
