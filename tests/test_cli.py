@@ -226,7 +226,7 @@ def test_evaluate_rejects_a_broken_file_with_its_position(tmp_path, capsys):
     assert code == 2 and f"{bad}:1:" in err and "not JSON" in err
 
 
-def test_synthesize_with_the_hybrid_engine_takes_the_explicit_engines_steps(capsys):
+def test_synthesize_with_the_hybrid_engine_takes_the_explicit_engines_steps(capsys, tmp_path):
     args = ["synthesize", str(ROOT / "examples/sc5_corridor.sg"), "-c", "L=12", "--threshold", "0.995", "--json",
             "-q", "--max-states", "30000"]
     docs = {}
@@ -242,8 +242,12 @@ def test_synthesize_with_the_hybrid_engine_takes_the_explicit_engines_steps(caps
         if a["game_value"] is not None:
             assert a["game_value"] == pytest.approx(b["game_value"], abs=1e-6)
             assert a["lifted_value"] == pytest.approx(b["lifted_value"], abs=1e-6)
-    code, _, err = run(capsys, *args[:-2], "--engine", "hybrid", "-o", "c.json")
-    assert code == 2 and "only the explicit engine" in err
+    out = tmp_path / "c.json"  # -o works with the hybrid engine too: its controller evaluates to its lifted value
+    code, _, err = run(capsys, *args[:-2], "--engine", "hybrid", "-o", str(out))
+    assert code == 0, err
+    code, text, _ = run(capsys, "evaluate", str(out), "--json")
+    doc = json.loads(text)
+    assert code == 0 and doc["value"] == pytest.approx(doc["recorded_lifted_value"], abs=1e-6)
 
 
 def test_a_model_above_the_hybrid_conversion_limit_is_bad_input_not_a_bug(capsys, monkeypatch):

@@ -1,0 +1,93 @@
+"""Imports point one way (docs/architecture.md): no two symgame modules import each other.
+
+Every ``import`` statement counts, at module level or inside a function (a lazy import
+still ties the two modules together). A package's ``__init__`` importing its own
+submodules is the package's interface, not a cycle between modules, so edges into a
+package's own ``__init__`` from inside the package are left out.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for package in ("symgame", "lang"):
+        for path in (ROOT / package).rglob("*.py"):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+            out[name] = path
+    return out
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Return, per module, the symgame/lang modules it imports (anywhere in its text)."""
+    mods = _modules()
+    graph: dict[str, set[str]] = {m: set() for m in mods}
+    for name, path in mods.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                targets = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            for t in targets:
+                inside_own_package = name.startswith(t + ".")  # a submodule and its package's __init__
+                if t in mods and t != name and not inside_own_package:
+                    graph[name].add(t)
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Return the strongly connected components with more than one module."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                found.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_the_graph_sees_lazy_imports():
+    graph = import_graph()
+    assert "symgame.explicit.shield" in graph["symgame.shield"]  # inside Shield.from_scenario
+    assert "symgame.viz.animate" in graph["symgame.simulate"]  # inside the --gif branch
+
+
+def test_no_two_modules_import_each_other():
+    assert cycles(import_graph()) == []
+
+
+def test_a_planted_cycle_is_found():
+    graph = import_graph()
+    graph["symgame.model"].add("symgame.cli")
+    assert any("symgame.model" in c and "symgame.cli" in c for c in cycles(graph))
