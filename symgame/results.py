@@ -1,7 +1,7 @@
 """What a solve returns: the options, the per-model results and the bounds check.
 
-An engine (`symgame.engines.Engine`, driven by `symgame.pipeline`) turns a checked `Scenario` into the numbers of the paper's Fig. 1
-(docs/semantics.md section 8): the abstract game's value (a guaranteed lower bound for the
+An engine (`symgame.engines.Engine`, driven by `symgame.pipeline`) turns a checked
+`Scenario` into the numbers of the paper's Fig. 1 (docs/semantics.md section 8): the abstract game's value (a guaranteed lower bound for the
 synthesised strategy), the lifted value (the exact safety of that strategy on the world
 POMDP), the fully observable MDP value (an upper bound on every strategy) and the naive
 baseline. Every number is a certified interval ``[lower, upper]``; `check_bounds` enforces

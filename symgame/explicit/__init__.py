@@ -3,6 +3,6 @@
 `explore` (vectorised BFS), `mdp` (world MDP/POMDP), `game` (the abstract game, with the
 refinements' far statuses of `symgame.world.history`), `lifting` (the strategy applied to
 the POMDP), `controllers` (finite-memory controllers and their exact
-evaluation), `engine` (the `symgame.results.Engine` implementation). It is the regression
+evaluation), `engine` (the explicit builder of `symgame.pipeline`, and `BlockStrategy`). It is the regression
 oracle of the symbolic engine.
 """

@@ -3,7 +3,8 @@
 `_cudd`/`add` (the typed ADD layer), `encoding` (the only module that knows bit names),
 `relations` (visibility and movements as BDDs), `construct` (world MDP, abstract game,
 lifted and naive chains by image computation), `model` (the data holder), `qualitative`
-and `solve` (BDD fixpoints and MTBDD value iteration), `engine` (the symbolic engine),
+and `solve` (BDD fixpoints and MTBDD value iteration), `engine` (the symbolic builder and
+the MTBDD checker), `strategy` (the strategy BDD as a table, a controller, an evaluation),
 `sparse_convert` and `hybrid` (symbolic construction, sparse numeric solving),
 `from_sparse` (sparse games made symbolic, for tests).
 """
