@@ -94,6 +94,19 @@ def test_synthesize_reports_per_step_times():
             assert g.build_seconds + g.solve_seconds <= step.seconds, step.step.label
 
 
+@pytest.mark.parametrize("engine", ["explicit", "hybrid"])
+def test_a_strategy_evaluates_to_its_lifted_value(engine):
+    """`Strategy.evaluate` (the controller on the world POMDP) lies in the lifted chain's interval."""
+    from symgame.strategy import Strategy
+
+    scenario = lang.load_file(ROOT / "examples" / "tiny_3x3.sg")
+    result = get_engine(engine).solve(scenario, SolveOptions(mdp=False, naive=False), silent())
+    strategy: Strategy = result.strategy
+    assert strategy.world.scenario is scenario and strategy.refinement is Refinement.ONE_STEP
+    value = strategy.evaluate()
+    assert result.lifted.lower - 1e-9 <= value <= result.lifted.upper + 1e-9
+
+
 # -- every engine's strategy through the CLI ---------------------------------------------------
 
 CASES = {"tiny-one-step": ("tiny_3x3.sg", {}, "one-step"), "corridor-none": ("sc5_corridor.sg", {"L": 5}, "none")}
