@@ -22,7 +22,7 @@ from symgame.errors import UnsupportedError
 from symgame.model import Heading, Refinement
 from symgame.strategy import ObservationStrategy
 from symgame.symbolic.construct import SymbolicWorld, build_lifted_chain
-from symgame.symbolic.encoding import FAR, KNOWN, STAY
+from symgame.symbolic.encoding import FAR, KNOWN, STAY, EncodingError
 from symgame.symbolic.model import SymbolicModel
 from symgame.world import World
 from symgame.world.graphs import MOVEMENTS
@@ -57,7 +57,10 @@ class SymbolicBlockStrategy:
         enc, game = self.sw.enc, self.game
         x_vars = tuple(game.info["x_vars"])
         deciding = self.bdd & game.reachable & enc.eq("t", 0) & ~game.absorbing & ~enc.eq("a", STAY)
-        m = enc.enumerate(deciding, [x_vars, ("a",)])
+        try:
+            m = enc.enumerate(deciding, [x_vars, ("a",)])
+        except EncodingError as error:  # a block needs more bits than one int64 key
+            raise UnsupportedError(f"the strategy's blocks cannot be listed: {error}") from None
         keys, actions = m.key(0), m.decode("a")
         order = np.argsort(keys, kind="stable")
         keys, actions = keys[order], actions[order]
@@ -101,7 +104,10 @@ class SymbolicBlockStrategy:
 
         if self.lifted is None:
             self.lifted = build_lifted_chain(self.sw, self.bdd, self.refinement)
-        view = chain_to_sparse(self.lifted)
+        try:
+            view = chain_to_sparse(self.lifted)
+        except EncodingError as error:  # a lifted state needs more bits than one int64 key
+            raise UnsupportedError(f"the strategy's lifted chain cannot be listed as a controller: {error}") from None
         st, enc, world, n = view.states, self.sw.enc, self.world, self.sw.n_movers
         cols = {ref: st.decode(ref) for ref in st.x_vars}
         index_of = world.grid.index_of
