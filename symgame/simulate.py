@@ -95,6 +95,16 @@ class Trace:
     turn: list[int] = field(default_factory=list)
     outcome: int = RUNNING
 
+    @property
+    def reached_goal(self) -> bool:
+        """Return whether the run ended at the goal (`SUCCESS`)."""
+        return self.outcome == SUCCESS
+
+    @property
+    def collided(self) -> bool:
+        """Return whether the run ended in a collision (`COLLISION`)."""
+        return self.outcome == COLLISION
+
 
 @dataclass
 class Simulation:
@@ -353,7 +363,7 @@ def run(args: argparse.Namespace) -> int:
 def _synthesise(args: argparse.Namespace, scenario):
     """Return the explicit strategy, its controller tables, lifted and game value."""
     from symgame.cli import _options, _solve
-    from symgame.solver import SolveOptions
+    from symgame.results import SolveOptions
 
     base = _options(args, scenario)
     options = SolveOptions(refinement=base.refinement, history_cap=base.history_cap, lift=True, mdp=False,
