@@ -55,7 +55,7 @@ class SymbolicBlockStrategy:
         several actions in the BDD raises `ControllerError` (the strategy is not a function).
         """
         enc, game = self.sw.enc, self.game
-        x_vars = tuple(game.info["x_vars"])
+        x_vars = tuple(game.x_vars)
         deciding = self.bdd & game.reachable & enc.eq("t", 0) & ~game.absorbing & ~enc.eq("a", STAY)
         try:
             m = enc.enumerate(deciding, [x_vars, ("a",)])
@@ -119,7 +119,7 @@ class SymbolicBlockStrategy:
             far = cols[f"k{j}"] == FAR
             cols[f"mx{j}"] = np.where(far, 0, cols[f"mx{j}"])
             cols[f"my{j}"] = np.where(far, 0, cols[f"my{j}"])
-        x_vars = tuple(self.game.info["x_vars"])
+        x_vars = tuple(self.game.x_vars)
         memory = enc.pack(x_vars, {ref: cols[ref] for ref in x_vars})
         keys, actions, _ = self.decisions()
         decide = (turn == 0) & ~view.game.goal & ~view.game.bad
