@@ -5,7 +5,8 @@ names, and establishes every invariant that `symgame.model.Scenario` promises to
 engines (docs/semantics.md sections 1-4 and 7): cells on the grid; starts, goals, movers,
 cameras and region cells free; every goal cell reachable by R (R turns in place and steps
 forward, so it reaches exactly the free cells 4-connected to its start); unique names;
-disjoint regions; at least one mover and one goal; ``view_range >= 0``.
+disjoint regions; at least one mover and one goal; ``view_range >= 0``; a field of view
+in 90, 180, 270, 360 (docs/semantics.md section 10.3).
 
 It works in two steps. The first walks the statements in source order, evaluating each
 expression with the constants declared before it and checking what a statement can check
@@ -37,6 +38,7 @@ from lang.errors import (
 from lang.limits import MAX_GRID_CELLS, MAX_LITERAL_DIGITS, MAX_MAGNITUDE
 from lang.parse import keywords
 from symgame.model import (
+    FIELDS_OF_VIEW,
     Cell,
     Comparison,
     Heading,
@@ -46,6 +48,7 @@ from symgame.model import (
     Robot,
     Scenario,
     Specification,
+    ViewShape,
 )
 
 DEFAULT_VIEW_RANGE = 3
@@ -130,6 +133,8 @@ class _State:
     goals: list[_Placed] = field(default_factory=list)
     movers: list[tuple[str, Cell, S.Span]] = field(default_factory=list)
     view: int = DEFAULT_VIEW_RANGE
+    view_shape: ViewShape = ViewShape.SQUARE
+    fov: int = 360
     cameras: list[_Placed] = field(default_factory=list)
     regions: list[tuple[str, _Placed]] = field(default_factory=list)
     refinement: Refinement | None = None
@@ -430,6 +435,16 @@ class _Checker:
                 f"view range must be a non-negative integer, got {value}", st.range.span
             )
         self.state.view = value
+        if st.shape is not None:
+            self.state.view_shape = st.shape
+        if st.fov is not None:
+            angle = self.integer(st.fov)
+            if angle not in FIELDS_OF_VIEW:
+                allowed = ", ".join(str(a) for a in FIELDS_OF_VIEW)
+                raise InvalidValueError(
+                    f"field of view must be one of {allowed} degrees, got {angle}", st.fov.span
+                )
+            self.state.fov = angle
 
     def _stmt_CameraStmt(self, st: S.CameraStmt) -> None:
         self.state.cameras.append(_Placed(self._items(st.cells), st.span))
@@ -586,6 +601,8 @@ class _Checker:
             robot=Robot(start=start, heading=heading, goals=goals, name=robot_name),
             movers=tuple(movers),
             view_range=st.view,
+            view_shape=st.view_shape,
+            fov=st.fov,
             cameras=cameras,
             regions=regions,
             refinement=st.refinement,

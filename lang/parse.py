@@ -20,7 +20,7 @@ from lark.lexer import PatternStr
 from lang import syntax as S
 from lang.errors import LanguageError, ParseError
 from lang.limits import MAX_DECIMAL_CHARACTERS, MAX_LITERAL_DIGITS, MAX_NESTING_DEPTH, MAX_TOKENS
-from symgame.model import Comparison, Heading, Refinement
+from symgame.model import Comparison, Heading, Refinement, ViewShape
 
 STATEMENT_KEYWORDS: tuple[str, ...] = (
     "camera", "const", "goal", "grid", "map", "mover", "obstacle",
@@ -312,8 +312,21 @@ class _ToSyntax(Transformer[Token, list[S.Statement]]):
     def mover_stmt(self, meta: Any, name: Token, start: S.CellExpr) -> S.MoverStmt:
         return S.MoverStmt(self._name(name), start, self._span(meta))
 
-    def view_stmt(self, meta: Any, value: S.Expr) -> S.ViewStmt:
-        return S.ViewStmt(value, self._span(meta))
+    def view_stmt(self, meta: Any, value: S.Expr, shape: ViewShape | None,
+                  fov: S.Expr | None) -> S.ViewStmt:
+        return S.ViewStmt(value, self._span(meta), shape, fov)
+
+    def shape_square(self, meta: Any) -> ViewShape:
+        return ViewShape.SQUARE
+
+    def shape_diamond(self, meta: Any) -> ViewShape:
+        return ViewShape.DIAMOND
+
+    def shape_disc(self, meta: Any) -> ViewShape:
+        return ViewShape.DISC
+
+    def fov(self, meta: Any, value: S.Expr) -> S.Expr:
+        return value
 
     def camera_stmt(self, meta: Any, cells: S.CellSet) -> S.CameraStmt:
         return S.CameraStmt(cells, self._span(meta))

@@ -17,7 +17,7 @@ from decimal import Decimal
 import numpy as np
 
 from lang.parse import keywords
-from symgame.model import Cell, Comparison, Refinement, Scenario
+from symgame.model import Cell, Comparison, Refinement, Scenario, ViewShape
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
@@ -50,7 +50,9 @@ def format_scenario(scenario: Scenario) -> str:
     out.append(f"goal {format_cells(robot.goals)};")
     for mover in s.movers:
         out.append(f"mover {_identifier(mover.name)} at {_cell(mover.start)};")
-    out.append(f"view {s.view_range};")
+    shape = "" if s.view_shape is ViewShape.SQUARE else f" {s.view_shape.value}"
+    fov = "" if s.fov == 360 else f" fov {s.fov}"
+    out.append(f"view {s.view_range}{shape}{fov};")
     if s.cameras:
         out.append(f"camera {format_cells(s.cameras)};")
     for region in s.regions:

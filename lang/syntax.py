@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal, Union
 
-from symgame.model import Comparison, Heading, Refinement
+from symgame.model import Comparison, Heading, Refinement, ViewShape
 
 
 @dataclass(frozen=True)
@@ -205,10 +205,12 @@ class MoverStmt:
 
 @dataclass(frozen=True)
 class ViewStmt:
-    """``view r;``"""
+    """``view r [square | diamond | disc] [fov A];``"""
 
     range: Expr
     span: Span
+    shape: ViewShape | None = None
+    fov: Expr | None = None
 
 
 @dataclass(frozen=True)

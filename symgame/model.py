@@ -1,7 +1,8 @@
 """The typed scenario model: what a scenario file means, with no syntax left.
 
-This module implements the inputs of docs/semantics.md sections 1-4 and 7 (grid, static
-obstacles, the robot R and its goal, the moving obstacles, visibility range, cameras,
+This module implements the inputs of docs/semantics.md sections 1-4, 7 and 10.3 (grid,
+static obstacles, the robot R and its goal, the moving obstacles, visibility range, view
+shape and field of view, cameras,
 regions, the refinement) and the specification of section 3. It is produced by the
 language front end (`lang`) and consumed by the world layer and the engines.
 
@@ -38,6 +39,26 @@ _HEADING_DELTA: dict[Heading, Cell] = {
     Heading.S: (0, 1),
     Heading.W: (-1, 0),
 }
+
+
+class ViewShape(enum.Enum):
+    """The shape of R's view window of range ``r`` (docs/semantics.md sections 4 and 10.3)."""
+
+    SQUARE = "square"  # max(|dx|, |dy|) <= r, the default
+    DIAMOND = "diamond"  # |dx| + |dy| <= r
+    DISC = "disc"  # dx**2 + dy**2 <= r**2
+
+    def contains(self, dx: int, dy: int, r: int) -> bool:
+        """Return whether the offset ``(dx, dy)`` lies in this shape of range ``r`` (exact integers)."""
+        if self is ViewShape.SQUARE:
+            return max(abs(dx), abs(dy)) <= r
+        if self is ViewShape.DIAMOND:
+            return abs(dx) + abs(dy) <= r
+        return dx * dx + dy * dy <= r * r
+
+
+FIELDS_OF_VIEW: tuple[int, ...] = (90, 180, 270, 360)
+"""The fields of view R's sensor may have, in degrees (docs/semantics.md section 10.3)."""
 
 
 class Refinement(enum.Enum):
@@ -119,7 +140,7 @@ class Scenario:
     Invariants (established by the checker in `lang`, relied upon by every engine):
     cells lie on the grid; starts, goals, cameras and region cells are free;
     mover and region names are unique; regions are pairwise disjoint; ``movers`` is
-    non-empty; ``goals`` is non-empty; ``view_range >= 0``.
+    non-empty; ``goals`` is non-empty; ``view_range >= 0``; ``fov`` in `FIELDS_OF_VIEW`.
     """
 
     width: int
@@ -137,6 +158,10 @@ class Scenario:
     name: str | None = None
     constants: tuple[tuple[str, int], ...] = ()
     """The named constants with the values used (after command-line overrides)."""
+    view_shape: ViewShape = ViewShape.SQUARE
+    """The shape of R's view window (docs/semantics.md section 10.3)."""
+    fov: int = 360
+    """R's field of view in degrees, one of `FIELDS_OF_VIEW`; below 360 it depends on R's heading."""
 
     def __post_init__(self) -> None:
         # The checker establishes every invariant; a Scenario built by hand gets the cheap
@@ -149,6 +174,8 @@ class Scenario:
             raise ValueError("a scenario needs at least one goal cell (robot.goals is empty)")
         if not (isinstance(self.view_range, int) and self.view_range >= 0):
             raise ValueError(f"view_range must be a non-negative integer, got {self.view_range!r}")
+        if self.fov not in FIELDS_OF_VIEW:
+            raise ValueError(f"fov must be one of {FIELDS_OF_VIEW} degrees, got {self.fov!r}")
 
     def is_free(self, cell: Cell) -> bool:
         """Return whether ``cell`` is on the grid and not a static obstacle."""

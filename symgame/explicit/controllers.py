@@ -32,7 +32,7 @@ def _observation_radix(world: World) -> MixedRadix:
 def observation_keys(world: World, tables: CellTables, p: np.ndarray, t: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """Return the observation key of concrete states: position, turn, each mover's cell or far."""
     F = world.grid.n_free
-    seen = np.where(tables.visible(world.robot.cell[p][:, None], cells), cells, F) if cells.size else cells
+    seen = np.where(tables.visible(world.view_of[p][:, None], cells), cells, F) if cells.size else cells
     return _observation_radix(world).encode(p, t, *seen.T)
 
 

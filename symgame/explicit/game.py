@@ -118,8 +118,8 @@ def initial_block(world: World, tables: CellTables, space: BlockSpace, history: 
     """Return the key of the initial block: far, least informative, for every mover that starts out of view."""
     p0 = world.robot.initial
     c0 = np.array(world.mover.initial, dtype=np.int64)
-    rcell = np.full(c0.size, world.robot.cell[p0])
-    info = 0 if history is None else history.initial_info(int(world.robot.cell[p0]))
+    rcell = np.full(c0.size, world.view_of[p0])
+    info = 0 if history is None else history.initial_info(int(world.view_of[p0]))
     status = np.where(tables.visible(rcell, c0), c0, space.far + info).reshape(1, -1)
     return space.encode(np.array([p0]), np.array([0]), status)
 
@@ -149,9 +149,10 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
         ok = nxt >= 0
         rows = idx[ok]
         p2 = nxt[ok]
-        cell_from = world.robot.cell[p[rows]]
-        cell_to = world.robot.cell[p2]
-        edge = cell_from * 4 + world.robot.heading[p[rows]]
+        # view rows (docs/semantics.md section 10.3): R's cells with fov 360, its poses otherwise
+        cell_from = world.view_of[p[rows]]
+        cell_to = world.view_of[p2]
+        edge = world.step_edge(p[rows], m)
         cur = status[rows].copy()  # (R, n): statuses being rewritten mover by mover
         base = np.arange(rows.size, dtype=np.int64)  # which of `rows` each expanded row came from
         for j in range(space.n_movers):
@@ -164,9 +165,10 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
             still = vis & tables.visible(cell_to[base], np.where(vis, s, 0))
             lost = F + s if history.one_step else np.full(s.shape, far)
             det = np.where(still, s, lost)
-            if m == 0:
-                # far mover, forward step: it may appear at any newly visible allowed cell, or
-                # stay hidden (if some allowed cell stays hidden) with the updated history
+            if world.changes_view(m):
+                # far mover, a step that changes R's view (fwd; with fov < 360 turns too): it
+                # may appear at any newly visible allowed cell, or stay hidden (if some
+                # allowed cell stays hidden) with the updated history
                 far_rows = np.flatnonzero(hidden)
                 info = s[far_rows] - far
                 fe = edge[base[far_rows]]
@@ -181,7 +183,7 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
                 src_rows = np.concatenate([np.flatnonzero(vis), far_rows[pos], stay])
                 new_code = np.concatenate([det[vis], cells_new, far + stay_info])
             else:
-                # a turn does not change R's cell: a far mover stays far with its history
+                # a turn does not change R's view (fov 360): a far mover stays far with its history
                 src_rows = np.arange(s.size)
                 new_code = np.where(vis, det, s)
             cur = cur[src_rows]
@@ -218,7 +220,7 @@ def _mover_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
     F, far = space.n_cells, space.far
     n = space.n_movers
     s = status[idx, mover]
-    rcell = world.robot.cell[p[idx]]
+    rcell = world.view_of[p[idx]]
     hidden_code = _hidden_status(space, history, s, rcell)
     # Player-2 choices: (row, branch, concrete cell of the moving mover)
     known_rows = np.flatnonzero(s < far)
@@ -288,7 +290,7 @@ def _paper_counts(world: World, tables: CellTables, space: BlockSpace, history: 
     p, t, status = space.decode(block_keys)
     goal, collision = is_absorbing(world, space, p, status)
     active = ~(goal | collision)
-    rcell = world.robot.cell[p]
+    rcell = world.view_of[p]
     conc = concrete_counts(space, history, rcell, status)
     all_conc = conc.prod(axis=1)
     p1_choices = n_actions

@@ -97,10 +97,14 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
         nxt = world.robot.succ[p[r], np.minimum(act, 2)]
         if np.any((act > 2) | (nxt < 0)):
             raise LiftingError("the strategy picks a movement that is not enabled")
-        cell_to = world.robot.cell[nxt]
-        # R's forward step: edge p*4+d of the cell tables (turns keep R's cell and every history)
-        edge = world.robot.cell[p[r]] * 4 + world.robot.heading[p[r]]
-        step = act == 0
+        # R's view row after the step (docs/semantics.md section 10.3); its step's edge of the
+        # cell tables (-1 for a movement that keeps R's view: turns with fov 360)
+        cell_to = world.view_of[nxt]
+        edge = np.full(r.size, -1, dtype=np.int64)
+        for m in range(3):
+            sel = act == m
+            edge[sel] = world.step_edge(p[r][sel], m)
+        step = edge >= 0
         k2 = kinds[r].copy()
         for j in range(n):
             k = kinds[r, j]
@@ -116,7 +120,7 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
             i, c2, prob = mover_successors(world, cells, m_idx, mv)
             new = c2[:, mv]
-            rcell = world.robot.cell[p[i]]
+            rcell = world.view_of[p[i]]
             k = kinds[i, mv]
             was_far = k >= FAR
             hidden_info = np.empty(i.size, dtype=np.int64)
@@ -130,8 +134,8 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
 
     p0 = world.robot.initial
     c0 = np.array([world.mover.initial], dtype=np.int64).reshape(1, n)
-    info0 = history.initial_info(int(world.robot.cell[p0]))
-    k0 = np.where(tables.visible(np.full(n, world.robot.cell[p0]), c0[0]), VISIBLE, FAR + info0).reshape(1, n)
+    info0 = history.initial_info(int(world.view_of[p0]))
+    k0 = np.where(tables.visible(np.full(n, world.view_of[p0]), c0[0]), VISIBLE, FAR + info0).reshape(1, n)
     init = encode(np.array([p0]), np.array([0]), c0, k0)
     ex = explore_chain(init, successors, radix.size)
     p, _, cells, _ = decode(ex.keys)

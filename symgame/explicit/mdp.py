@@ -62,7 +62,7 @@ class WorldMDP:
     def observations(self, world: World, tables: CellTables) -> np.ndarray:
         """Return an observation id per state (equal ids = equal observations, section 4)."""
         p, t, cells = self.space.decode(self.keys)
-        rcell = world.robot.cell[p]
+        rcell = world.view_of[p]  # R's view row (docs/semantics.md section 10.3)
         seen = np.stack([np.where(tables.visible(rcell, cells[:, j]), cells[:, j], self.space.n_cells)
                          for j in range(self.space.n_movers)], axis=1)
         radix = MixedRadix((self.space.n_positions, self.space.n_movers + 1) + (self.space.n_cells + 1,) * self.space.n_movers)

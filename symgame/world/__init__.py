@@ -1,4 +1,4 @@
-"""The world layer: grid indexing, world graphs and visibility (docs/semantics.md sections 1, 2, 4).
+"""The world layer: grid indexing, world graphs and visibility (docs/semantics.md sections 1, 2, 4, 10.3).
 
 `build_world` turns a checked `symgame.model.Scenario` into the arrays every engine needs:
 the free-cell numbering (`GridIndex`), R's and the VCs' world graphs (`RobotGraph`,
@@ -14,12 +14,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import scipy.sparse as sp
 
 from symgame.model import Scenario
 from symgame.world.graphs import MOVEMENTS, MoverGraph, RobotGraph, mover_graph, robot_graph
 from symgame.world.grid import GridIndex, WorldError, grid_index
-from symgame.world.visibility import blocking_offsets, is_visible, line_of_sight, visibility
+from symgame.errors import UnsupportedError
+from symgame.world.visibility import (
+    blocking_offsets,
+    in_field_of_view,
+    is_visible,
+    line_of_sight,
+    view_rows,
+    visibility,
+)
 
 __all__ = [
     "MOVEMENTS",
@@ -31,10 +40,12 @@ __all__ = [
     "blocking_offsets",
     "build_world",
     "grid_index",
+    "in_field_of_view",
     "is_visible",
     "line_of_sight",
     "mover_graph",
     "robot_graph",
+    "view_rows",
     "visibility",
 ]
 
@@ -43,7 +54,11 @@ __all__ = [
 class World:
     """Everything the engines need about a scenario's world, indexed by free-cell number.
 
-    ``visible[p, c]`` is true iff a VC at free cell ``c`` is visible from R at free cell ``p``.
+    ``visible[v, c]`` is true iff a VC at free cell ``c`` is visible from R in view row ``v``;
+    R at position ``p`` is in view row ``view_of[p]`` (docs/semantics.md section 10.3): its
+    free cell ``p // 4`` with ``fov 360`` (so ``visible`` is the ``(F, F)`` relation of
+    section 4), its position ``p`` with a smaller field of view (``visible`` is ``(4F, F)``).
+    Every user of the visibility relation looks it up by view row.
     """
 
     scenario: Scenario
@@ -51,15 +66,68 @@ class World:
     robot: RobotGraph
     mover: MoverGraph
     visible: sp.csr_array
+    view_of: np.ndarray
+
+    @property
+    def n_views(self) -> int:
+        """Return the number of view rows (rows of ``visible``)."""
+        return int(self.visible.shape[0])
+
+    @property
+    def heading_view(self) -> bool:
+        """Return whether visibility depends on R's heading (``fov < 360``), so turns change it."""
+        return self.scenario.fov != 360
+
+    def view_steps(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(src, dst)``: the view rows before and after each of R's steps (-1: disabled).
+
+        The steps that can change what R sees, indexed by *edge*: with ``fov 360`` the forward
+        steps ``e = p * 4 + heading`` (``p`` R's cell; turns keep R's cell and its view), with
+        a smaller field of view every movement ``e = position * M + m`` (``M`` movements,
+        turns included). `step_edge` maps (position, movement) to its edge.
+        """
+        if not self.heading_view:
+            n = self.robot.n_positions
+            return np.arange(n, dtype=np.int64) // 4, self.robot.ahead.astype(np.int64)
+        succ = self.robot.succ
+        src = np.repeat(self.view_of, succ.shape[1])
+        nxt = succ.reshape(-1)
+        dst = np.where(nxt >= 0, self.view_of[np.maximum(nxt, 0)], -1)
+        return src, dst.astype(np.int64)
+
+    def step_edge(self, position: np.ndarray, movement: int) -> np.ndarray:
+        """Return the edge (`view_steps`) of movement ``movement`` from R's ``position``, -1 if it keeps R's view."""
+        position = np.asarray(position, dtype=np.int64)
+        if self.heading_view:
+            return position * self.robot.succ.shape[1] + movement
+        if movement == 0:  # fwd: edge = cell * 4 + heading, which is the position index
+            return position.copy()
+        return np.full(position.shape, -1, dtype=np.int64)
+
+    def changes_view(self, movement: int) -> bool:
+        """Return whether R's ``movement`` (a column of ``robot.succ``) can change its view row."""
+        return self.heading_view or movement == 0
+
+    def require_cell_view(self, what: str) -> None:
+        """Raise `UnsupportedError` when ``what`` cannot handle a heading-dependent view yet.
+
+        For the users of the visibility relation that still key it by R's cell: they refuse
+        a scenario with ``fov < 360`` rather than give a wrong answer.
+        """
+        if self.heading_view:
+            raise UnsupportedError(f"{what} does not support a field of view below 360 degrees yet "
+                                   f"(the scenario has fov {self.scenario.fov}); use the explicit engine")
 
 
 def build_world(scenario: Scenario) -> World:
     """Return the grid index, world graphs and visibility relation of ``scenario``."""
     grid = grid_index(scenario)
+    robot = robot_graph(scenario, grid)
     return World(
         scenario=scenario,
         grid=grid,
-        robot=robot_graph(scenario, grid),
+        robot=robot,
         mover=mover_graph(scenario, grid),
         visible=visibility(scenario, grid),
+        view_of=view_rows(scenario, robot.n_positions),
     )

@@ -2,14 +2,17 @@
 
 docs/semantics.md sections 4 and 6: everything the abstract game needs to know about which
 cells a mover hidden from R may occupy, precomputed once per scenario over cells (not over
-states) with sparse matrix operations:
+states) with sparse matrix operations. "R's cell" below is R's *view row* (`World.view_of`):
+its cell with ``fov 360``, its pose with a smaller field of view (docs/semantics.md 10.3).
 
-* ``visible(p, c)`` for arbitrary arrays of cell pairs;
-* for every forward step of R from cell ``p`` to cell ``q``, the cells that become visible
-  (``vis(q) \\ vis(p)``) and whether some cell stays hidden (``inv(p) & inv(q)`` non-empty);
-* for every R cell ``p`` the *boundary* of its invisible area: hidden cells with at least one
+* ``visible(p, c)`` for arbitrary arrays of (view row, cell) pairs;
+* for every step of R from view row ``p`` to view row ``q`` (`World.view_steps`: forward
+  steps, and with ``fov < 360`` turns too, docs/semantics.md section 10.3), the cells that
+  become visible (``vis(q) \\ vis(p)``) and whether some cell stays hidden
+  (``inv(p) & inv(q)`` non-empty);
+* for every view row ``p`` the *boundary* of its invisible area: hidden cells with at least one
   visible neighbour, the only hidden cells from which a mover can appear in one move;
-* for every R cell ``p`` the list ``vis(p)`` of visible cells (CSR);
+* for every view row ``p`` the list ``vis(p)`` of visible cells (CSR);
 * (on request, `invisible_components`) the connected components of every invisible area and
   how they map onto each other along R's forward steps, for the component refinement of
   docs/semantics.md section 7.
@@ -36,25 +39,26 @@ class CellTables:
 
     n_cells: int
     visible_keys: np.ndarray
-    """Sorted ``p * F + c`` for every visible pair (robot cell p, mover cell c)."""
+    """Sorted ``p * F + c`` for every visible pair (view row p, mover cell c)."""
     n_visible: np.ndarray
-    """``|vis(p)|`` per cell p."""
+    """``|vis(p)|`` per view row p."""
     edge_ptr: np.ndarray
-    """CSR pointer over forward edges ``e = p * 4 + d``: newly visible cells of the step."""
+    """CSR pointer over R's steps (`World.view_steps`; with ``fov 360`` the forward edges
+    ``e = p * 4 + d``): newly visible cells of the step."""
     edge_cells: np.ndarray
     edge_stay_hidden: np.ndarray
     """bool per edge: some cell is invisible from both ends of the step."""
     boundary_ptr: np.ndarray
-    """CSR pointer over R cells: the boundary cells of the invisible area."""
+    """CSR pointer over view rows: the boundary cells of the invisible area."""
     boundary_cells: np.ndarray
     visible_ptr: np.ndarray
-    """CSR pointer over R cells: ``visible_cells[visible_ptr[p]:visible_ptr[p+1]]`` is ``vis(p)``."""
+    """CSR pointer over view rows: ``visible_cells[visible_ptr[p]:visible_ptr[p+1]]`` is ``vis(p)``."""
     visible_cells: np.ndarray
     visible_bits: np.ndarray | None = None
     """Bit ``p * F + c`` of these uint64 words is set iff ``(p, c)`` is visible (None for huge ``F``)."""
 
     def visible(self, p: np.ndarray, c: np.ndarray) -> np.ndarray:
-        """Return whether mover cell ``c`` is visible from robot cell ``p`` (elementwise)."""
+        """Return whether mover cell ``c`` is visible from view row ``p`` (elementwise)."""
         q = np.asarray(p, dtype=np.int64) * self.n_cells + np.asarray(c, dtype=np.int64)
         if self.visible_bits is not None:
             # one word per pair instead of a binary search through all visible pairs
@@ -64,25 +68,27 @@ class CellTables:
         return self.visible_keys[pos] == q
 
     def n_invisible(self, p: np.ndarray) -> np.ndarray:
-        """Return ``|inv(p)|``, the number of free cells hidden from robot cell ``p``."""
+        """Return ``|inv(p)|``, the number of free cells hidden from view row ``p``."""
         return self.n_cells - self.n_visible[p]
 
 
 def cell_tables(world: World) -> CellTables:
-    """Return the cell-level tables of ``world``."""
+    """Return the cell-level tables of ``world`` (rows: view rows, `World.view_of`)."""
     F = world.grid.n_free
+    V = world.n_views
     vis = sp.csr_array(world.visible, dtype=bool)
     vis.sum_duplicates()
-    rows = np.repeat(np.arange(F, dtype=np.int64), np.diff(vis.indptr))
+    rows = np.repeat(np.arange(V, dtype=np.int64), np.diff(vis.indptr))
     visible_keys = np.sort(rows * F + vis.indices.astype(np.int64))
     n_visible = np.diff(vis.indptr).astype(np.int64)
 
-    # R's forward edges e = p*4 + d with target q = ahead[e]; rows of absent edges stay empty.
-    src = np.repeat(np.arange(F, dtype=np.int64), 4)
-    dst = world.robot.ahead
+    # R's steps e (forward steps e = p*4 + d with fov 360) from view row src to dst; rows of
+    # absent (disabled) edges stay empty.
+    src, dst = world.view_steps()
+    E = src.size
     ok = dst >= 0
-    sel_q = sp.csr_array((np.ones(int(ok.sum())), (np.flatnonzero(ok), dst[ok])), shape=(4 * F, F))
-    sel_p = sp.csr_array((np.ones(int(ok.sum())), (np.flatnonzero(ok), src[ok])), shape=(4 * F, F))
+    sel_q = sp.csr_array((np.ones(int(ok.sum())), (np.flatnonzero(ok), dst[ok])), shape=(E, V))
+    sel_p = sp.csr_array((np.ones(int(ok.sum())), (np.flatnonzero(ok), src[ok])), shape=(E, V))
     vis_f = vis.astype(np.float64)
     vq = (sel_q @ vis_f).astype(bool)  # vis(q) per edge
     vp = (sel_p @ vis_f).astype(bool)  # vis(p) per edge
@@ -112,14 +118,14 @@ def cell_tables(world: World) -> CellTables:
         edge_stay_hidden=stay_hidden,
         boundary_ptr=bnd.indptr.astype(np.int64),
         boundary_cells=bnd.indices.astype(np.int64),
-        visible_ptr=np.searchsorted(visible_keys, np.arange(F + 1, dtype=np.int64) * F).astype(np.int64),
+        visible_ptr=np.searchsorted(visible_keys, np.arange(V + 1, dtype=np.int64) * F).astype(np.int64),
         visible_cells=visible_keys % F if F else visible_keys,
-        visible_bits=BitRank.words_of_sorted(visible_keys, F * F) if F * F <= _BITS_LIMIT else None,
+        visible_bits=BitRank.words_of_sorted(visible_keys, V * F) if V * F <= _BITS_LIMIT else None,
     )
 
 
 _BITS_LIMIT = 1 << 33
-"""Largest ``F * F`` for which `CellTables.visible_bits` is kept (1 GB of bits)."""
+"""Largest ``V * F`` for which `CellTables.visible_bits` is kept (1 GB of bits)."""
 
 
 def expand_csr(ptr: np.ndarray, values: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -144,19 +150,20 @@ def expand_csr(ptr: np.ndarray, values: np.ndarray, rows: np.ndarray) -> tuple[n
 class ComponentTables:
     """Connected components of every invisible area (docs/semantics.md section 7, component history).
 
-    For R at cell ``p`` the free cells hidden from ``p`` split into 4-connected components,
-    numbered ``0 .. n_components[p] - 1`` in the order of their first cell (row-major cell
-    numbering). Forward edges are ``e = p * 4 + d`` as in `CellTables`.
+    For R in view row ``p`` (`World.view_of`: R's cell with ``fov 360``) the free cells hidden
+    from ``p`` split into 4-connected components, numbered ``0 .. n_components[p] - 1`` in the
+    order of their first cell (row-major cell numbering). Edges are R's steps as in
+    `CellTables` (`World.view_steps`; the forward edges ``e = p * 4 + d`` with ``fov 360``).
     """
 
     labels: np.ndarray
-    """``(F, F)``: ``labels[p, c]`` is the component of ``c`` in ``inv(p)``, -1 when ``c`` is visible."""
+    """``(V, F)``: ``labels[p, c]`` is the component of ``c`` in ``inv(p)``, -1 when ``c`` is visible."""
     n_components: np.ndarray
-    """Components per R cell."""
+    """Components per view row."""
     sizes: np.ndarray
-    """``(F, K)`` cells per component (``K = n_components.max()``), 0 past ``n_components[p]``."""
+    """``(V, K)`` cells per component (``K = n_components.max()``), 0 past ``n_components[p]``."""
     transfer: np.ndarray
-    """``(4F, K)`` int64 bitmasks: for the step ``e`` from ``p`` to ``q`` and component ``a`` of
+    """``(E, K)`` int64 bitmasks: for the step ``e`` from ``p`` to ``q`` and component ``a`` of
     ``p``, the components of ``q`` holding a cell of ``a`` that is hidden from ``q`` too."""
 
     @property
@@ -174,17 +181,18 @@ def invisible_components(world: World, tables: CellTables, max_components: int =
     bitmasks are int64).
     """
     F = tables.n_cells
+    V = world.n_views
     nbr = world.mover.moves  # the VCs' move table, columns in heading order N, E, S, W
     vis = sp.csr_array(world.visible, dtype=bool)
     dtype = np.int16 if F < 2**15 else np.int32
-    labels = np.full((F, F), -1, dtype=dtype)
-    n_comp = np.zeros(F, dtype=np.int64)
+    labels = np.full((V, F), -1, dtype=dtype)
+    n_comp = np.zeros(V, dtype=np.int64)
     rows_per_chunk = max(1, _CHUNK_PAIRS // max(F, 1))
     cells = np.arange(F, dtype=np.int64)
     # undirected graph: the E and S steps give every 4-neighbour pair once
     pairs = [(cells[nbr[:, d] >= 0], nbr[nbr[:, d] >= 0, d]) for d in (1, 2)]
-    for start in range(0, F, rows_per_chunk):
-        ps = np.arange(start, min(F, start + rows_per_chunk))
+    for start in range(0, V, rows_per_chunk):
+        ps = np.arange(start, min(V, start + rows_per_chunk))
         k = ps.size
         inv = ~vis[ps].toarray()
         src_parts, dst_parts = [], []
@@ -210,17 +218,19 @@ def invisible_components(world: World, tables: CellTables, max_components: int =
     K = int(n_comp.max(initial=0))
     if K > max_components:
         worst = int(np.argmax(n_comp))
-        raise ValueError(f"the invisible area of R cell {tuple(int(v) for v in world.grid.free_cells[worst])} has "
+        worst_cell = worst // 4 if world.heading_view else worst
+        raise ValueError(f"the invisible area of R cell {tuple(int(v) for v in world.grid.free_cells[worst_cell])} has "
                          f"{K} connected components; the component refinement handles at most {max_components}")
     pr, pc = np.nonzero(labels >= 0)
-    sizes = np.bincount(pr * max(K, 1) + labels[pr, pc].astype(np.int64), minlength=F * max(K, 1)).reshape(F, max(K, 1))[:, :K]
-    transfer = np.zeros((4 * F, K), dtype=np.int64)
-    edges = np.flatnonzero(nbr.reshape(-1) >= 0)
+    sizes = np.bincount(pr * max(K, 1) + labels[pr, pc].astype(np.int64), minlength=V * max(K, 1)).reshape(V, max(K, 1))[:, :K]
+    step_src, step_dst = world.view_steps()
+    transfer = np.zeros((step_src.size, K), dtype=np.int64)
+    edges = np.flatnonzero(step_dst >= 0)
     powers = np.left_shift(np.int64(1), np.arange(K, dtype=np.int64))
     for start in range(0, edges.size, rows_per_chunk):
         e = edges[start:start + rows_per_chunk]
-        a = labels[e // 4]
-        b = labels[nbr.reshape(-1)[e]]
+        a = labels[step_src[e]]
+        b = labels[step_dst[e]]
         r, c = np.nonzero((a >= 0) & (b >= 0))
         present = np.zeros((e.size, K * K), dtype=bool)
         present[r, a[r, c].astype(np.int64) * K + b[r, c]] = True

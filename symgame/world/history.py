@@ -18,7 +18,9 @@ What ``info`` means is the business of a `History`, one class per refinement:
   the mover may be in.
 
 For every status the *allowed set* ``A(info, p)`` is the set of hidden cells Player 2 may
-pick with R at cell ``p``; it is always a subset of ``inv(p)``. The update rules keep the
+pick with R in view row ``p`` (`symgame.world.World.view_of`: R's cell with ``fov 360``, its
+pose with a smaller field of view, docs/semantics.md section 10.3; every ``rcell`` argument
+below is a view row and every ``edge`` one of R's steps, `World.view_steps`); it is always a subset of ``inv(p)``. The update rules keep the
 invariant "the concrete mover cell is in the allowed set of its block", which is what makes
 every refinement sound (its blocks are finer than the one-step game's, with smaller
 allowed sets) and lets the lifted chain find its block in the game. All methods are
@@ -85,7 +87,7 @@ def _moves(world: World, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _move_reach(world: World, labels_of, n_bits: int) -> np.ndarray:
-    """Return ``(F, K)`` bitmasks ``reach[p, a]``: the sets ``b`` one hidden move away from set ``a``.
+    """Return ``(V, K)`` bitmasks ``reach[p, a]`` (``p`` a view row): the sets ``b`` one hidden move away from set ``a``.
 
     ``labels_of(ps)`` gives, for a chunk of R cells ``ps``, a ``(len(ps), F)`` array with
     the set (region or component) of every cell hidden from ``p``, -1 for visible cells.
@@ -94,13 +96,13 @@ def _move_reach(world: World, labels_of, n_bits: int) -> np.ndarray:
     ``reach[p, a] = OR { 1 << lab(p, c2) : (c, c2) a move, lab(p, c) = a, lab(p, c2) >= 0 }``.
     Chunked over R cells so that a chunk holds about 4M (R cell, move) pairs.
     """
-    F, K = world.grid.n_free, n_bits
+    F, V, K = world.grid.n_free, world.n_views, n_bits
     mr, mc = _moves(world, np.arange(F, dtype=np.int64))
     powers = np.left_shift(np.int64(1), np.arange(K, dtype=np.int64))
-    reach = np.zeros((F, K), dtype=np.int64)
+    reach = np.zeros((V, K), dtype=np.int64)
     rows_per_chunk = max(1, (1 << 22) // max(mr.size, 1))
-    for start in range(0, F, rows_per_chunk):
-        ps = np.arange(start, min(F, start + rows_per_chunk), dtype=np.int64)
+    for start in range(0, V, rows_per_chunk):
+        ps = np.arange(start, min(V, start + rows_per_chunk), dtype=np.int64)
         lab = np.asarray(labels_of(ps), dtype=np.int16)  # K <= 62: pair codes fit int16
         a, b = lab[:, mr], lab[:, mc]
         # pair code a * K + b of each hidden move, K * K (a dump column) for the others
@@ -154,9 +156,9 @@ class History:
         return self.tables.n_invisible(np.asarray(rcell, dtype=np.int64)) + 0 * np.asarray(info, dtype=np.int64)
 
     def after_robot(self, info: np.ndarray, edge: np.ndarray) -> np.ndarray:
-        """Return the history after R's forward step ``edge`` (``p * 4 + d``) when the mover stays hidden.
+        """Return the history after R's step ``edge`` (`World.view_steps`) when the mover stays hidden.
 
-        Turns in place do not change R's cell and keep the history.
+        Steps that keep R's view row (turns with ``fov 360``) have no edge and keep the history.
         """
         return np.asarray(info, dtype=np.int64).copy()
 
@@ -340,17 +342,19 @@ class RegionHistory(_MaskHistory):
         self.names = tuple(names)
         K = self.n_bits = len(names)
         self.n_info = 1 << K
-        # |X & inv(p)| per R cell p and region X
-        vp = np.repeat(np.arange(F, dtype=np.int64), np.diff(tables.visible_ptr))
-        seen = np.bincount(vp * K + region_of[tables.visible_cells], minlength=F * K).reshape(F, K)
+        # |X & inv(p)| per view row p and region X
+        V = world.n_views
+        vp = np.repeat(np.arange(V, dtype=np.int64), np.diff(tables.visible_ptr))
+        seen = np.bincount(vp * K + region_of[tables.visible_cells], minlength=V * K).reshape(V, K)
         self.hidden_count = np.bincount(region_of, minlength=K)[None, :] - seen
-        # keep[e]: regions with a cell hidden from both ends of the forward step e
-        E = 4 * F
+        # keep[e]: regions with a cell hidden from both ends of R's step e
+        step_src, step_dst = world.view_steps()
+        E = step_src.size
         ep = np.repeat(np.arange(E, dtype=np.int64), np.diff(tables.edge_ptr))
         newly = np.bincount(ep * K + region_of[tables.edge_cells], minlength=E * K).reshape(E, K)
         powers = np.left_shift(np.int64(1), np.arange(K, dtype=np.int64))
-        both = (self.hidden_count[np.arange(E) // 4] - newly) > 0
-        both &= (world.robot.ahead >= 0)[:, None]
+        both = (self.hidden_count[step_src] - newly) > 0
+        both &= (step_dst >= 0)[:, None]
         self.keep = both.astype(np.int64) @ powers
         vis = sp.csr_array(world.visible, dtype=bool)
         # reach[p, a]: regions with a hidden cell one move from a hidden cell of region a
