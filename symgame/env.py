@@ -118,10 +118,14 @@ class ScenarioEnv(gymnasium.Env):
     def _rcell(self) -> int:
         return self._pos_cell[self._pos]
 
+    def _view(self) -> int:
+        """Return R's view row (its cell, or its pose with fov < 360; docs/semantics.md section 10.3)."""
+        return int(self.world.view_of[self._pos])
+
     def _visible(self) -> np.ndarray:
         if self._vis is not None:
-            return self._vis[self._rcell(), self._cells]
-        return self.tables.visible(np.full(self._cells.size, self._rcell()), self._cells)
+            return self._vis[self._view(), self._cells]
+        return self.tables.visible(np.full(self._cells.size, self._view()), self._cells)
 
     def _obs(self) -> dict[str, np.ndarray]:
         W, H = self.scenario.width, self.scenario.height

@@ -4,7 +4,9 @@ Paper Definition "Abstract PG" applied literally, state by state in plain Python
 none of the engine's vectorisation or merging: every POMDP state is enumerated, blocks are
 observation classes plus the refinement's memory (SEMANTICS.md section 7), Player 2 has
 one choice per concrete state. Values come from a plain max-min value iteration. It shares
-nothing with symgame's engines but the scenario model and the scalar visibility test.
+nothing with symgame's engines but the scenario model and the scalar visibility test. With a
+field of view below 360 degrees visibility is keyed by R's pose (cell, heading) instead of
+its cell, and every rule is applied after every action of R (SEMANTICS.md section 10.3).
 
 Mover statuses are tuples: ``("vis", c)``, ``("known", c)``, ``("far",)`` (anywhere
 hidden), and for the history refinements ``("far", "ms", l, m)`` (last seen at ``l``,
@@ -193,7 +195,15 @@ def build_oracle(s: Scenario, one_step: bool = True, sweeps: int = 20000, refine
     refinement = refinement or ("one-step" if one_step else "none")
     free = _free(s)
     n = len(s.movers)
-    vis = {(p, c): is_visible(s, p, c) for p in free for c in free}
+    # visibility keyed by R's view: its cell, or with fov < 360 its pose (SEMANTICS.md 10.3)
+    if s.fov == 360:
+        def view(pos):
+            return pos[0]
+        vis = {(p, c): is_visible(s, p, c) for p in free for c in free}
+    else:
+        def view(pos):
+            return pos
+        vis = {((p, h), c): is_visible(s, p, c, Heading(h)) for p in free for h in range(4) for c in free}
     rules = _Rules(s, refinement, vis, history_cap if history_cap is not None else s.history_cap, loose)
 
     def concrete(block):
@@ -203,7 +213,7 @@ def build_oracle(s: Scenario, one_step: bool = True, sweeps: int = 20000, refine
             if st_[0] in ("vis", "known"):
                 options.append([st_[1]])
             else:
-                options.append([c for c in free if not vis[(pos[0], c)] and rules.admits(st_, pos[0], c)])
+                options.append([c for c in free if not vis[(view(pos), c)] and rules.admits(st_, view(pos), c)])
         return [tuple(cs) for cs in product(*options)]
 
     def absorbing(block):
@@ -213,24 +223,24 @@ def build_oracle(s: Scenario, one_step: bool = True, sweeps: int = 20000, refine
     def after_robot(pos1, pos2, cells, statuses):
         out = []
         for c, st_ in zip(cells, statuses):
-            if vis[(pos2[0], c)]:
+            if vis[(view(pos2), c)]:
                 out.append(("vis", c))
             elif st_[0] == "vis":
                 out.append(("known", c) if rules.one_step else FAR)
             elif st_[0] == "known":
                 raise AssertionError("a known mover at R's turn")
             else:
-                out.append(rules.after_robot(st_, pos1[0], pos2[0]))
+                out.append(rules.after_robot(st_, view(pos1), view(pos2)))
         return tuple(out)
 
     def after_mover(pos, j, old, new, statuses):
         out = list(statuses)
-        if vis[(pos[0], new)]:
+        if vis[(view(pos), new)]:
             out[j] = ("vis", new)
         elif statuses[j][0] in ("vis", "known"):
-            out[j] = rules.disappear(old, pos[0])
+            out[j] = rules.disappear(old, view(pos))
         else:
-            out[j] = rules.after_mover(statuses[j], pos[0])
+            out[j] = rules.after_mover(statuses[j], view(pos))
         return tuple(out)
 
     def successors(block):
@@ -256,7 +266,7 @@ def build_oracle(s: Scenario, one_step: bool = True, sweeps: int = 20000, refine
         return res
 
     pos0 = (s.robot.start, int(s.robot.heading))
-    init_statuses = tuple(("vis", m.start) if vis[(s.robot.start, m.start)] else rules.initial(s.robot.start)
+    init_statuses = tuple(("vis", m.start) if vis[(view(pos0), m.start)] else rules.initial(view(pos0))
                           for m in s.movers)
     init = (pos0, 0, init_statuses)
     game: dict = {}

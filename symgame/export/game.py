@@ -353,6 +353,7 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
     """Return the abstract game of ``scenario`` (refinement none or one-step) as a PRISM smg."""
     _check(refinement)
     world = build_world(scenario)
+    world.require_cell_view("the prism-smg export (visibility written over R's cell)")
     g = _GameText(world, refinement is Refinement.ONE_STEP)
     wt, rt = g.wt, g.rt
     n = wt.n_movers

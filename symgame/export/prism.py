@@ -50,7 +50,7 @@ def export(scenario: Scenario, fmt: str, options: SolveOptions) -> str:
     ``prism-dtmc`` (none or one-step); the other formats ignore ``options``.
     """
     if fmt == "prism-mdp":
-        return world_mdp(scenario)
+        return world_mdp(scenario)  # fully observable: the view plays no part
     if fmt == "prism-pomdp":
         return world_mdp(scenario, pomdp=True)
     if fmt == "prism-dtmc":
@@ -153,7 +153,10 @@ def _labels() -> list[str]:
 
 def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
     """Return the world MDP (or, with ``pomdp``, the world POMDP) as a PRISM model."""
-    wt = WorldText(build_world(scenario))
+    world = build_world(scenario)
+    if pomdp:
+        world.require_cell_view("the prism-pomdp export (visibility written over R's cell)")
+    wt = WorldText(world)
     n = wt.n_movers
     kind = "pomdp" if pomdp else "mdp"
     notes = [
@@ -263,7 +266,9 @@ def strategy_lookup(wt: WorldText, strategy: ObservationStrategy) -> str:
 
 def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy, *, game_value: float | None = None) -> str:
     """Return the world POMDP under ``strategy`` (a lookup on R's observation) as a PRISM dtmc."""
-    wt = WorldText(build_world(scenario))
+    world = build_world(scenario)
+    world.require_cell_view("the prism-dtmc export (visibility written over R's cell)")
+    wt = WorldText(world)
     n = wt.n_movers
     notes = [
         "The lifted chain of docs/semantics.md section 8: the world POMDP under the strategy",

@@ -83,6 +83,8 @@ def symbolic_world(world: World, order: str = "axis", refinement: Refinement = R
     the explicit engine.
     """
     s = world.scenario
+    # the encoding keys visibility by R's cell (rx, ry): a heading-dependent view is refused
+    world.require_cell_view("the symbolic engine (and the hybrid one, which builds with it)")
     tables = history_tables(world, refinement, history_cap, regions)
     enc = Encoding(s.width, s.height, len(s.movers), order, history_vars(tables))
     rel = WorldRelations(world, enc)

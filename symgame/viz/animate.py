@@ -42,7 +42,7 @@ def memory_blocks(strategy) -> np.ndarray:
 
 def beliefs(world: World, tables: CellTables, strategy, rcell: int, cells: np.ndarray, memory: int,
             blocks: np.ndarray | None) -> tuple[np.ndarray, tuple]:
-    """Return ``(belief mask (height, width), known cells)`` of the controller's memory at R cell ``rcell``."""
+    """Return ``(belief mask (height, width), known cells)`` of the controller's memory at R's view row ``rcell``."""
     s = world.scenario
     F = world.grid.n_free
     xy = world.grid.free_cells
@@ -99,7 +99,7 @@ def write_gif(path: str | Path, world: World, tables: CellTables, trace, strateg
         cx, cy = (int(v) for v in world.grid.free_cells[rcell])
         pose = fr.Pose(cx, cy, int(world.robot.heading[p]))
         cells = trace.cells[i]
-        mask, known = beliefs(world, tables, strategy, rcell, cells, trace.memory[i], blocks)
+        mask, known = beliefs(world, tables, strategy, int(world.view_of[p]), cells, trace.memory[i], blocks)
         mover_xy = tuple((int(world.grid.free_cells[c, 0]), int(world.grid.free_cells[c, 1])) for c in cells)
         img = fr.draw_frame(world, view=pose, robot=pose, movers=mover_xy, mover_starts=False,
                             belief=mask, known=known)

@@ -163,7 +163,7 @@ def draw_frame(world: World, *, cell_px: int | None = None, view: Pose | None = 
         base[ok] = VALUE_RAMP[np.clip(np.round(scaled * 255), 0, 255).astype(np.int64)]
         base[~ok] = NO_VALUE
     if view is not None:
-        p = world.grid.index((view.x, view.y))
+        p = int(world.view_of[world.grid.index((view.x, view.y)) * 4 + int(view.heading)])  # R's view row
         seen = np.zeros(world.grid.n_free, dtype=bool)
         seen[world.visible.indices[world.visible.indptr[p]:world.visible.indptr[p + 1]]] = True
         xy = world.grid.free_cells[seen]
