@@ -24,6 +24,8 @@ def scenario_summary(scenario: Scenario, visible_pairs: int) -> dict[str, Any]:
         "movers": [{"name": m.name, "start": list(m.start)} for m in scenario.movers],
         "goal_cells": len(scenario.robot.goals),
         "view_range": scenario.view_range,
+        "view_shape": scenario.view_shape.value,
+        "fov": scenario.fov,
         "cameras": len(scenario.cameras),
         "regions": [{"name": r.name, "cells": len(r.cells)} for r in scenario.regions],
         "refinement": scenario.refinement.value if scenario.refinement else None,
@@ -53,12 +55,15 @@ def format_summary(summary: dict[str, Any]) -> str:
         ("robot", f"R at ({r['start'][0]}, {r['start'][1]}) facing {r['heading']}"),
         ("movers", movers),
         ("goal cells", str(summary["goal_cells"])),
-        ("view range", str(summary["view_range"])),
+        ("view range", str(summary["view_range"])
+         + ("" if summary.get("view_shape", "square") == "square" else f" {summary['view_shape']}")
+         + ("" if summary.get("fov", 360) == 360 else f", field of view {summary['fov']} degrees")),
         ("cameras", str(summary["cameras"])),
         ("regions", regions),
         ("refinement", summary["refinement"] or "(default)"),
         ("specification", summary["specification"]),
-        ("visible pairs", f"{summary['visible_pairs']} (robot cell, mover cell)"),
+        ("visible pairs", f"{summary['visible_pairs']} "
+         + ("(robot cell, mover cell)" if summary.get("fov", 360) == 360 else "(robot pose, mover cell)")),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k.ljust(width)}  {v}" for k, v in rows)
