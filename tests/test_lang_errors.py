@@ -43,7 +43,7 @@ def raises(text: str, overrides=None) -> LanguageError:
 CASES = [
     # --- syntax ---
     ("missing-semicolon", "view 3\nrobot at (0, 0) facing E;", ParseError,
-     r"expected ';', got 'robot'", 2, 1),
+     r"expected one of ';', 'diamond', 'disc', 'fov' or 'square', got 'robot'", 2, 1),
     ("grid-without-x", "grid 5 4;", ParseError, r"expected 'x', got the number 4", 1, 8),
     ("unknown-statement", "walls (1, 2);" + REST, ParseError,
      r"expected a statement \(camera, const, goal, grid, map, mover, obstacle, refine, "

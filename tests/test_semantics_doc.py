@@ -50,9 +50,13 @@ def _cited(text: str) -> list[str]:
 def test_the_reference_has_sections_1_to_10():
     sections = _sections()
     assert {str(n) for n in range(1, 11)} <= sections
-    # the extensions are announced as planned, not as implemented
+    # an extension is announced as planned until it is implemented (then listed here)
+    implemented = {"10.3"}
     ten = DOC.read_text().split("## 10.", 1)[1]
-    assert "not implemented" in ten.split("\n", 1)[0] and ten.count("(planned)") == 4
+    headings = re.findall(r"^### (10\.\d) (.*)$", ten, re.M)
+    assert len(headings) == 4
+    for number, title in headings:
+        assert ("(planned)" not in title) == (number in implemented), (number, title)
 
 
 def test_the_citation_parser_reads_ranges_lists_and_subsections():
