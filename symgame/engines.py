@@ -49,8 +49,6 @@ def choose_engine(name: str, scenario: Scenario) -> tuple[Engine, str]:
     from symgame.sizes import explicit_fits
 
     free = scenario.free_cell_count
-    if scenario.fov != 360:  # only the explicit engine keys visibility by R's pose (docs/semantics.md 10.3)
-        return ExplicitEngine(), f"auto: fov {scenario.fov} needs the explicit engine"
     if free <= AUTO_EXPLICIT_MAX_FREE_CELLS and not explicit_fits(scenario):
         return get_engine("hybrid"), (f"auto: {free} free cells but {len(scenario.movers)} movers: too many world "
                                       f"states for the explicit engine; hybrid builds the game symbolically")

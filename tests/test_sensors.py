@@ -22,7 +22,7 @@ from worlds import draw_grid
 
 import lang
 from oracle_game import build_oracle
-from symgame.engines import choose_engine, get_engine
+from symgame.engines import get_engine
 from symgame.explicit.game import build_abstract_game
 from symgame.explicit.lifting import block_actions, build_lifted_chain
 from symgame.explicit.mdp import build_world_mdp
@@ -278,17 +278,49 @@ def test_hand_computed_ring_with_a_forward_sensor():
 
 # -- engines and exports ------------------------------------------------------------------
 
-def test_symbolic_hybrid_and_exports_refuse_a_field_of_view():
+def _solve(engine: str, scenario: Scenario, refinement: Refinement):
+    return get_engine(engine).solve(scenario, SolveOptions(refinement=refinement, naive=False), silent())
+
+
+def _assert_engines_agree(scenario: Scenario, refinements) -> None:
+    for refinement in refinements:
+        ref = _solve("explicit", scenario, refinement)
+        for name in ("symbolic", "hybrid"):
+            r = _solve(name, scenario, refinement)
+            for model in ("game", "lifted", "mdp"):
+                a, b = getattr(ref, model), getattr(r, model)
+                assert (a.states, a.transitions) == (b.states, b.transitions), (name, refinement, model)
+                assert a.value == pytest.approx(b.value, abs=1e-6), (name, refinement, model)
+
+
+def test_three_engines_agree_on_the_ring_with_a_forward_sensor():
+    s = lang.load_string("grid 2 x 2; robot at (0, 0) facing E; goal (1, 1); mover V at (1, 1); view 1 fov 90;")
+    _assert_engines_agree(s, (Refinement.ONE_STEP,))
+
+
+def test_three_engines_agree_with_a_forward_sensor():
+    s = lang.load_string("grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); mover V at (3, 0); view 2 disc fov 180;")
+    _assert_engines_agree(s, (Refinement.NONE, Refinement.ONE_STEP, Refinement.COMPONENTS))
+
+
+@pytest.mark.parametrize("name", ["sc1_forward_camera.sg", "sc1_disc_lidar.sg"])
+def test_three_engines_agree_on_the_sensor_examples(name):
+    s = lang.load_file(ROOT / "examples" / name, {"W": "4", "H": "4"})
+    _assert_engines_agree(s, (Refinement.NONE, Refinement.ONE_STEP))
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(sensor_worlds(max_side=3), st.sampled_from(tuple(r for r in Refinement if r is not Refinement.REGIONS)))
+def test_three_engines_agree_on_random_sensor_worlds(scenario, refinement):
+    _assert_engines_agree(scenario, (refinement,))
+
+
+def test_exports_with_visibility_refuse_a_field_of_view():
     from symgame.export.prism import export
 
     s = lang.load_string(BASE + "view 2 fov 90;")
     opts = SolveOptions(refinement=Refinement.ONE_STEP)
-    for name in ("symbolic", "hybrid"):
-        with pytest.raises(UnsupportedError, match="field of view"):
-            get_engine(name).solve(s, opts, silent())
     for fmt in ("prism-pomdp", "prism-smg", "prism-dtmc"):
         with pytest.raises(UnsupportedError, match="field of view"):
             export(s, fmt, opts)
     assert "mdp" in export(s, "prism-mdp", opts)  # fully observable: no view involved
-    engine, reason = choose_engine("auto", s)
-    assert engine.name == "explicit" and "fov" in reason

@@ -62,6 +62,16 @@ class SymbolicWorld:
         """Return the number of movers."""
         return self.enc.n_movers
 
+    @property
+    def view(self) -> tuple[str, ...]:
+        """Return R's view variables: its cell, or with ``fov < 360`` its position (docs/semantics.md 10.3)."""
+        return R_POS if self.world.heading_view else R_CELL
+
+    @property
+    def view_n(self) -> tuple[str, ...]:
+        """Return the next copies of `view`."""
+        return R_POS_N if self.world.heading_view else R_CELL_N
+
     def history_for(self, refinement: Refinement | None) -> tuple[Refinement, SymbolicHistory]:
         """Return ``refinement`` (default: the world's) and its history relations.
 
@@ -83,8 +93,6 @@ def symbolic_world(world: World, order: str = "axis", refinement: Refinement = R
     the explicit engine.
     """
     s = world.scenario
-    # the encoding keys visibility by R's cell (rx, ry): a heading-dependent view is refused
-    world.require_cell_view("the symbolic engine (and the hybrid one, which builds with it)")
     tables = history_tables(world, refinement, history_cap, regions)
     enc = Encoding(s.width, s.height, len(s.movers), order, history_vars(tables))
     rel = WorldRelations(world, enc)
@@ -274,12 +282,13 @@ def _game_initial(sw: SymbolicWorld, history: SymbolicHistory) -> Any:
     enc, rel, world = sw.enc, sw.rel, sw.world
     robot = world.robot
     rcell = int(robot.cell[robot.initial])
+    view = int(world.view_of[robot.initial])  # R's view row
     u = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
-        if world.visible[rcell, c]:
+        if world.visible[view, c]:
             u = u & enc.eq(_kind(j), VISIBLE) & rel.cell_is(_cell(j), world.grid.free_cells[c]) & history.zero(j)
         else:
-            u = u & enc.eq(_kind(j), FAR) & rel.cell_is(_cell(j), (0, 0)) & history.initial(j, rcell)
+            u = u & enc.eq(_kind(j), FAR) & rel.cell_is(_cell(j), (0, 0)) & history.initial(j, view)
     return u
 
 
@@ -301,6 +310,7 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
     refinement, history = sw.history_for(refinement)
     one_step = refinement is not Refinement.NONE
     enc, rel, n = sw.enc, sw.rel, sw.n_movers
+    V, V_N = sw.view, sw.view_n  # R's view: its cell, or with fov < 360 its position
     x_vars = enc.state_vars(kinds=True)
     c_vars = enc.choice_vars()
     origin = {j: rel.cell_is(_cell_n(j), (0, 0)) for j in range(n)}
@@ -316,7 +326,7 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
     for j in range(n):
         far = enc.eq(_kind(j), FAR)
         # a far mover may be on any hidden cell its history allows
-        ok = rel.hidden(R_CELL, _choice(j)) & history.allowed(j, R_CELL, _choice(j))
+        ok = rel.hidden(V, _choice(j)) & history.allowed(j, V, _choice(j))
         hidden_ok.append(ok)
         choice.append((~far & rel.same_cell(_choice(j), _cell(j))) | (far & ok))
     all_choices = enc.true
@@ -326,14 +336,14 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
     # R's turn: R moves; each mover stays on its concrete cell, its status follows what R sees
     r_part = enc.eq("t", 0) & enc.eq("t'", 1) & ~absorbing & rel.robot_step(R_POS, "a", R_POS_N) & all_choices
     r_reps = enc.eq("t", 0)
-    step_cells = rel.cell_step(R_CELL, R_CELL_N)
+    step_cells = rel.cell_step(V, V_N)
     for j in range(n):
         far = enc.eq(_kind(j), FAR)
-        seen = rel.visible(R_CELL_N, _choice(j))
+        seen = rel.visible(V_N, _choice(j))
         keep = enc.eq(_kind(j), VISIBLE) if one_step else enc.false
         zero_n = history.zero(j, nxt=True)
         # H' of a mover that is far after R's move: updated along R's step, or fresh
-        far_history = (far & history.after_robot(j, R_CELL, R_CELL_N)) | (~far & zero_n)
+        far_history = (far & history.after_robot(j, V, V_N)) | (~far & zero_n)
         succ = ((seen & enc.eq(_kind_n(j), VISIBLE) & rel.same_cell(_cell_n(j), _choice(j)) & zero_n)
                 | (~seen & keep & enc.eq(_kind_n(j), KNOWN) & rel.same_cell(_cell_n(j), _choice(j)) & zero_n)
                 | (~seen & ~keep & enc.eq(_kind_n(j), FAR) & origin[j] & far_history))
@@ -350,20 +360,20 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
         tmp = _cell_n(i)  # summed out inside the cell relations below
         far = enc.eq(_kind(i), FAR)
         others = enc.same([v for j in range(n) if j != i for v in _mover_state(enc, history, j)])
-        appear = (enc.eq(_kind_n(i), VISIBLE) & rel.adjacent(_choice(i), _cell_n(i)) & rel.visible(R_CELL, _cell_n(i))
+        appear = (enc.eq(_kind_n(i), VISIBLE) & rel.adjacent(_choice(i), _cell_n(i)) & rel.visible(V, _cell_n(i))
                   & history.zero(i, nxt=True))
         # H' of a mover hidden after its move: a far one updates its history, a seen one starts one
-        hidden_history = ((far & history.after_mover(i, R_CELL))
-                          | (~far & history.disappear(i, _choice(i), R_CELL, tmp)))
-        vanish = enc.eq(_kind_n(i), FAR) & origin[i] & rel.can_hide(R_CELL, _choice(i), tmp) & hidden_history
+        hidden_history = ((far & history.after_mover(i, V))
+                          | (~far & history.disappear(i, _choice(i), V, tmp)))
+        vanish = enc.eq(_kind_n(i), FAR) & origin[i] & rel.can_hide(V, _choice(i), tmp) & hidden_history
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing & enc.eq("a", MOVE)
                 & enc.same(R_POS) & others & all_choices & (appear | vanish))
         inv_deg = rel.inverse_degree(_choice(i))
-        seen_targets = rel.visible_count(R_CELL, _choice(i), tmp)
+        seen_targets = rel.visible_count(V, _choice(i), tmp)
         vis_kind = enc.to_add(enc.eq(_kind_n(i), VISIBLE))
         prob = vis_kind.ite(inv_deg, 1.0 - seen_targets * inv_deg)
         parts.append((part, prob))
-        border = hidden_ok[i] & rel.can_appear(R_CELL, _choice(i), tmp)
+        border = hidden_ok[i] & rel.can_appear(V, _choice(i), tmp)
         inner = enc.lex_min(hidden_ok[i] & ~border, _choice(i))
         rep = enc.eq("t", i + 1) & (~far | border | inner)
         for j in range(n):
@@ -419,6 +429,7 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
     refinement, history = sw.history_for(refinement)
     one_step = refinement is not Refinement.NONE
     enc, rel, n = sw.enc, sw.rel, sw.n_movers
+    V, V_N = sw.view, sw.view_n  # R's view: its cell, or with fov < 360 its position
     world = sw.world
     x_vars = enc.state_vars(kinds=True)
     goal = rel.goal(R_CELL)
@@ -433,10 +444,10 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
     r_any = enc.eq("t", 0) & enc.eq("t'", 1) & ~absorbing & step
     for j in range(n):
         far = enc.eq(_kind(j), FAR)
-        seen = rel.visible(R_CELL_N, _cell(j))
+        seen = rel.visible(V_N, _cell(j))
         keep = enc.eq(_kind(j), VISIBLE) if one_step else enc.false
         zero_n = history.zero(j, nxt=True)
-        far_history = (far & history.after_robot(j, R_CELL, R_CELL_N)) | (~far & zero_n)
+        far_history = (far & history.after_robot(j, V, V_N)) | (~far & zero_n)
         kind = ((seen & enc.eq(_kind_n(j), VISIBLE) & zero_n) | (~seen & keep & enc.eq(_kind_n(j), KNOWN) & zero_n)
                 | (~seen & ~keep & enc.eq(_kind_n(j), FAR) & far_history))
         r_any = r_any & enc.same(_cell(j)) & kind
@@ -445,9 +456,9 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
     for i in range(n):
         far = enc.eq(_kind(i), FAR)
         others = enc.same([v for j in range(n) if j != i for v in _mover_state(enc, history, j)])
-        seen = rel.visible(R_CELL, _cell_n(i))
-        hidden_history = ((far & history.after_mover(i, R_CELL))
-                          | (~far & history.disappear(i, _cell(i), R_CELL, _choice(i))))
+        seen = rel.visible(V, _cell_n(i))
+        hidden_history = ((far & history.after_mover(i, V))
+                          | (~far & history.disappear(i, _cell(i), V, _choice(i))))
         kind = ((seen & enc.eq(_kind_n(i), VISIBLE) & history.zero(i, nxt=True))
                 | (~seen & enc.eq(_kind_n(i), FAR) & hidden_history))
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing & enc.same(R_POS)
@@ -457,13 +468,14 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
 
     robot = world.robot
     rcell = int(robot.cell[robot.initial])
+    view = int(world.view_of[robot.initial])  # R's view row
     initial = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
         initial = initial & rel.cell_is(_cell(j), world.grid.free_cells[c])
-        if world.visible[rcell, c]:
+        if world.visible[view, c]:
             initial = initial & enc.eq(_kind(j), VISIBLE) & history.zero(j)
         else:
-            initial = initial & enc.eq(_kind(j), FAR) & history.initial(j, rcell)
+            initial = initial & enc.eq(_kind(j), FAR) & history.initial(j, view)
     reach, layers = reachable_states(enc, initial, images, x_vars, x_vars, chained=True)
     # the relation of the chain, restricted to the reachable states before the strategy is applied
     r_part = enc.exist(["a"], (reach & sigma) & r_any)

@@ -14,7 +14,9 @@ variables per mover (`symgame.symbolic.encoding.HistoryVars`) and each rule is a
 ========================  ====================================================================
 
 Cells are pairs of variable references (``("rx", "ry")``, ``("cx0", "cy0")``, ...), so one
-rule serves the game (the moving mover's cell is Player 2's choice) and the lifted chain
+rule serves the game; R's argument is its *view* (`symgame.symbolic.relations.View`: its cell,
+or with ``fov < 360`` its position ``("rx", "ry", "rh")``, docs/semantics.md section 10.3, with
+the world's tables read by view row and R's steps by `World.view_steps`) (the moving mover's cell is Player 2's choice) and the lifted chain
 (it is the concrete cell). The tables come from the world layer and are tuples over cells
 and R cells (for components: the pairs (R cell, hidden cell) of every invisible area),
 never over states. The relations:
@@ -132,9 +134,17 @@ class SymbolicHistory:
     def _flag(self, j: int, b: int) -> Any:
         return self.enc.eq(f"h{j}_{b}", 1)
 
+    def _view_cols(self, view: Cell, rows: np.ndarray) -> dict[str, np.ndarray]:
+        return self.rel.view_columns(view, rows)
+
     def _forward_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(e, p, q)`` of R's forward steps ``e = p * 4 + d`` between free cells."""
-        return self.world.robot.forward_edges()
+        """Return ``(e, p, q)`` of R's steps that change its view (`World.view_steps`), view rows ``p -> q``.
+
+        With ``fov 360`` the forward steps ``e = p * 4 + d`` between free cells.
+        """
+        src, dst = self.world.view_steps()
+        e = np.flatnonzero(dst >= 0)
+        return e, src[e], dst[e]
 
     def _mask_table(self, key: tuple, rows: np.ndarray, masks: np.ndarray, cols, n_bits: int) -> list[Any]:
         """Return per bit ``b`` the BDD of the rows whose ``masks`` have bit ``b`` (``cols(rows)`` columns)."""
@@ -155,9 +165,9 @@ class SymbolicHistory:
         """
         def build() -> Any:
             K = self.history.n_bits
-            cells = np.arange(self.world.grid.n_free)
-            reach = [self._mask_table(("reach", self.history.mask_name, a, rcell), cells, self.history.reach[:, a],
-                                      lambda sel: self._cols(rcell, sel), K) for a in range(K)]
+            views = np.arange(self.world.n_views)
+            reach = [self._mask_table(("reach", self.history.mask_name, a, rcell), views, self.history.reach[:, a],
+                                      lambda sel: self._view_cols(rcell, sel), K) for a in range(K)]
             values = []
             for b in range(K):
                 f = self.enc.false
@@ -243,8 +253,9 @@ class RegionRelations(SymbolicHistory):
         """Return ``h'_b = h_b & keep_b(p, q)`` on forward steps, ``H' = H`` on turns."""
         e, ps, qs = self._forward_edges()
         keep = self._mask_table(("keep", p, q), np.arange(e.size), self.history.keep[e],
-                                lambda sel: {**self._cols(p, ps[sel]), **self._cols(q, qs[sel])}, self.history.n_bits)
-        turn = self.rel.same_cell(p, q)
+                                lambda sel: {**self._view_cols(p, ps[sel]), **self._view_cols(q, qs[sel])},
+                                self.history.n_bits)
+        turn = self.rel.same_view(p, q)
         step = self._bits_equal(j, [self._flag(j, b) & keep[b] for b in range(self.history.n_bits)])
         return (turn & self.same(j)) | (~turn & step)
 
@@ -277,7 +288,7 @@ class ComponentRelations(SymbolicHistory):
         """Return the BDD of (``rcell``, ``c``): ``c`` is in component ``b`` of ``inv(rcell)``."""
         def build() -> Any:
             ps, cs = np.nonzero(self.history.components.labels == b)
-            return self.enc.relation({**self._cols(rcell, ps), **self._cols(c, cs)})
+            return self.enc.relation({**self._view_cols(rcell, ps), **self._cols(c, cs)})
         return self._cached(("label", b, rcell, c), build)
 
     def allowed(self, j, rcell, c):
@@ -294,7 +305,7 @@ class ComponentRelations(SymbolicHistory):
             e, ps, qs = self._forward_edges()
             rows = np.arange(e.size)
             transfer = [self._mask_table(("transfer", a, p, q), rows, self.history.components.transfer[e, a],
-                                         lambda sel: {**self._cols(p, ps[sel]), **self._cols(q, qs[sel])}, K)
+                                         lambda sel: {**self._view_cols(p, ps[sel]), **self._view_cols(q, qs[sel])}, K)
                         for a in range(K)]
             values = []
             for b in range(K):
@@ -302,7 +313,7 @@ class ComponentRelations(SymbolicHistory):
                 for a in range(K):
                     f = f | (self._flag(j, a) & transfer[a][b])
                 values.append(f)
-            turn = self.rel.same_cell(p, q)
+            turn = self.rel.same_view(p, q)
             return (turn & self.same(j)) | (~turn & self._bits_equal(j, values))
         return self._cached(("after_robot", j, p, q), build)
 

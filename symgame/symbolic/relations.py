@@ -7,7 +7,8 @@ or visible cell pairs (at most ``F * (2r + 1)**2`` of them), never states. The s
 transition relations of `symgame.symbolic.construct` are conjunctions of these.
 
 Each relation is built once per variable pairing and cached: e.g. the visibility relation
-between R's cell ``(rx, ry)`` and the choice cell ``(cx0, cy0)`` and the one between R's
+between R's view (its cell ``(rx, ry)``, or with ``fov < 360`` its position ``(rx, ry, rh)``,
+docs/semantics.md section 10.3) and the choice cell ``(cx0, cy0)`` and the one between R's
 next cell ``(rx', ry')`` and the same choice cell are two BDDs over different variables.
 """
 
@@ -27,6 +28,11 @@ Cell = tuple[str, str]
 
 Position = tuple[str, str, str]
 """R's position variables ``(x, y, heading)``, current or next."""
+
+View = Cell | Position
+"""R's *view* variables (docs/semantics.md section 10.3): its cell ``(x, y)`` when visibility
+does not depend on the heading (``fov 360``), its position ``(x, y, heading)`` otherwise.
+Every relation that takes R's view reads a view row of the world's tables from them."""
 
 
 class WorldRelations:
@@ -48,6 +54,27 @@ class WorldRelations:
     def columns(self, cell: Cell, idx: np.ndarray) -> dict[str, np.ndarray]:
         """Return the x and y columns of free cells ``idx`` under ``cell``'s variables (for `Encoding.relation`)."""
         return {cell[0]: self._xy[idx, 0], cell[1]: self._xy[idx, 1]}
+
+    def view_columns(self, view: View, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """Return the columns of view rows ``rows`` (`World.view_of`) under R's ``view`` variables.
+
+        A 2-variable view holds R's cell (view row = free cell, ``fov 360``); a 3-variable
+        view R's position (view row = ``cell * 4 + heading``).
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        if len(view) == 2:
+            return self.columns(view, rows)
+        return {**self.columns(view[:2], rows // 4), view[2]: rows % 4}
+
+    def view_free(self, view: View) -> Any:
+        """Return the BDD of R's valid views over ``view``: free cells, or free cells with a heading."""
+        return self.free(view) if len(view) == 2 else self.position(view)
+
+    def same_view(self, a: View, b: View) -> Any:
+        """Return the BDD of ``a == b`` over R's view variables."""
+        if len(a) == 2:
+            return self.same_cell(a, b)
+        return self.cached(("same_view", a, b), lambda: self.same_cell(a[:2], b[:2]) & self.enc.eq_vars(a[2], b[2]))
 
     def cached(self, key: tuple, build) -> Any:
         """Return the diagram cached under ``key``, built by ``build()`` the first time."""
@@ -109,14 +136,15 @@ class WorldRelations:
         return self.enc.relation({pos[0]: self._xy[c, 0], pos[1]: self._xy[c, 1],
                                   pos[2]: robot.heading[p], action: np.asarray(per_position)})
 
-    def cell_step(self, pos: Cell, nxt: Cell) -> Any:
-        """Return the BDD of cell pairs R's position can move between in one step (or stay)."""
+    def cell_step(self, pos: View, nxt: View) -> Any:
+        """Return the BDD of view pairs R can move between in one step (or stay); cells with ``fov 360``."""
         def build() -> Any:
-            n_free = self.world.grid.n_free
-            _, p, q = self.world.robot.forward_edges()  # R's forward steps, or it stays
-            src = np.concatenate([p, np.arange(n_free)])
-            dst = np.concatenate([q, np.arange(n_free)])
-            return self.enc.relation({**self.columns(pos, src), **self.columns(nxt, dst)})
+            n_views = self.world.n_views
+            src, dst = self.world.view_steps()  # R's steps that change its view, or it stays
+            ok = dst >= 0
+            src = np.concatenate([src[ok], np.arange(n_views)])
+            dst = np.concatenate([dst[ok], np.arange(n_views)])
+            return self.enc.relation({**self.view_columns(pos, src), **self.view_columns(nxt, dst)})
         return self.cached(("cell_step", pos, nxt), build)
 
     # -- movers ------------------------------------------------------------------
@@ -140,18 +168,18 @@ class WorldRelations:
 
     # -- visibility --------------------------------------------------------------
 
-    def visible(self, robot: Cell, mover: Cell) -> Any:
-        """Return the BDD of ``mover`` visible from ``robot`` (both free cells, section 4)."""
+    def visible(self, robot: View, mover: Cell) -> Any:
+        """Return the BDD of ``mover`` visible from R's view ``robot`` (sections 4 and 10.3)."""
         return self.cached(("visible", robot, mover), lambda: self.enc.relation(
-            {**self.columns(robot, self._vis_p), **self.columns(mover, self._vis_c)}))
+            {**self.view_columns(robot, self._vis_p), **self.columns(mover, self._vis_c)}))
 
-    def hidden(self, robot: Cell, mover: Cell) -> Any:
-        """Return the BDD of free ``mover`` cells invisible from free ``robot`` cells."""
+    def hidden(self, robot: View, mover: Cell) -> Any:
+        """Return the BDD of free ``mover`` cells invisible from R's valid views ``robot``."""
         def build() -> Any:
-            return self.free(robot) & self.free(mover) & ~self.visible(robot, mover)
+            return self.view_free(robot) & self.free(mover) & ~self.visible(robot, mover)
         return self.cached(("hidden", robot, mover), build)
 
-    def visible_count(self, robot: Cell, src: Cell, tmp: Cell) -> ADD:
+    def visible_count(self, robot: View, src: Cell, tmp: Cell) -> ADD:
         """Return the ADD: how many move targets of a mover on ``src`` ``robot`` sees.
 
         ``tmp`` is a pair of variables free for use (summed out).
@@ -161,14 +189,14 @@ class WorldRelations:
             return a.exist(self.enc.bits(*tmp))
         return self.cached(("vis_count", robot, src, tmp), build)
 
-    def can_hide(self, robot: Cell, src: Cell, tmp: Cell) -> Any:
+    def can_hide(self, robot: View, src: Cell, tmp: Cell) -> Any:
         """Return the BDD of ``(robot, src)``: a mover on ``src`` can move to a cell hidden from ``robot``."""
         def build() -> Any:
             hidden_target = self.adjacent(src, tmp) & ~self.visible(robot, tmp)
-            return self.free(robot) & self.enc.exist(tmp, hidden_target)
+            return self.view_free(robot) & self.enc.exist(tmp, hidden_target)
         return self.cached(("can_hide", robot, src, tmp), build)
 
-    def can_appear(self, robot: Cell, src: Cell, tmp: Cell) -> Any:
+    def can_appear(self, robot: View, src: Cell, tmp: Cell) -> Any:
         """Return the BDD of ``(robot, src)``: a mover on ``src`` can move to a cell visible from ``robot``."""
         def build() -> Any:
             return self.enc.exist(tmp, self.adjacent(src, tmp) & self.visible(robot, tmp))
