@@ -315,12 +315,50 @@ def test_three_engines_agree_on_random_sensor_worlds(scenario, refinement):
     _assert_engines_agree(scenario, (refinement,))
 
 
-def test_exports_with_visibility_refuse_a_field_of_view():
+def test_the_game_export_refuses_a_field_of_view():
     from symgame.export.prism import export
 
     s = lang.load_string(BASE + "view 2 fov 90;")
-    opts = SolveOptions(refinement=Refinement.ONE_STEP)
-    for fmt in ("prism-pomdp", "prism-smg", "prism-dtmc"):
-        with pytest.raises(UnsupportedError, match="field of view"):
-            export(s, fmt, opts)
-    assert "mdp" in export(s, "prism-mdp", opts)  # fully observable: no view involved
+    with pytest.raises(UnsupportedError, match="field of view"):
+        export(s, "prism-smg", SolveOptions(refinement=Refinement.ONE_STEP))
+
+
+STORM_SENSOR_WORLDS = {
+    "ring-fov90": "grid 2 x 2; robot at (0, 0) facing E; goal (1, 1); mover V at (1, 1); view 1 fov 90;",
+    "3x3-diamond-fov180": "grid 3 x 3; obstacle (1, 1); robot at (0, 0) facing S; goal (2, 2); mover V at (2, 0);"
+                          "camera (1, 2); view 2 diamond fov 180;",
+    "4x3-disc-fov270": "grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); mover V at (3, 0); view 2 disc fov 270;",
+}
+
+
+@pytest.mark.parametrize("name", list(STORM_SENSOR_WORLDS))
+def test_storm_agrees_on_exports_with_a_field_of_view(name):
+    """Storm's exact values of the exported MDP and lifted chains, and its POMDP's observations.
+
+    The lifted DTMC's strategy is a lookup on R's observation, which with a field of view
+    depends on R's heading; the POMDP's observables read visibility from R's position.
+    """
+    stormpy = pytest.importorskip("stormpy")
+    from test_export_prism import storm_model
+    from test_storm_oracle import CHAIN_PROPERTY, MDP_PROPERTY, explicit, lifted_text, storm_value
+
+    from symgame.explicit.mdp import build_world_mdp
+    from symgame.export.prism import export
+
+    s = lang.load_string(STORM_SENSOR_WORLDS[name])
+    one = explicit(s, Refinement.ONE_STEP)
+    assert storm_value(export(s, "prism-mdp", SolveOptions()), MDP_PROPERTY, exact=True) == pytest.approx(
+        one.mdp.value, abs=1e-6)
+    for refinement in (Refinement.NONE, Refinement.ONE_STEP):
+        result = explicit(s, refinement)
+        value = storm_value(lifted_text(s, result), CHAIN_PROPERTY, exact=True)
+        assert value == pytest.approx(result.lifted.value, abs=1e-6), refinement
+    model, _ = storm_model(export(s, "prism-pomdp", SolveOptions()))
+    assert model.model_type == stormpy.models.ModelType.POMDP
+    world = build_world(s)
+    mdp = build_world_mdp(world)
+    assert model.nr_states == mdp.game.n_states
+    assert model.nr_observations == len(np.unique(mdp.observations(world, cell_tables(world))))
+    # the heading matters: the same world with fov 360 has other observations
+    wide = build_world(_with(s, fov=360))
+    assert len(np.unique(build_world_mdp(wide).observations(wide, cell_tables(wide)))) != model.nr_observations

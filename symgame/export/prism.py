@@ -153,10 +153,7 @@ def _labels() -> list[str]:
 
 def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
     """Return the world MDP (or, with ``pomdp``, the world POMDP) as a PRISM model."""
-    world = build_world(scenario)
-    if pomdp:
-        world.require_cell_view("the prism-pomdp export (visibility written over R's cell)")
-    wt = WorldText(world)
+    wt = WorldText(build_world(scenario))
     n = wt.n_movers
     kind = "pomdp" if pomdp else "mdp"
     notes = [
@@ -168,13 +165,15 @@ def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
     if pomdp:
         notes += [
             "Observation: R's cell and heading, the turn, and per mover j the number",
-            f"mx_j + {scenario.width}*my_j of its cell when visible from R's cell, else -1 (far).",
+            f"mx_j + {scenario.width}*my_j of its cell when visible from R's "
+            + ("cell" if scenario.fov == 360 else f"position (field of view {scenario.fov} degrees)") + ", else -1 (far).",
         ]
     lines = [kind, "", *header(scenario, f"prism-{kind}", notes), ""]
     if pomdp:
         lines.append("observables x, y, h, t endobservables")
         for j in range(1, n + 1):
-            lines.append(f"formula vis{j} = {wt.vis_expr(j)}; // mover {j} visible from R's cell")
+            where = "cell" if scenario.fov == 360 else "position"
+            lines.append(f"formula vis{j} = {wt.vis_expr(j)}; // mover {j} visible from R's {where}")
         for j in range(1, n + 1):
             mx, my = mover_vars(j)
             lines.append(f'observable "seen{j}" = vis{j} ? {mx}+{scenario.width}*{my} : -1;')
@@ -189,7 +188,7 @@ def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
 
 
 def _values_expr(wt: WorldText, j: int, rcell: int, values: Iterable) -> str:
-    """Return "mover ``j``'s observation is one of ``values``" for R at free cell ``rcell``.
+    """Return "mover ``j``'s observation is one of ``values``" for R at view row ``rcell``.
 
     A value is ``"far"`` (the mover's cell is not visible from ``rcell``) or a cell visible
     from ``rcell``. Visibility is written for this R cell alone (`WorldText.local_vis`), so
@@ -252,7 +251,7 @@ def strategy_lookup(wt: WorldText, strategy: ObservationStrategy) -> str:
     grid = wt.world.grid
     leaves: dict[tuple[int, ...], str] = {}
     for (x, y, h), table in per_position.items():  # output formatting: one leaf per position
-        rcell = grid.index((x, y))
+        rcell = int(wt.world.view_of[grid.index((x, y)) * 4 + h])  # R's view row (docs/semantics.md 10.3)
         counts = Counter(table.values())
         default = max(MOVEMENTS, key=lambda m: (counts.get(m, 0), -MOVEMENTS.index(m)))
         leaf = str(MOVEMENTS.index(default))
@@ -266,9 +265,7 @@ def strategy_lookup(wt: WorldText, strategy: ObservationStrategy) -> str:
 
 def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy, *, game_value: float | None = None) -> str:
     """Return the world POMDP under ``strategy`` (a lookup on R's observation) as a PRISM dtmc."""
-    world = build_world(scenario)
-    world.require_cell_view("the prism-dtmc export (visibility written over R's cell)")
-    wt = WorldText(world)
+    wt = WorldText(build_world(scenario))
     n = wt.n_movers
     notes = [
         "The lifted chain of docs/semantics.md section 8: the world POMDP under the strategy",

@@ -172,10 +172,14 @@ class WorldText:
             self._memo[key] = self._window_text(p, xv, yv, cameras_matter=cameras_matter)
         return self._memo[key]
 
+    def _view_cell(self, p: int) -> int:
+        """Return R's free cell of view row ``p`` (`World.view_of`: the cell itself with ``fov 360``)."""
+        return p // 4 if self.world.heading_view else p
+
     def _window_text(self, p: int, xv: str, yv: str, *, cameras_matter: bool) -> str:
-        """Return `_window_expr` (not memoised)."""
+        """Return `_window_expr` (not memoised); ``p`` is a view row (R's cell with ``fov 360``)."""
         grid = self.world.grid
-        px, py = (int(v) for v in grid.free_cells[p])
+        px, py = (int(v) for v in grid.free_cells[self._view_cell(p)])
         x0, y0, x1, y1 = self._window(px, py)
         rel = self.world.visible
         row = rel.indices[rel.indptr[p]:rel.indptr[p + 1]]
@@ -201,8 +205,8 @@ class WorldText:
 
     def near_cells(self, p: int, want: np.ndarray, care: np.ndarray, xv: str, yv: str) -> str:
         """Return `cells_expr` of ``want``/``care`` (``[y, x]`` masks), examined only in the
-        view window of R's free cell ``p`` when every wanted cell lies in it (faster)."""
-        px, py = (int(v) for v in self.world.grid.free_cells[p])
+        view window of R's view row ``p`` when every wanted cell lies in it (faster)."""
+        px, py = (int(v) for v in self.world.grid.free_cells[self._view_cell(p)])
         x0, y0, x1, y1 = self._window(px, py)
         box = np.zeros_like(want)
         box[y0:y1 + 1, x0:x1 + 1] = True
@@ -231,11 +235,17 @@ class WorldText:
         """Return "mover ``j``'s cell is visible from R's cell" (docs/semantics.md section 4).
 
         A lookup on R's cell (`lookup_tree`) of the visible part of its view window, or a
-        camera cell.
+        camera cell; with a field of view below 360 degrees a lookup on R's position
+        ``x``, ``y``, ``h`` (docs/semantics.md section 10.3).
         """
         mx, my = mover_vars(j)
         grid = self.world.grid
         table = {}
+        if self.world.heading_view:
+            for p in range(self.world.n_views):  # output formatting: one expression per R position
+                px, py = (int(v) for v in grid.free_cells[p // 4])
+                table[(px, py, p % 4)] = self._window_expr(p, mx, my, cameras_matter=False)
+            return disjoin(self.camera_expr(mx, my), lookup_tree(table, ("x", "y", "h")))
         for p in range(grid.n_free):  # output formatting: one expression per R cell
             px, py = (int(v) for v in grid.free_cells[p])
             table[(px, py)] = self._window_expr(p, mx, my, cameras_matter=False)
