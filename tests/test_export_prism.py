@@ -589,8 +589,11 @@ def _size_params() -> list:
 
 
 def test_size_table_lists_every_example() -> None:
-    """The table has a row per example file."""
-    assert sorted(_size_rows()) == sorted(p.name for p in EXAMPLES.glob("*.sg"))
+    """The table has a row per example file whose game can be exported (no field of view, which prism-smg refuses)."""
+    import lang
+
+    exportable = [p.name for p in EXAMPLES.glob("*.sg") if lang.load_file(p).fov == 360]
+    assert sorted(_size_rows()) == sorted(exportable)
 
 
 @pytest.mark.parametrize(("name", "storm"), _size_params())
