@@ -53,7 +53,7 @@ def export(scenario: Scenario, fmt: str, options: SolveOptions, strategy: Strate
     ``game_value``. The other formats ignore ``options``. No engine runs here.
     """
     if fmt == "prism-mdp":
-        return world_mdp(scenario)
+        return world_mdp(scenario)  # fully observable: the view plays no part
     if fmt == "prism-pomdp":
         return world_mdp(scenario, pomdp=True)
     if fmt == "prism-dtmc":
@@ -159,13 +159,15 @@ def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
     if pomdp:
         notes += [
             "Observation: R's cell and heading, the turn, and per mover j the number",
-            f"mx_j + {scenario.width}*my_j of its cell when visible from R's cell, else -1 (far).",
+            f"mx_j + {scenario.width}*my_j of its cell when visible from R's "
+            + ("cell" if scenario.fov == 360 else f"position (field of view {scenario.fov} degrees)") + ", else -1 (far).",
         ]
     lines = [kind, "", *header(scenario, f"prism-{kind}", notes), ""]
     if pomdp:
         lines.append("observables x, y, h, t endobservables")
         for j in range(1, n + 1):
-            lines.append(f"formula vis{j} = {wt.vis_expr(j)}; // mover {j} visible from R's cell")
+            where = "cell" if scenario.fov == 360 else "position"
+            lines.append(f"formula vis{j} = {wt.vis_expr(j)}; // mover {j} visible from R's {where}")
         for j in range(1, n + 1):
             mx, my = mover_vars(j)
             lines.append(f'observable "seen{j}" = vis{j} ? {mx}+{scenario.width}*{my} : -1;')
@@ -180,7 +182,7 @@ def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
 
 
 def _values_expr(wt: WorldText, j: int, rcell: int, values: Iterable) -> str:
-    """Return "mover ``j``'s observation is one of ``values``" for R at free cell ``rcell``.
+    """Return "mover ``j``'s observation is one of ``values``" for R at view row ``rcell``.
 
     A value is ``"far"`` (the mover's cell is not visible from ``rcell``) or a cell visible
     from ``rcell``. Visibility is written for this R cell alone (`WorldText.local_vis`), so
@@ -243,7 +245,7 @@ def strategy_lookup(wt: WorldText, strategy: ObservationStrategy) -> str:
     grid = wt.world.grid
     leaves: dict[tuple[int, ...], str] = {}
     for (x, y, h), table in per_position.items():  # output formatting: one leaf per position
-        rcell = grid.index((x, y))
+        rcell = int(wt.world.view_of[grid.index((x, y)) * 4 + h])  # R's view row (docs/semantics.md 10.3)
         counts = Counter(table.values())
         default = max(MOVEMENTS, key=lambda m: (counts.get(m, 0), -MOVEMENTS.index(m)))
         leaf = str(MOVEMENTS.index(default))
