@@ -18,7 +18,8 @@ reorder).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from collections.abc import Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -27,8 +28,15 @@ from symgame.symbolic.add import ADD
 from symgame.symbolic.dd_adapter import CONST_INDEX, bdd_nodes
 from symgame.symbolic.variables import EncodingError
 
-if TYPE_CHECKING:
-    from symgame.symbolic.encoding import Encoding
+
+
+class Decoder(Protocol):
+    """What `Minterms` needs of its encoding (`symgame.symbolic.encoding.Encoding` is one):
+    typed structurally so that this lower layer does not import the encoding above it."""
+
+    def decode(self, ref: str, keys: np.ndarray, group: Sequence[str]) -> np.ndarray:
+        """Return the values of variable ``ref`` in the packed ``keys`` of ``group``."""
+        ...
 
 __all__ = [
     "Minterms",
@@ -45,7 +53,7 @@ __all__ = [
 class Minterms:
     """Assignments listed by `Encoding.enumerate`: one int64 key per group and row."""
 
-    enc: "Encoding"
+    enc: Decoder
     groups: list[tuple[str, ...]]
     keys: list[np.ndarray]
     values: np.ndarray
