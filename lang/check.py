@@ -41,6 +41,7 @@ from symgame.model import (
     Comparison,
     Heading,
     Mover,
+    Movement,
     Refinement,
     Region,
     Robot,
@@ -127,6 +128,8 @@ class _State:
     obstacles: list[_Placed] = field(default_factory=list)
     maps: list[_Map] = field(default_factory=list)
     robot: tuple[str, Cell, S.Span, Heading] | None = None
+    robot_movement: Movement = Movement.HEADING
+    robot_slip: Fraction = Fraction(0)
     goals: list[_Placed] = field(default_factory=list)
     movers: list[tuple[str, Cell, S.Span]] = field(default_factory=list)
     view: int = DEFAULT_VIEW_RANGE
@@ -414,6 +417,15 @@ class _Checker:
             self._declare(st.name.text, "the robot", st.name.span)
             name = st.name.text
         self.state.robot = (name, self._cell(st.start), st.start.span, st.heading)
+        self.state.robot_movement = st.movement
+        if st.slip is not None:
+            if not 0 <= st.slip.value < 1:
+                raise InvalidValueError(
+                    f"slip {st.slip.text} is outside [0, 1); the probability that a move "
+                    "leaves the robot in place must be at least 0 and below 1",
+                    st.slip.span,
+                )
+            self.state.robot_slip = st.slip.value
 
     def _stmt_GoalStmt(self, st: S.GoalStmt) -> None:
         self.state.goals.append(_Placed(self._items(st.cells), st.span))
@@ -544,6 +556,8 @@ class _Checker:
         self._require_free("goal", goal_parts, obstacles)
         goals = frozenset().union(*(cells for _, cells in goal_parts))
         component = self._component(start, obstacles)
+        if st.robot_movement is Movement.COMPASS:
+            self._check_compass(component, start, start_span)
         for item, cells in goal_parts:
             xs, ys = np.array(sorted(cells)).T
             cut_off = ~component[ys, xs]
@@ -583,7 +597,8 @@ class _Checker:
             width=width,
             height=height,
             obstacles=obstacles,
-            robot=Robot(start=start, heading=heading, goals=goals, name=robot_name),
+            robot=Robot(start=start, heading=heading, goals=goals, name=robot_name,
+                        movement=st.robot_movement, slip=st.robot_slip),
             movers=tuple(movers),
             view_range=st.view,
             cameras=cameras,
@@ -616,6 +631,25 @@ class _Checker:
             ys, xs = np.nonzero(grid)
             cells.update(zip((xs + block.x0).tolist(), (ys + block.y0).tolist()))
         return frozenset(cells)
+
+    def _check_compass(self, component: np.ndarray, start: Cell, span: S.Span) -> None:
+        """Reject a compass robot that can reach a cell without a free 4-neighbour (section 10.2).
+
+        Such a robot would have no enabled action there; only the start cell of a walled-in
+        robot can be one (every other reachable cell has the neighbour R came from).
+        """
+        padded = np.pad(component, 1)
+        neighbours = padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
+        stuck = component & ~neighbours
+        if stuck.any():
+            ys, xs = np.nonzero(stuck)
+            cell = (int(xs[0]), int(ys[0]))
+            raise PlacementError(
+                f"the compass robot can reach {_fmt_cell(cell)}, which has no free 4-neighbour: "
+                f"it would have no move there (start {_fmt_cell(start)}); free a neighbour or "
+                "use 'moves heading'",
+                span,
+            )
 
     def _component(self, start: Cell, obstacles: frozenset[Cell]) -> np.ndarray:
         """Return the ``(height, width)`` mask of the free cells 4-connected to ``start``.

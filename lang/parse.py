@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import re
+from fractions import Fraction
 from importlib import resources
 from typing import Any
 
@@ -20,7 +21,7 @@ from lark.lexer import PatternStr
 from lang import syntax as S
 from lang.errors import LanguageError, ParseError
 from lang.limits import MAX_DECIMAL_CHARACTERS, MAX_LITERAL_DIGITS, MAX_NESTING_DEPTH, MAX_TOKENS
-from symgame.model import Comparison, Heading, Refinement
+from symgame.model import Comparison, Heading, Movement, Refinement
 
 STATEMENT_KEYWORDS: tuple[str, ...] = (
     "camera", "const", "goal", "grid", "map", "mover", "obstacle",
@@ -301,10 +302,36 @@ class _ToSyntax(Transformer[Token, list[S.Statement]]):
         return S.MapStmt(origin, rows, self._span(meta))
 
     def robot_stmt(
-        self, meta: Any, name: Token | None, start: S.CellExpr, heading: Token
+        self, meta: Any, name: Token | None, start: S.CellExpr, heading: Token,
+        movement: Movement | None, slip: S.ProbLit | None,
     ) -> S.RobotStmt:
         robot_name = None if name is None else self._name(name)
-        return S.RobotStmt(robot_name, start, Heading[str(heading)], self._span(meta))
+        return S.RobotStmt(robot_name, start, Heading[str(heading)], self._span(meta),
+                           movement or Movement.HEADING, slip)
+
+    def moves_heading(self, meta: Any) -> Movement:
+        return Movement.HEADING
+
+    def moves_compass(self, meta: Any) -> Movement:
+        return Movement.COMPASS
+
+    def robot_slip(self, meta: Any, prob: S.ProbLit) -> S.ProbLit:
+        return prob
+
+    def prob_ratio(self, meta: Any, num: Token, den: Token) -> S.ProbLit:
+        self._check_literal(num, "integer literal", MAX_LITERAL_DIGITS)
+        self._check_literal(den, "integer literal", MAX_LITERAL_DIGITS)
+        if int(den) == 0:
+            raise ParseError(f"probability {num}/{den} divides by zero", self._span(meta))
+        return S.ProbLit(f"{num}/{den}", Fraction(int(num), int(den)), self._span(meta))
+
+    def prob_decimal(self, meta: Any, token: Token) -> S.ProbLit:
+        self._check_literal(token, "decimal literal", MAX_DECIMAL_CHARACTERS)
+        return S.ProbLit(str(token), Fraction(str(token)), self._tspan(token))
+
+    def prob_int(self, meta: Any, token: Token) -> S.ProbLit:
+        self._check_literal(token, "integer literal", MAX_LITERAL_DIGITS)
+        return S.ProbLit(str(token), Fraction(int(token)), self._tspan(token))
 
     def goal_stmt(self, meta: Any, cells: S.CellSet) -> S.GoalStmt:
         return S.GoalStmt(cells, self._span(meta))

@@ -17,7 +17,7 @@ from decimal import Decimal
 import numpy as np
 
 from lang.parse import keywords
-from symgame.model import Cell, Comparison, Refinement, Scenario
+from symgame.model import Cell, Comparison, Movement, Refinement, Scenario
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
@@ -46,7 +46,9 @@ def format_scenario(scenario: Scenario) -> str:
         out.append("}")
     robot = s.robot
     named = "" if robot.name == "R" else f" {_identifier(robot.name)}"
-    out.append(f"robot{named} at {_cell(robot.start)} facing {robot.heading.name};")
+    moves = "" if robot.movement is Movement.HEADING else f" moves {robot.movement.value}"
+    slip = "" if robot.slip == 0 else f" slip {robot.slip}"  # str(Fraction): "1/4", exact
+    out.append(f"robot{named} at {_cell(robot.start)} facing {robot.heading.name}{moves}{slip};")
     out.append(f"goal {format_cells(robot.goals)};")
     for mover in s.movers:
         out.append(f"mover {_identifier(mover.name)} at {_cell(mover.start)};")

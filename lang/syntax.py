@@ -10,9 +10,10 @@ constants and command-line overrides are only known to the checker.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Literal, Union
 
-from symgame.model import Comparison, Heading, Refinement
+from symgame.model import Comparison, Heading, Movement, Refinement
 
 
 @dataclass(frozen=True)
@@ -178,11 +179,22 @@ class MapStmt:
 
 @dataclass(frozen=True)
 class RobotStmt:
-    """``robot [NAME] at (x, y) facing N|E|S|W;``"""
+    """``robot [NAME] at (x, y) facing N|E|S|W [moves heading|compass] [slip q];``"""
 
     name: Name | None
     start: CellExpr
     heading: Heading
+    span: Span
+    movement: Movement = Movement.HEADING
+    slip: "ProbLit | None" = None
+
+
+@dataclass(frozen=True)
+class ProbLit:
+    """An exact probability as written: ``0.25``, ``1/4`` or ``0``; ``value`` is its exact value."""
+
+    text: str
+    value: Fraction
     span: Span
 
 

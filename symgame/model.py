@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 Cell = tuple[int, int]
 """A grid cell ``(x, y)``: column from the left, row from the top, 0-based."""
@@ -86,14 +87,36 @@ class Specification:
         return value > self.threshold
 
 
+class Movement(enum.Enum):
+    """How R moves (docs/semantics.md section 10.2)."""
+
+    HEADING = "heading"
+    """``fwd``, ``left``, ``right``: R has a heading and turns in place (section 2, the default)."""
+    COMPASS = "compass"
+    """``N``, ``E``, ``S``, ``W``: each moves one cell that way; R's state has no heading
+    (unless a field of view below 360 makes it look the way it last moved)."""
+
+
 @dataclass(frozen=True)
 class Robot:
-    """The controllable agent R: start cell, start heading and goal cells."""
+    """The controllable agent R: start cell, start heading, goal cells, movement and slip.
+
+    ``slip`` is the exact probability ``q`` (``0 <= q < 1``) that a moving action (``fwd``
+    or a compass move) leaves R where it is (docs/semantics.md section 10.2).
+    """
 
     start: Cell
     heading: Heading
     goals: frozenset[Cell]
     name: str = "R"
+    movement: Movement = Movement.HEADING
+    slip: Fraction = Fraction(0)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.slip, int) and not isinstance(self.slip, bool):
+            object.__setattr__(self, "slip", Fraction(self.slip))
+        if not isinstance(self.slip, Fraction) or not 0 <= self.slip < 1:
+            raise ValueError(f"slip must be an exact Fraction in [0, 1), got {self.slip!r}")
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,13 @@
 """World graphs of the robot R and of the moving obstacles (VCs).
 
-Implements docs/semantics.md section 2 (the paper's Definition "World Graph"): R's positions are
-(cell, heading) pairs with the movements ``fwd``, ``left`` and ``right``; a VC's positions
-are the free cells and it moves to a uniformly chosen free 4-neighbour (staying put with
+Implements docs/semantics.md section 2 (the paper's Definition "World Graph") and section 10.2
+(robot movement and slip): R's positions are (cell, heading) pairs with the movements
+``fwd``, ``left`` and ``right``, or, for a compass robot, cells with the actions ``N``,
+``E``, ``S``, ``W`` (see `RobotGraph` for the table's contract); a VC's positions are the
+free cells and it moves to a uniformly chosen free 4-neighbour (staying put with
 probability 1 only when it has none).
 
-These graphs are the world tables: R's move table (`RobotGraph.succ`, `RobotGraph.ahead`)
+These graphs are the world tables: R's move table (`RobotGraph.actions`, `succ`, `fail`, `moving`, `slip`, `edge`, `ahead`)
 and the VCs' move distribution (`MoverGraph.moves`, the flat `move_src/move_dst/move_prob`
 and `MoverGraph.steps`) are computed here once; the engines, the history rules, the
 exporters, the simulator and the controller checks read them, and nothing else derives a
@@ -16,72 +18,192 @@ movement rule from the grid's neighbours. A new movement model of the VCs change
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from symgame.model import Scenario
+from symgame.model import Movement, Scenario
 from symgame.world.grid import GridIndex
 
-MOVEMENTS: tuple[str, ...] = ("fwd", "left", "right")
-"""R's movements; the position in this tuple is the movement index used in arrays."""
+HEADING_ACTIONS: tuple[str, ...] = ("fwd", "left", "right")
+"""The actions of a robot that ``moves heading`` (the default, docs/semantics.md section 2)."""
+
+COMPASS_ACTIONS: tuple[str, ...] = ("N", "E", "S", "W")
+"""The actions of a robot that ``moves compass`` (section 10.2); action ``a`` steps along heading ``a``."""
+
+MOVEMENTS: tuple[str, ...] = HEADING_ACTIONS
+"""The heading robot's actions (kept for old callers); engines read `RobotGraph.actions`."""
 
 FWD, LEFT, RIGHT = 0, 1, 2
+"""Action indices of a heading robot."""
 
 
 @dataclass(frozen=True, eq=False)
 class RobotGraph:
-    """R's world graph: positions ``p = cell_index * 4 + heading`` and their successors.
+    """R's world graph: positions, actions, and what each action does (docs/semantics.md 2, 10.2).
 
-    ``succ[p, m]`` is the position reached by movement ``m`` (see `MOVEMENTS`), or -1 when
-    ``fwd`` is disabled (the cell ahead is off the grid or an obstacle). ``left`` turns
-    N -> W -> S -> E -> N (heading - 1 mod 4), ``right`` the other way (heading + 1 mod 4).
+    The table every engine, exporter, simulator and controller reads (nothing else derives
+    R's moves from the grid):
+
+    - ``actions``: the action names; an action's index in this tuple is its label in every
+      array (choice labels, strategies, controllers, the PRISM ``act`` variable).
+    - ``succ[p, a]``: the position reached when action ``a`` *succeeds* from position ``p``
+      (-1: ``a`` is disabled at ``p``).
+    - ``fail[p, a]``: the position R is in when the moving action ``a`` slips (-1 where
+      ``succ`` is -1; equal to ``succ`` for an action that does not move). It is ``p``
+      except for a compass robot with a heading, which takes the chosen direction as its
+      heading in both outcomes.
+    - ``moving[a]``: whether ``a`` takes R to another cell (``fwd`` and compass moves; not the
+      turns). Only moving actions slip.
+    - ``slip`` (float) / ``slip_exact`` (`fractions.Fraction`): the probability that a
+      moving action leaves R's cell unchanged. So action ``a`` from ``p`` leads to
+      ``succ[p, a]`` with probability ``1 - slip`` and to ``fail[p, a]`` with ``slip``
+      when ``moving[a]``, else to ``succ[p, a]`` with probability 1; `outcomes` lists these.
+    - ``cell[p]``: R's free-cell index at ``p``; ``heading[p]``: its heading (0..3 = N, E, S,
+      W), -1 when the state has no heading (a compass robot without field of view).
+    - ``edge[p, a]``: the step a successful moving action takes, as the *edge id*
+      ``cell * 4 + direction`` (-1 for a turn or a disabled action). ``ahead[e]`` is the cell
+      at the end of edge ``e``; the cell tables (`symgame.world.cells`) and history rules are
+      indexed by edge ids, so they are shared by all robots that step between 4-neighbours.
+
+    Position layouts: a heading robot has ``p = cell * 4 + heading``; a compass robot without
+    a field of view has one position per free cell (``p = cell``, no heading); a compass
+    robot with a heading (``fov < 360``, section 10.3) has ``p = cell * 4 + heading``, the
+    heading being the direction of its last chosen move. A future general graph world keeps
+    the same contract: ``actions`` are its edge labels, ``succ`` the labelled edges, and it
+    numbers its edges ``node * width + label`` with its own ``ahead``.
     """
 
-    n_positions: int
+    actions: tuple[str, ...]
     succ: np.ndarray
+    fail: np.ndarray
+    moving: np.ndarray
+    edge: np.ndarray
     cell: np.ndarray
     heading: np.ndarray
     goal: np.ndarray
     initial: int
+    n_edges: int
+    slip_exact: Fraction = Fraction(0)
+
+    @property
+    def n_positions(self) -> int:
+        """Return the number of R positions."""
+        return int(self.cell.size)
+
+    @property
+    def n_actions(self) -> int:
+        """Return the number of R's actions (the columns of ``succ``)."""
+        return len(self.actions)
+
+    @property
+    def slip(self) -> float:
+        """Return the slip probability as a float (the exact value is ``slip_exact``)."""
+        return float(self.slip_exact)
+
+    @property
+    def has_heading(self) -> bool:
+        """Return whether R's positions carry a heading."""
+        return bool(self.heading.size) and bool(self.heading[0] >= 0)
 
     @property
     def ahead(self) -> np.ndarray:
-        """Return the ``(4F,)`` cell a ``fwd`` from position ``p`` reaches (-1: ``fwd`` disabled).
+        """Return the ``(n_edges,)`` cell at the end of each edge id (-1: no such step).
 
-        Indexed like positions (``cell * 4 + heading``), so ``ahead.reshape(F, 4)[c, h]`` is
-        the cell ahead of R at ``c`` facing ``h``; every user of R's forward steps reads this
-        table instead of the grid's neighbours.
+        For R on the grid ``n_edges = 4F`` and ``ahead.reshape(F, 4)[c, d]`` is the cell one
+        step from ``c`` along direction ``d`` when some action of R takes that step; every
+        user of R's steps reads this table instead of the grid's neighbours.
         """
-        fwd = self.succ[:, FWD]
-        return np.where(fwd >= 0, fwd // 4, -1)
+        cached = self.__dict__.get("_ahead")
+        if cached is not None:
+            return cached
+        out = np.full(self.n_edges, -1, dtype=np.int64)
+        ok = self.edge >= 0
+        out[self.edge[ok]] = self.cell[self.succ[ok]]
+        out.setflags(write=False)
+        object.__setattr__(self, "_ahead", out)
+        return out
 
     def forward_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(e, p, q)``: R's enabled forward steps ``e = p * 4 + h`` from cell ``p`` to ``q``."""
+        """Return ``(e, p, q)``: R's steps, edge id ``e = p * 4 + d`` from cell ``p`` to cell ``q``."""
         ahead = self.ahead
         e = np.flatnonzero(ahead >= 0)
         return e, e // 4, ahead[e]
 
+    def outcomes(self, p: np.ndarray, a: np.ndarray | int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(row, position, prob)``: the successor positions of action(s) ``a`` at positions ``p``.
 
-def robot_graph(scenario: Scenario, grid: GridIndex) -> RobotGraph:
-    """Return R's world graph on ``grid`` with ``scenario``'s goal cells and start."""
+        Disabled pairs give no row. A moving action gives its success ``succ`` with
+        ``1 - slip`` and, when ``slip > 0``, its slip ``fail`` with ``slip``; any other gives
+        ``succ`` with probability 1. Rows come success first, then the slips (so with
+        ``slip = 0`` the rows are exactly the enabled pairs, in order).
+        """
+        p = np.asarray(p, dtype=np.int64)
+        a = np.broadcast_to(np.asarray(a, dtype=np.int64), p.shape)
+        nxt = self.succ[p, a]
+        rows = np.flatnonzero(nxt >= 0)
+        mv = self.moving[a[rows]]
+        if self.slip_exact == 0:
+            return rows, nxt[rows], np.ones(rows.size)
+        q = self.slip
+        prob = np.where(mv, 1.0 - q, 1.0)
+        srows = rows[mv]
+        return (np.concatenate([rows, srows]), np.concatenate([nxt[rows], self.fail[p[srows], a[srows]]]),
+                np.concatenate([prob, np.full(srows.size, q)]))
+
+
+def robot_graph(scenario: Scenario, grid: GridIndex, *, compass_heading: bool = False) -> RobotGraph:
+    """Return R's world graph on ``grid`` with ``scenario``'s goal cells, start, movement and slip.
+
+    ``compass_heading`` gives a compass robot the heading layout ``cell * 4 + heading`` (for
+    fields of view below 360, docs/semantics.md section 10.3); without it a compass robot has
+    one position per free cell.
+    """
     n_free = grid.n_free
-    n_positions = 4 * n_free
-    positions = np.arange(n_positions, dtype=np.int64)
-    cell = positions // 4
-    heading = positions % 4
-
-    succ = np.empty((n_positions, 3), dtype=np.int64)
-    ahead = grid.neighbours[cell, heading]
-    succ[:, FWD] = np.where(ahead >= 0, ahead * 4 + heading, -1)
-    succ[:, LEFT] = cell * 4 + (heading - 1) % 4
-    succ[:, RIGHT] = cell * 4 + (heading + 1) % 4
+    robot = scenario.robot
+    start = grid.index(robot.start)
+    if robot.movement is Movement.COMPASS:
+        actions = COMPASS_ACTIONS
+        d = np.arange(4, dtype=np.int64)
+        if compass_heading:
+            positions = np.arange(4 * n_free, dtype=np.int64)
+            cell, heading = positions // 4, positions % 4
+            initial = start * 4 + int(robot.heading)
+        else:
+            cell = np.arange(n_free, dtype=np.int64)
+            heading = np.full(n_free, -1, dtype=np.int64)
+            initial = start
+        nb = grid.neighbours[cell]  # (P, 4): the cell one step along each direction
+        if compass_heading:
+            succ = np.where(nb >= 0, nb * 4 + d[None, :], -1)
+            fail = np.where(nb >= 0, cell[:, None] * 4 + d[None, :], -1)
+        else:
+            succ = nb.astype(np.int64, copy=True)
+            fail = np.where(nb >= 0, cell[:, None], -1)
+        edge = np.where(nb >= 0, cell[:, None] * 4 + d[None, :], -1)
+        moving = np.ones(4, dtype=bool)
+    else:
+        actions = HEADING_ACTIONS
+        positions = np.arange(4 * n_free, dtype=np.int64)
+        cell, heading = positions // 4, positions % 4
+        succ = np.empty((positions.size, 3), dtype=np.int64)
+        ahead = grid.neighbours[cell, heading]
+        succ[:, FWD] = np.where(ahead >= 0, ahead * 4 + heading, -1)
+        succ[:, LEFT] = cell * 4 + (heading - 1) % 4
+        succ[:, RIGHT] = cell * 4 + (heading + 1) % 4
+        fail = succ.copy()
+        fail[:, FWD] = np.where(ahead >= 0, positions, -1)  # a slip keeps cell and heading
+        edge = np.full(succ.shape, -1, dtype=np.int64)
+        edge[:, FWD] = np.where(ahead >= 0, positions, -1)  # edge id cell * 4 + heading
+        moving = np.array([True, False, False])
+        initial = start * 4 + int(robot.heading)
 
     goal_cell = np.zeros(n_free, dtype=bool)
-    goal_cell[[grid.index(g) for g in scenario.robot.goals]] = True
-    initial = grid.index(scenario.robot.start) * 4 + int(scenario.robot.heading)
-    return RobotGraph(n_positions, succ, cell, heading, goal_cell[cell], initial)
+    goal_cell[[grid.index(g) for g in robot.goals]] = True
+    return RobotGraph(actions, succ, fail, moving, edge, cell, heading, goal_cell[cell], int(initial),
+                      4 * n_free, robot.slip)
 
 
 @dataclass(frozen=True, eq=False)
