@@ -48,7 +48,7 @@ FORMAT = "symgame-controller/1"
 MAX_FILE_BYTES = 2 * 1024**3
 """Largest controller file read (2 GiB)."""
 
-_HEADINGS = ("N", "E", "S", "W")
+_HEADINGS = ("N", "E", "S", "W", "-")  # "-": a robot without heading (compass, docs/semantics.md 10.2)
 
 MoverObservation = tuple[int, int] | str
 
@@ -203,7 +203,7 @@ def _observation(doc: Any, i: int) -> Observation:
         raise ControllerError(f"field {where!r}: expected an object with robot, turn and movers")
     robot = doc["robot"]
     if not isinstance(robot, list) or len(robot) != 3 or robot[2] not in _HEADINGS:
-        raise ControllerError(f"field '{where}.robot': expected [x, y, heading] with heading N, E, S or W, "
+        raise ControllerError(f"field '{where}.robot': expected [x, y, heading] with heading N, E, S, W or -, "
                               f"got {robot!r}")
     big = 2**31
     x, y = (_int(v, f"{where}.robot", 0, big) for v in robot[:2])

@@ -14,15 +14,16 @@ from __future__ import annotations
 import numpy as np
 
 from symgame.controller import ControllerError, ControllerTables
-from symgame.world import MOVEMENTS, World
+from symgame.world import World
 
 
 def validate_controller(ctrl: ControllerTables, world: World, origin: str = "controller") -> None:
     """Raise `ControllerError` unless ``ctrl`` fits ``world``; renumber permuted movements.
 
     ``origin`` (the file name) starts every message. On success ``ctrl.movements`` is the
-    world's `MOVEMENTS` and ``ctrl.action`` uses its indices.
+    world's action names (``world.robot.actions``) and ``ctrl.action`` uses its indices.
     """
+    MOVEMENTS = world.robot.actions  # the world's action names, in the world's order
     if sorted(ctrl.movements) != sorted(MOVEMENTS):
         raise ControllerError(f"{origin}: field 'movements': expected the names {', '.join(MOVEMENTS)} "
                               f"(in any order), got {list(ctrl.movements)}")

@@ -9,7 +9,7 @@ POMDP, exported as a table ``observation -> movement``.
 File format (``symgame-strategy/1``, JSON)::
 
     {"format": "symgame-strategy/1", "scenario": "...", "refinement": "one-step",
-     "movements": ["fwd", "left", "right"],
+     "movements": ["fwd", "left", "right"],   (or ["N", "E", "S", "W"] for a compass robot)
      "entries": [{"robot": [x, y, "E"], "movers": [[x, y] or "far", ...], "action": "fwd"}, ...]}
 
 Observations not in the table are unreachable under the strategy in the game (and hence
@@ -26,12 +26,13 @@ from typing import Any
 
 from symgame.files import write_text
 from symgame.model import Heading
-from symgame.world.graphs import MOVEMENTS
+from symgame.world.graphs import MOVEMENTS, NO_HEADING
 
 FORMAT = "symgame-strategy/1"
 
 Observation = tuple[tuple[int, int, str], tuple[tuple[int, int] | str, ...]]
-"""``((x, y, heading), (mover observation, ...))`` with ``"far"`` for a hidden mover."""
+"""``((x, y, heading), (mover observation, ...))`` with ``"far"`` for a hidden mover; the
+heading is ``"-"`` for a robot without one (a compass robot, docs/semantics.md section 10.2)."""
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,8 @@ class ObservationStrategy:
     table: dict[Observation, str]
     refinement: str
     scenario: str | None = None
+    movements: tuple[str, ...] = MOVEMENTS
+    """R's action names (`symgame.world.graphs.RobotGraph.actions`): fwd/left/right or N/E/S/W."""
 
     def action(self, observation: Observation) -> str:
         """Return the movement for ``observation`` (``KeyError`` if it is not in the table)."""
@@ -52,7 +55,7 @@ class ObservationStrategy:
         for (robot, movers), act in sorted(self.table.items(), key=lambda kv: _sort_key(kv[0])):
             entries.append({"robot": list(robot), "movers": [m if m == "far" else list(m) for m in movers], "action": act})
         return {"format": FORMAT, "scenario": self.scenario, "refinement": self.refinement,
-                "movements": list(MOVEMENTS), "entries": entries}
+                "movements": list(self.movements), "entries": entries}
 
     def save(self, path: str | Path) -> None:
         """Write the strategy as JSON to ``path`` (atomically: the old file or the new one)."""
@@ -66,11 +69,12 @@ class ObservationStrategy:
         table: dict[Observation, str] = {}
         for e in doc["entries"]:
             x, y, h = e["robot"]
-            if h not in Heading.__members__:
-                raise ValueError(f"heading {h!r} is not one of N, E, S, W")
+            if h not in Heading.__members__ and h != NO_HEADING:
+                raise ValueError(f"heading {h!r} is not one of N, E, S, W (or {NO_HEADING!r}: no heading)")
             movers = tuple("far" if m == "far" else (int(m[0]), int(m[1])) for m in e["movers"])
             table[((int(x), int(y), h), movers)] = e["action"]
-        return ObservationStrategy(table=table, refinement=doc.get("refinement", "none"), scenario=doc.get("scenario"))
+        return ObservationStrategy(table=table, refinement=doc.get("refinement", "none"), scenario=doc.get("scenario"),
+                                   movements=tuple(doc.get("movements", MOVEMENTS)))
 
     @staticmethod
     def load(path: str | Path) -> "ObservationStrategy":

@@ -22,6 +22,7 @@ from symgame.explicit.mdp import MOVE, STAY, absorbing, chain_to_sparse_game, mo
 from symgame.model import Heading
 from symgame.solving.markov import certify_chain
 from symgame.world import World
+from symgame.world.graphs import NO_HEADING
 
 
 def _observation_radix(world: World) -> MixedRadix:
@@ -42,14 +43,14 @@ def _observation_of_key(world: World, key: int) -> Observation:
     xy = world.grid.free_cells
     c = int(world.robot.cell[p])
     movers = tuple("far" if int(m[0]) == world.grid.n_free else (int(xy[m[0], 0]), int(xy[m[0], 1])) for m in cols[2:])
-    return Observation(robot=(int(xy[c, 0]), int(xy[c, 1]), Heading(int(world.robot.heading[p])).name), turn=t,
+    return Observation(robot=(int(xy[c, 0]), int(xy[c, 1]), world.robot.heading_name(p)), turn=t,
                        movers=movers)
 
 
 def _key_of_observation(world: World, o: Observation) -> int:
     x, y, h = o.robot
     cell = world.grid.index((x, y))
-    p = cell * 4 + int(Heading[h])
+    p = int(world.robot.position_of(cell, 0 if h == NO_HEADING else int(Heading[h])))
     F = world.grid.n_free
     movers = [F if m == "far" else world.grid.index(tuple(m)) for m in o.movers]
     return int(_observation_radix(world).encode(np.array([p]), np.array([o.turn]),
@@ -90,6 +91,7 @@ def controller_from_lifted(world: World, tables: CellTables, lifted: LiftedChain
         memory_size=int(used.size),
         update={(int(a), int(b)): int(c) for a, b, c in trip},
         action={int(m): int(a) for m, a in zip(act_m, act)},
+        movements=tuple(world.robot.actions),
     )
 
 
@@ -163,12 +165,13 @@ def evaluate_controller(world: World, tables: CellTables, ctrl: ControllerTables
         act = action[m[r]]
         if np.any(act < 0):
             raise ControllerError("the controller has no action for a reachable decision")
-        nxt = world.robot.succ[p[r], act]
-        if np.any(nxt < 0):
+        if np.any(world.robot.succ[p[r], act] < 0):
             raise ControllerError("the controller picks a movement that is not enabled")
-        t1 = np.ones(r.size, np.int64)
-        m2 = next_memory(m[r], obs_index(nxt, t1, cells[r]))
-        parts.append(Entries(r, act, np.zeros(r.size, np.int64), space.encode(nxt, t1, *cells[r].T, m2), np.ones(r.size)))
+        o, nxt, prob = world.robot.outcomes(p[r], act)  # a slip is a second outcome
+        ro = r[o]
+        t1 = np.ones(ro.size, np.int64)
+        m2 = next_memory(m[ro], obs_index(nxt, t1, cells[ro]))
+        parts.append(Entries(ro, act[o], np.zeros(ro.size, np.int64), space.encode(nxt, t1, *cells[ro].T, m2), prob))
         for mv in range(n):
             mi = np.flatnonzero(~stop & (t == mv + 1))
             i, c2, prob = mover_successors(world, cells, mi, mv)

@@ -20,7 +20,7 @@ from symgame.explicit.lifting import LiftedChain, block_actions, build_lifted_ch
 from symgame.world.routes import naive_actions
 from symgame.controller import ControllerTables
 from symgame.explicit.mdp import build_fixed_policy_chain, build_world_mdp
-from symgame.model import Heading, Scenario
+from symgame.model import Scenario
 from symgame.progress import Progress
 from symgame.solver import InternalError, ModelResult, ModelTooLarge, UnsupportedError, SolveOptions, SolveResult, check_bounds
 from symgame.strategy import ObservationStrategy
@@ -28,7 +28,6 @@ from symgame.solving import solve_game
 from symgame.solving.numeric import certified_game
 from symgame.solving.markov import ChainSolution, certify_chain
 from symgame.world import World, build_world
-from symgame.world.graphs import MOVEMENTS
 
 
 @dataclass(eq=False)
@@ -151,10 +150,11 @@ def observation_strategy(strategy: BlockStrategy, scenario_name: str | None = No
         raise InternalError("a known-invisible status at R's turn cannot be keyed by observation")
     cells = world.grid.free_cells
     rxy = cells[world.robot.cell[p[sel]]]
-    heads = world.robot.heading[p[sel]]
+    actions = world.robot.actions
     table: dict = {}
     for k, b in enumerate(sel):  # output formatting only: one dict entry per decision
         movers = tuple("far" if s == space.far else (int(cells[s, 0]), int(cells[s, 1])) for s in status[b])
-        robot = (int(rxy[k, 0]), int(rxy[k, 1]), Heading(int(heads[k])).name)
-        table[(robot, movers)] = MOVEMENTS[int(strategy.actions[b])]
-    return ObservationStrategy(table=table, refinement=abstract.refinement.value, scenario=scenario_name)
+        robot = (int(rxy[k, 0]), int(rxy[k, 1]), world.robot.heading_name(int(p[sel[k]])))
+        table[(robot, movers)] = actions[int(strategy.actions[b])]
+    return ObservationStrategy(table=table, refinement=abstract.refinement.value, scenario=scenario_name,
+                               movements=actions)

@@ -37,7 +37,7 @@ from symgame.explicit.mdp import MOVE, STAY, mover_steps
 from symgame.model import Refinement, Region
 from symgame.solver import UnsupportedError
 from symgame.solving.sparse import PLAYER1, PLAYER2, SparseGame
-from symgame.world import World
+from symgame.world import RobotGraph, World
 
 SUPPORTED_REFINEMENTS = tuple(Refinement)
 
@@ -107,6 +107,8 @@ class AbstractGame:
     p2_action: np.ndarray = field(repr=False)
     history: History | None = field(default=None, repr=False)
     """The far-status bookkeeping of ``refinement`` (`symgame.world.history`)."""
+    robot: RobotGraph | None = field(default=None, repr=False)
+    """R's move table (positions -> cell and heading); ``None``: the heading layout ``cell * 4 + heading``."""
 
     @property
     def n_blocks(self) -> int:
@@ -143,15 +145,18 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
                 keys: np.ndarray, idx: np.ndarray, p: np.ndarray, status: np.ndarray) -> Entries:
     """Return the entries of R's moves from blocks ``idx`` (R's turn, not absorbing)."""
     F, far = space.n_cells, space.far
+    robot = world.robot
     parts: list[Entries] = []
-    for m in range(3):
-        nxt = world.robot.succ[p[idx], m]
+    slips: list[Entries] = []
+    for m in range(robot.n_actions):
+        nxt = robot.succ[p[idx], m]
         ok = nxt >= 0
         rows = idx[ok]
         p2 = nxt[ok]
-        cell_from = world.robot.cell[p[rows]]
-        cell_to = world.robot.cell[p2]
-        edge = cell_from * 4 + world.robot.heading[p[rows]]
+        cell_from = robot.cell[p[rows]]
+        cell_to = robot.cell[p2]
+        edge = robot.edge[p[rows], m]
+        moving = bool(robot.moving[m])
         cur = status[rows].copy()  # (R, n): statuses being rewritten mover by mover
         base = np.arange(rows.size, dtype=np.int64)  # which of `rows` each expanded row came from
         for j in range(space.n_movers):
@@ -164,8 +169,8 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
             still = vis & tables.visible(cell_to[base], np.where(vis, s, 0))
             lost = F + s if history.one_step else np.full(s.shape, far)
             det = np.where(still, s, lost)
-            if m == 0:
-                # far mover, forward step: it may appear at any newly visible allowed cell, or
+            if moving:
+                # far mover, a step of R: it may appear at any newly visible allowed cell, or
                 # stay hidden (if some allowed cell stays hidden) with the updated history
                 far_rows = np.flatnonzero(hidden)
                 info = s[far_rows] - far
@@ -189,9 +194,27 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
             base = base[src_rows]
         src = rows[base]
         dst = space.encode(p2[base], np.ones(src.size, np.int64), cur)
-        parts.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64), dst, np.ones(src.size)))
+        if moving and robot.slip_exact != 0:
+            # Slip (docs/semantics.md section 10.2): Player 2 has picked the concrete state (a
+            # branch); the move then fails with probability q and R stays on its cell, seeing
+            # what it saw: every mover keeps its status. The slip successor is the same for
+            # every branch of the block, so each branch gets (1 - q, success) and (q, slip).
+            fail = robot.fail[p[src], m]
+            slips.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64),
+                                 space.encode(fail, np.ones(src.size, np.int64), status[src]),
+                                 np.full(src.size, robot.slip)))
+            parts.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64), dst,
+                                 np.full(src.size, 1.0 - robot.slip)))
+        else:
+            parts.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64), dst, np.ones(src.size)))
     e = Entries.concat(parts)
-    return Entries(e.src, e.action, _within_group_index(e.src, e.action), e.dst, e.prob)
+    e = Entries(e.src, e.action, _within_group_index(e.src, e.action), e.dst, e.prob)
+    if not slips:
+        return e
+    # each slip entry belongs to the branch of the success entry it was made beside
+    moving_rows = np.flatnonzero(robot.moving[e.action])
+    s = Entries.concat(slips)
+    return Entries.concat([e, Entries(s.src, s.action, e.branch[moving_rows], s.dst, s.prob)])
 
 
 def _hidden_status(space: BlockSpace, history: History, s: np.ndarray, rcell: np.ndarray) -> np.ndarray:
@@ -299,6 +322,10 @@ def _paper_counts(world: World, tables: CellTables, space: BlockSpace, history: 
     r = active & (t == 0)
     choices += float((all_conc[r] * p1_choices[r]).sum())
     transitions += float((all_conc[r] * p1_choices[r]).sum())
+    if world.robot.slip_exact != 0:
+        # a slipping move has two outcomes (moved, slipped) per concrete state
+        n_moving = ((world.robot.succ >= 0) & world.robot.moving[None, :]).sum(axis=1)
+        transitions += float((all_conc[r] * n_moving[p[r]]).sum())
     for mv in range(space.n_movers):
         sel = np.flatnonzero(active & (t == mv + 1))
         s = status[sel, mv]
@@ -369,7 +396,7 @@ def build_abstract_game(world: World, tables: CellTables, refinement: Refinement
     counts = _paper_counts(world, tables, space, history, ex.keys, game, nb, n_actions)
     return AbstractGame(
         game=game, space=space, block_keys=ex.keys, refinement=refinement, counts=counts, layers=ex.layers,
-        p2_block=p2_block, p2_action=p2_action, history=history,
+        p2_block=p2_block, p2_action=p2_action, history=history, robot=world.robot,
     )
 
 
@@ -392,7 +419,9 @@ def describe_blocks(abstract: AbstractGame, actions: np.ndarray | None = None) -
     p, t, status = space.decode(abstract.block_keys)
     history = abstract.history
     out: dict[str, np.ndarray] = {
-        "position": p, "robot_cell": p // 4, "heading": p % 4, "turn": t,
+        "position": p, "turn": t,
+        "robot_cell": p // 4 if abstract.robot is None else abstract.robot.cell[p],
+        "heading": p % 4 if abstract.robot is None else abstract.robot.heading[p],
         "kind": status_kind(status, F), "mover_cell": status_cell(status, F), "info": status_info(status, F),
     }
     if history is not None:

@@ -94,24 +94,29 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
         if np.any(bidx < 0):
             raise LiftingError(f"{int((bidx < 0).sum())} lifted states map to blocks missing from the game")
         act = actions[bidx]
-        nxt = world.robot.succ[p[r], np.minimum(act, 2)]
-        if np.any((act > 2) | (nxt < 0)):
+        robot = world.robot
+        if np.any((act < 0) | (act >= robot.n_actions)):
             raise LiftingError("the strategy picks a movement that is not enabled")
-        cell_to = world.robot.cell[nxt]
-        # R's forward step: edge p*4+d of the cell tables (turns keep R's cell and every history)
-        edge = world.robot.cell[p[r]] * 4 + world.robot.heading[p[r]]
-        step = act == 0
-        k2 = kinds[r].copy()
+        if np.any(robot.succ[p[r], act] < 0):
+            raise LiftingError("the strategy picks a movement that is not enabled")
+        # every outcome of R's action (a slip leaves R's cell, and so what it sees, unchanged)
+        o, nxt, prob = robot.outcomes(p[r], act)
+        ro = r[o]
+        cell_to = robot.cell[nxt]
+        # R's step: edge cell*4+d of the cell tables (turns and slips keep R's cell and every history)
+        edge = robot.edge[p[ro], act[o]]
+        step = robot.moving[act[o]] & (cell_to != robot.cell[p[ro]])
+        k2 = kinds[ro].copy()
         for j in range(n):
-            k = kinds[r, j]
-            seen = tables.visible(cell_to, cells[r, j])
+            k = kinds[ro, j]
+            seen = tables.visible(cell_to, cells[ro, j])
             far_info = np.maximum(k - FAR, 0)
             moved = step & (k >= FAR)
             far_info[moved] = history.after_robot(far_info[moved], edge[moved])
             lost = KNOWN if history.one_step else FAR
             k2[:, j] = np.where(seen, VISIBLE, np.where(k == VISIBLE, lost, FAR + far_info))
-        dst = encode(nxt, np.ones(r.size, np.int64), cells[r], k2)
-        parts.append(Entries(r, act, np.zeros(r.size, np.int64), dst, np.ones(r.size)))
+        dst = encode(nxt, np.ones(ro.size, np.int64), cells[ro], k2)
+        parts.append(Entries(ro, act[o], np.zeros(ro.size, np.int64), dst, prob))
         for mv in range(n):
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
             i, c2, prob = mover_successors(world, cells, m_idx, mv)

@@ -5,8 +5,10 @@ turn)``; turns alternate R, mover 1, ..., mover n. Goal and collision states are
 (one self-loop choice). The observation of a state is R's position, the turn, and for each
 mover its cell when visible from R's cell, else "far".
 
-Actions label choice rows: ``0, 1, 2`` are R's movements (``symgame.world.graphs.MOVEMENTS``),
-``MOVE`` a mover's move and ``STAY`` the self-loop of an absorbing state.
+Actions label choice rows: ``0 .. A-1`` are R's actions (``World.robot.actions``: ``fwd``,
+``left``, ``right`` or the compass moves ``N``, ``E``, ``S``, ``W``), ``MOVE`` a mover's move
+and ``STAY`` the self-loop of an absorbing state. A slipping move (docs/semantics.md section
+10.2) is one choice with two outcomes (`symgame.world.graphs.RobotGraph.outcomes`).
 """
 
 from __future__ import annotations
@@ -21,9 +23,9 @@ from symgame.explicit.explore import Entries, Explored, ExploredChain, MixedRadi
 from symgame.solving.sparse import PLAYER1, SparseGame
 from symgame.world import World
 
-MOVE = 3
-"""Action label of a mover's move (the paper's bottom action)."""
-STAY = 4
+MOVE = 4
+"""Action label of a mover's move (the paper's bottom action); above R's at most 4 actions."""
+STAY = 5
 """Action label of the self-loop of an absorbing state."""
 
 
@@ -112,14 +114,12 @@ def _mdp_successors(world: World, space: StateSpace, robot_action: np.ndarray | 
         idx = np.flatnonzero(stop)
         parts.append(Entries.self_loops(idx, keys, STAY))  # goal and collision states are absorbing
         r_idx = np.flatnonzero(~stop & (t == 0))
-        for m in range(3):
-            nxt = world.robot.succ[p[r_idx], m]
-            ok = nxt >= 0
-            if robot_action is not None:
-                ok &= robot_action[p[r_idx]] == m
-            i = r_idx[ok]
-            dst = space.encode(nxt[ok], np.ones(i.size, np.int64), cells[i])
-            parts.append(Entries(i, np.full(i.size, m), np.zeros(i.size, np.int64), dst, np.ones(i.size)))
+        for m in range(world.robot.n_actions):
+            sel = r_idx if robot_action is None else r_idx[robot_action[p[r_idx]] == m]
+            rows, nxt, prob = world.robot.outcomes(p[sel], m)
+            i = sel[rows]
+            dst = space.encode(nxt, np.ones(i.size, np.int64), cells[i])
+            parts.append(Entries(i, np.full(i.size, m), np.zeros(i.size, np.int64), dst, prob))
         for mv in range(n):
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
             i, c2, prob = mover_successors(world, cells, m_idx, mv)

@@ -53,7 +53,6 @@ from symgame.model import Refinement, Scenario
 from symgame.solver import InternalError, ModelTooLarge, UnsupportedError
 from symgame.solving import PLAYER2, SparseGame, solve_game
 from symgame.world import World
-from symgame.world.graphs import MOVEMENTS
 from symgame.world.routes import robot_distances
 
 COMPARE_SLACK = 1e-9
@@ -266,7 +265,7 @@ def shield_tables(abstract: AbstractGame, world: World, result: ShieldResult):
         decision_value=result.q_game[dec], decision_worst=sets.q_worst[dec],
         fallback=np.flatnonzero(sets.fallback[:nb]).astype(np.int64),
         robot_update=robot_update, mover_update=mover_update,
-        movements=MOVEMENTS, width=world.scenario.width, height=world.scenario.height,
+        movements=world.robot.actions, width=world.scenario.width, height=world.scenario.height,
         threshold=result.threshold, internal_threshold=sets.threshold, game_value=result.game_value,
         guaranteed=result.guaranteed, refinement=abstract.refinement.value,
     )

@@ -53,11 +53,11 @@ from symgame.world.history import FAR, KNOWN, VISIBLE
 
 # VISIBLE, KNOWN, FAR: the values of the status-kind variables ``k<j>`` (the observation kinds)
 
-MOVE = 3
-"""Action value of a mover's move (the paper's bottom action)."""
-STAY = 4
+MOVE = 4
+"""Action value of a mover's move (the paper's bottom action); above R's at most 4 actions."""
+STAY = 5
 """Action value of the self-loop of an absorbing state."""
-N_ACTIONS = 5
+N_ACTIONS = 6
 
 ORDERS = ("axis", "coords", "robot-first", "choice-top")
 """Variable orders `Encoding` can build; ``"axis"`` is the default (docs/symbolic.md)."""

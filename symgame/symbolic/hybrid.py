@@ -36,7 +36,7 @@ from symgame.symbolic.encoding import FAR, KNOWN, MAX_KEY_BITS, STAY
 from symgame.symbolic.model import SymbolicModel
 from symgame.symbolic.sparse_convert import StateIndex, chain_to_sparse, game_to_sparse, mdp_to_sparse, strategy_bdd
 from symgame.world import World
-from symgame.world.graphs import MOVEMENTS
+from symgame.world.graphs import NO_HEADING
 from symgame.world.routes import naive_actions
 
 
@@ -77,11 +77,13 @@ class SymbolicStrategy:
         mx = np.stack([st.decode(f"mx{j}") for j in range(n)], axis=1)
         my = np.stack([st.decode(f"my{j}") for j in range(n)], axis=1)
         table: dict = {}
+        actions, has_heading = self.sw.world.robot.actions, self.sw.world.robot.has_heading
         for b in np.flatnonzero(sel):  # output formatting only: one dict entry per decision
             movers = tuple("far" if kinds[b, j] == FAR else (int(mx[b, j]), int(my[b, j])) for j in range(n))
-            robot = (int(rx[b]), int(ry[b]), Heading(int(rh[b])).name)
-            table[(robot, movers)] = MOVEMENTS[int(self.actions[b])]
-        return ObservationStrategy(table=table, refinement=self.refinement.value, scenario=scenario_name)
+            robot = (int(rx[b]), int(ry[b]), Heading(int(rh[b])).name if has_heading else NO_HEADING)
+            table[(robot, movers)] = actions[int(self.actions[b])]
+        return ObservationStrategy(table=table, refinement=self.refinement.value, scenario=scenario_name,
+                                   movements=actions)
 
 
 def _nodes(model: SymbolicModel) -> dict[str, int]:

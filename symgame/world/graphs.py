@@ -39,6 +39,10 @@ MOVEMENTS: tuple[str, ...] = HEADING_ACTIONS
 FWD, LEFT, RIGHT = 0, 1, 2
 """Action indices of a heading robot."""
 
+HEADING_NAMES: tuple[str, ...] = ("N", "E", "S", "W")
+NO_HEADING = "-"
+"""How observations, strategy files and controllers spell the heading of a robot without one."""
+
 
 @dataclass(frozen=True, eq=False)
 class RobotGraph:
@@ -125,6 +129,16 @@ class RobotGraph:
         out.setflags(write=False)
         object.__setattr__(self, "_ahead", out)
         return out
+
+    def position_of(self, cell: np.ndarray | int, heading: np.ndarray | int) -> np.ndarray:
+        """Return the position of R at free-cell index ``cell`` with ``heading`` (ignored without headings)."""
+        cell = np.asarray(cell, dtype=np.int64)
+        return cell * 4 + np.asarray(heading, dtype=np.int64) if self.has_heading else cell
+
+    def heading_name(self, p: int) -> str:
+        """Return the heading letter of position ``p`` as observations spell it (``"-"``: no heading)."""
+        h = int(self.heading[p])
+        return HEADING_NAMES[h] if h >= 0 else NO_HEADING
 
     def forward_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(e, p, q)``: R's steps, edge id ``e = p * 4 + d`` from cell ``p`` to cell ``q``."""

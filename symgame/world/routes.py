@@ -16,16 +16,23 @@ def naive_actions(world: World) -> np.ndarray:
     """Return the naive baseline's movement per R position: a shortest route ignoring movers.
 
     Distances to the goal are BFS distances in R's world graph (docs/semantics.md section 8).
-    Ties are broken in the fixed order fwd, left, right (the first movement that decreases
-    the distance). Positions that cannot reach the goal, and goal positions, get ``left``
-    (any enabled movement; their choice does not matter for the value).
+    Ties are broken in the fixed order of ``world.robot.actions`` (fwd, left, right, or
+    for a compass robot N, E, S, W: the first action that decreases the distance). Positions
+    that cannot reach the goal, and goal positions, get ``left`` (a compass robot: its first
+    enabled move); their choice does not matter for the value. Slip does not change the
+    route: a slipped move is retried from the same position.
     """
     succ = world.robot.succ
     P = world.robot.n_positions
     dist = robot_distances(world)
-    action = np.full(P, 1, dtype=np.int64)
+    # default: a heading robot's ``left``; a compass robot's first enabled move (N, E, S, W)
+    if world.robot.moving.all():
+        enabled = succ >= 0
+        action = np.where(enabled.any(axis=1), np.argmax(enabled, axis=1), 0).astype(np.int64)
+    else:
+        action = np.full(P, 1, dtype=np.int64)
     chosen = np.zeros(P, dtype=bool)
-    for m in range(3):
+    for m in range(world.robot.n_actions):
         ok = succ[:, m] >= 0
         better = ok & ~chosen & (dist > 0) & (dist[np.where(ok, succ[:, m], 0)] == dist - 1)
         action[better] = m
@@ -49,7 +56,7 @@ def robot_distances(world: World) -> np.ndarray:
     while frontier.any():
         level += 1
         into = np.zeros(P, dtype=bool)
-        for m in range(3):
+        for m in range(world.robot.n_actions):
             ok = succ[:, m] >= 0
             into |= ok & frontier[np.where(ok, succ[:, m], 0)]
         new = into & (dist < 0)
