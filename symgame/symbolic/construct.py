@@ -230,7 +230,7 @@ def _mdp_parts(sw: SymbolicWorld, policy: Any | None) -> tuple[list[tuple[Any, A
         step = enc.exist(["a"], step & policy)
     movers_same = enc.same([v for c in cells for v in c])
     r_part = enc.eq("t", 0) & enc.eq("t'", 1) & ~absorbing & step & movers_same
-    parts: list[tuple[Any, ADD | None]] = [(r_part, None)]
+    parts: list[tuple[Any, ADD | None]] = [(r_part, rel.robot_step_probability(R_POS, R_POS_N))]
     for i in range(n):
         others = enc.same([v for j in range(n) if j != i for v in cells[j]])
         move = rel.adjacent(cells[i], _cell_n(i))
@@ -245,10 +245,15 @@ def _mdp_parts(sw: SymbolicWorld, policy: Any | None) -> tuple[list[tuple[Any, A
     parts.append((stay, None))
     robot = world.robot
     start = world.grid.free_cells[robot.cell[robot.initial]]
-    initial = rel.cell_is(R_CELL, start) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
+    initial = rel.cell_is(R_CELL, start) & enc.eq("rh", max(int(robot.heading[robot.initial]), 0)) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
         initial = initial & rel.cell_is(cells[j], world.grid.free_cells[c])
     return parts, initial, goal, collision, absorbing
+
+
+def world_slips(sw: SymbolicWorld) -> bool:
+    """Return whether R's moving actions may slip (docs/semantics.md section 10.2)."""
+    return sw.world.robot.slip_exact != 0
 
 
 def build_world_mdp(sw: SymbolicWorld) -> SymbolicModel:
@@ -272,7 +277,7 @@ def _game_initial(sw: SymbolicWorld, history: SymbolicHistory) -> Any:
     enc, rel, world = sw.enc, sw.rel, sw.world
     robot = world.robot
     rcell = int(robot.cell[robot.initial])
-    u = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
+    u = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", max(int(robot.heading[robot.initial]), 0)) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
         if world.visible[rcell, c]:
             u = u & enc.eq(_kind(j), VISIBLE) & rel.cell_is(_cell(j), world.grid.free_cells[c]) & history.zero(j)
@@ -339,7 +344,10 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
         newly_seen = hidden_ok[j] & seen
         stays_hidden = enc.lex_min(hidden_ok[j] & ~seen & step_cells, _choice(j))
         r_reps = r_reps & (~far | newly_seen | stays_hidden)
-    parts: list[tuple[Any, ADD | None]] = [(r_part, None)]
+    if world_slips(sw):
+        # representatives are read off the successful outcome (the slip outcome is the same for all)
+        r_reps = r_reps & rel.robot_step(R_POS, "a", R_POS_N, slips=False)
+    parts: list[tuple[Any, ADD | None]] = [(r_part, rel.robot_step_probability(R_POS, R_POS_N))]
     reps = [r_reps]
 
     # mover i's turn: it moves from its concrete cell; the others keep their status
@@ -455,7 +463,7 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
 
     robot = world.robot
     rcell = int(robot.cell[robot.initial])
-    initial = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
+    initial = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", max(int(robot.heading[robot.initial]), 0)) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
         initial = initial & rel.cell_is(_cell(j), world.grid.free_cells[c])
         if world.visible[rcell, c]:
@@ -465,7 +473,7 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
     reach, layers = reachable_states(enc, initial, images, x_vars, x_vars, chained=True)
     # the relation of the chain, restricted to the reachable states before the strategy is applied
     r_part = enc.exist(["a"], (reach & sigma) & r_any)
-    parts.insert(0, (r_part, None))
+    parts.insert(0, (r_part, rel.robot_step_probability(R_POS, R_POS_N)))
     parts.append((absorbing & enc.same(x_vars), None))
     model = _finish(sw, "chain", x_vars, (), (), initial, goal, collision, absorbing, parts,
                     reached=(reach, layers))

@@ -65,7 +65,8 @@ class WorldRelations:
     def position(self, pos: Position) -> Any:
         """Return the BDD of R's positions (free cell, any heading) over ``pos``."""
         def build() -> Any:
-            return self.free(pos[:2]) & self.enc.in_range(pos[2])
+            heading = self.enc.in_range(pos[2]) if self.world.robot.has_heading else self.enc.eq(pos[2], 0)
+            return self.free(pos[:2]) & heading
         return self.cached(("position", pos), build)
 
     def goal(self, cell: Cell) -> Any:
@@ -85,21 +86,62 @@ class WorldRelations:
 
     # -- R's movements ---------------------------------------------------------
 
-    def robot_step(self, pos: Position, action: str, nxt: Position) -> Any:
-        """Return the BDD of ``(pos, action, nxt)``: movement ``action`` (0..2) leads from pos to nxt."""
+    def _robot_heading(self, p: np.ndarray) -> np.ndarray:
+        """Return the value of the heading variable at positions ``p`` (0 for a robot without heading)."""
+        return np.maximum(self.world.robot.heading[p], 0)
+
+    def _robot_triples(self, slips: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(src, action, dst, prob)``: R's moves from the world's table, slips included if asked."""
+        robot = self.world.robot
+        A = robot.n_actions
+        src = np.repeat(np.arange(robot.n_positions), A)
+        mov = np.tile(np.arange(A), robot.n_positions)
+        dst = robot.succ.reshape(-1)
+        ok = dst >= 0
+        src, mov, dst = src[ok], mov[ok], dst[ok]
+        prob = np.ones(src.size)
+        if slips and robot.slip_exact != 0:
+            mv = robot.moving[mov]
+            prob[mv] = 1.0 - robot.slip
+            fail = robot.fail[src[mv], mov[mv]]
+            src, mov, dst = np.concatenate([src, src[mv]]), np.concatenate([mov, mov[mv]]), np.concatenate([dst, fail])
+            prob = np.concatenate([prob, np.full(fail.size, robot.slip)])
+        return src, mov, dst, prob
+
+    def _robot_columns(self, pos: Position, nxt: Position, src: np.ndarray, dst: np.ndarray) -> dict:
+        robot = self.world.robot
+        sc, dc = robot.cell[src], robot.cell[dst]
+        return {pos[0]: self._xy[sc, 0], pos[1]: self._xy[sc, 1], pos[2]: self._robot_heading(src),
+                nxt[0]: self._xy[dc, 0], nxt[1]: self._xy[dc, 1], nxt[2]: self._robot_heading(dst)}
+
+    def robot_step(self, pos: Position, action: str, nxt: Position, *, slips: bool = True) -> Any:
+        """Return the BDD of ``(pos, action, nxt)``: action ``action`` leads from pos to nxt.
+
+        The actions and their outcomes are the world's table (`symgame.world.graphs.RobotGraph`):
+        with slip (docs/semantics.md section 10.2) a moving action also leads to its slip
+        position, unless ``slips`` is false (the successful outcomes only).
+        """
         def build() -> Any:
-            robot = self.world.robot
-            src = np.repeat(np.arange(robot.n_positions), 3)
-            mov = np.tile(np.arange(3), robot.n_positions)
-            dst = robot.succ.reshape(-1)
-            ok = dst >= 0
-            src, mov, dst = src[ok], mov[ok], dst[ok]
-            sc, dc = robot.cell[src], robot.cell[dst]
-            return self.enc.relation({
-                pos[0]: self._xy[sc, 0], pos[1]: self._xy[sc, 1], pos[2]: robot.heading[src],
-                action: mov,
-                nxt[0]: self._xy[dc, 0], nxt[1]: self._xy[dc, 1], nxt[2]: robot.heading[dst]})
-        return self.cached(("robot_step", pos, action, nxt), build)
+            src, mov, dst, _ = self._robot_triples(slips)
+            return self.enc.relation({**self._robot_columns(pos, nxt, src, dst), action: mov})
+        return self.cached(("robot_step", pos, action, nxt, slips), build)
+
+    def robot_step_probability(self, pos: Position, nxt: Position) -> ADD | None:
+        """Return the ADD of ``P(pos -> nxt)`` of R's step, or ``None`` when R never slips (all 1).
+
+        A function of the two positions alone: a changed cell is a success (``1 - q``), the
+        same position a slip (``q``), the same cell with another heading a turn or a compass
+        robot's slip that takes the chosen heading (1 or ``q``, read off the table).
+        """
+        robot = self.world.robot
+        if robot.slip_exact == 0:
+            return None
+
+        def build() -> ADD:
+            src, _, dst, prob = self._robot_triples(True)
+            pairs, first = np.unique(src * robot.n_positions + dst, return_index=True)
+            return self.enc.add_relation(self._robot_columns(pos, nxt, src[first], dst[first]), prob[first])
+        return self.cached(("robot_step_p", pos, nxt), build)
 
     def robot_policy(self, pos: Position, action: str, per_position: np.ndarray) -> Any:
         """Return the BDD of ``(pos, action)`` with ``action == per_position[position]``."""
@@ -107,7 +149,7 @@ class WorldRelations:
         p = np.arange(robot.n_positions)
         c = robot.cell[p]
         return self.enc.relation({pos[0]: self._xy[c, 0], pos[1]: self._xy[c, 1],
-                                  pos[2]: robot.heading[p], action: np.asarray(per_position)})
+                                  pos[2]: self._robot_heading(p), action: np.asarray(per_position)})
 
     def cell_step(self, pos: Cell, nxt: Cell) -> Any:
         """Return the BDD of cell pairs R's position can move between in one step (or stay)."""
