@@ -24,6 +24,8 @@ seconds per thousand states. Tolerance of every comparison: 1e-6.
 from __future__ import annotations
 
 import glob
+from dataclasses import replace
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -31,12 +33,13 @@ import pytest
 import scipy.sparse as sp
 import stormpy
 from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from test_export_prism import SC1_3, SC1_4, SCENARIOS, make, small_worlds, storm_model, storm_smg_counts
 
 from symgame.explicit.engine import ExplicitEngine, observation_strategy
 from symgame.export.game import predicted_counts
 from symgame.export.prism import export, lifted_dtmc
-from symgame.model import Heading, Refinement, Scenario
+from symgame.model import Heading, Movement, Refinement, Scenario
 from symgame.progress import Progress
 from symgame.solver import SolveOptions, SolveResult
 
@@ -349,3 +352,56 @@ def test_game_two_movers_with_selectors() -> None:
     assert counts.selectors > 0
     assert counts == predicted_counts(scenario)
     assert game_value(text) == pytest.approx(explicit(scenario).game.value, abs=TOL)
+
+
+# --- robot movement and slip (docs/semantics.md section 10.2) ---------------------------------
+
+
+@st.composite
+def moving_worlds(draw):
+    """Draw a small world with a drawn movement (heading or compass) and an exact slip."""
+    scenario = draw(small_worlds(max_size=4))
+    movement = draw(st.sampled_from(list(Movement)))
+    slip = draw(st.sampled_from([Fraction(0), Fraction(1, 4), Fraction(2, 3)]))
+    return replace(scenario, robot=replace(scenario.robot, movement=movement, slip=slip))
+
+
+def test_ring_with_slip_is_522_961_in_storm() -> None:
+    """Storm's exact values of the 2x2 ring (tests/test_robot_moves.py derives 522/961 by hand)."""
+    import lang
+
+    scenario = lang.load_string("grid 2 x 2;\nrobot at (0, 0) facing E moves compass slip 1/4;\n"
+                                "goal (1, 1);\nmover VC at (1, 1);\n")
+    text = export(scenario, "prism-mdp", SolveOptions())
+    assert "3/4:(x'=x+1) + 1/4:true" in text  # the slip is written as an exact rational
+    model, props = storm_model(text, MDP_PROPERTY, exact=True)
+    result = stormpy.model_checking(model, props[0], environment=stormpy.environments.exact(),
+                                    only_initial_states=True)
+    assert str(result.get_value(model.initial_states[0])) == "522/961"
+    result = explicit(scenario)
+    assert storm_value(lifted_text(scenario, result), CHAIN_PROPERTY, exact=True) == pytest.approx(522 / 961, abs=TOL)
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(moving_worlds())
+def test_random_worlds_with_movement_and_slip(scenario: Scenario) -> None:
+    """Storm's MDP, POMDP-as-MDP and lifted-chain values equal the explicit ones (compass, slip)."""
+    result = explicit(scenario)
+    mdp = storm_value(export(scenario, "prism-mdp", SolveOptions()), MDP_PROPERTY, exact=False)
+    assert mdp == pytest.approx(result.mdp.value, abs=TOL)
+    model, props = storm_model(export(scenario, "prism-pomdp", SolveOptions()), MDP_PROPERTY)
+    pomdp = stormpy.model_checking(model, props[0], force_fully_observable=True, environment=sound_environment())
+    assert pomdp.get_value(model.initial_states[0]) == pytest.approx(result.mdp.value, abs=TOL)
+    lifted = storm_value(lifted_text(scenario, result), CHAIN_PROPERTY, exact=False)
+    assert lifted == pytest.approx(result.lifted.value, abs=TOL)
+    assert result.game.value <= result.lifted.value + TOL <= result.mdp.value + 2 * TOL
+
+
+def test_smg_export_refuses_compass_and_slip() -> None:
+    """The SMG encodes a heading robot without slip only; it says so instead of a wrong game."""
+    from symgame.export import ExportError
+
+    scenario = SCENARIOS["sc1-3x3"]
+    for robot in (replace(scenario.robot, movement=Movement.COMPASS), replace(scenario.robot, slip=Fraction(1, 2))):
+        with pytest.raises(ExportError, match="heading robot without slip"):
+            export(replace(scenario, robot=robot), "prism-smg", SolveOptions())

@@ -439,7 +439,7 @@ def _assemble(e: Entries, nb: int) -> tuple[SparseGame, np.ndarray, np.ndarray, 
 
     Player-2 states that would only relay a single distribution are not materialised:
     a (block, action) with one branch becomes a Player-1 row carrying that distribution;
-    a block with a single action and several branches (a far mover's turn) is itself the
+    a block at a far mover's turn (a single action, several branches) is itself the
     Player-2 state. Only (block, action) pairs with several branches and a choice of
     actions get a Player-2 state of their own. Values are unchanged: max over one
     option, or min over one option, is that option.
@@ -461,7 +461,9 @@ def _assemble(e: Entries, nb: int) -> tuple[SparseGame, np.ndarray, np.ndarray, 
     n_branches = np.bincount(bg_group, minlength=n_groups)
     single = n_branches == 1
     block_is_p2 = np.zeros(nb, dtype=bool)
-    as_block_p2 = ~single & (n_actions[g_block] == 1)
+    # only at a mover's turn: R's single enabled action (a compass robot in a dead end) keeps
+    # its own Player-2 state, so that every block at R's turn stays Player 1's
+    as_block_p2 = ~single & (n_actions[g_block] == 1) & (g_action == MOVE)
     block_is_p2[g_block[as_block_p2]] = True
     own_p2 = ~single & ~as_block_p2
     p2_id = np.full(n_groups, -1, dtype=np.int64)

@@ -45,7 +45,7 @@ import scipy.sparse as sp
 from symgame.export import ExportError
 from symgame.export.expr import cells_expr, conjoin, disjoin
 from symgame.export.world import WorldText, header, mover_vars
-from symgame.model import Refinement, Scenario
+from symgame.model import Movement, Refinement, Scenario
 from symgame.world.history import FAR, KNOWN, VISIBLE
 from symgame.world import World, build_world
 
@@ -352,6 +352,11 @@ class _GameText:
 def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_STEP) -> str:
     """Return the abstract game of ``scenario`` (refinement none or one-step) as a PRISM smg."""
     _check(refinement)
+    if scenario.robot.movement is not Movement.HEADING or scenario.robot.slip != 0:
+        # the smg's selector states encode the forward step of a heading robot without slip
+        raise ExportError("prism-smg export supports the heading robot without slip only; a compass "
+                          "robot or slip (docs/semantics.md section 10.2) is exported as prism-mdp, "
+                          "prism-pomdp or prism-dtmc")
     world = build_world(scenario)
     g = _GameText(world, refinement is Refinement.ONE_STEP)
     wt, rt = g.wt, g.rt

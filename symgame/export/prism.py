@@ -86,10 +86,10 @@ def synthesise(scenario: Scenario, options: SolveOptions) -> tuple[ObservationSt
 # --- the world MDP and POMDP -------------------------------------------------------------
 
 
-def _turn_module(n: int) -> list[str]:
+def _turn_module(n: int, labels: tuple[str, ...] = MOVEMENTS) -> list[str]:
     """Return the module holding the turn ``t`` that every move synchronises with."""
     lines = ["module turn", f"  t : [0..{n}] init 0; // whose turn: 0 = R, j = mover j"]
-    for m in MOVEMENTS:
+    for m in labels:
         lines.append(f"  [{m}] t=0 & !done -> (t'={1 % (n + 1)});")
     for j in range(1, n + 1):
         lines.append(f"  [move{j}] t={j} & !done -> (t'={(j + 1) % (n + 1)});")
@@ -100,18 +100,28 @@ def _turn_module(n: int) -> list[str]:
 
 
 def _robot_module(wt: WorldText, guards: dict[str, str] | None = None) -> list[str]:
-    """Return R's module: a forward step per heading and the two turns.
+    """Return R's module: a forward step per heading and the two turns, or the four compass moves.
 
-    ``guards`` adds a condition per movement (the lifted chain's strategy lookup).
+    ``guards`` adds a condition per movement (the lifted chain's strategy lookup). With slip
+    (docs/semantics.md section 10.2) a move keeps R in place with the exact probability ``q``.
     """
     guards = guards or {}
     lines = ["module robot", *wt.robot_decl()]
+    if not wt.has_heading:
+        for d, label in enumerate(wt.action_labels()):
+            ok = wt.fwd_expr(d)
+            if ok == "false":
+                continue
+            g = conjoin(guards.get(label, "true"), ok)
+            lines.append(f"  [{label}] {g} -> {wt.slipped(wt.fwd_update(d))};")
+        lines.append("endmodule")
+        return lines
     for h in range(4):
         ok = wt.fwd_expr(h)
         if ok == "false":
             continue  # no free cell has a free neighbour this way
         g = conjoin(guards.get("fwd", "true"), f"h={h}", ok)
-        lines.append(f"  [fwd] {g} -> {wt.fwd_update(h)}; // {Heading(h).name}")
+        lines.append(f"  [fwd] {g} -> {wt.slipped(wt.fwd_update(h))}; // {Heading(h).name}")
     for m, upd in wt.turn_updates().items():
         lines.append(f"  [{m}] {guards.get(m, 'true')} -> {upd};")
     lines.append("endmodule")
@@ -140,7 +150,7 @@ def _common_formulas(wt: WorldText) -> list[str]:
 
 def _modules(wt: WorldText, n: int, robot_guards: dict[str, str] | None = None) -> list[str]:
     """Return the turn, robot and mover modules and the labels, shared by the MDP/POMDP and DTMC files."""
-    lines = _turn_module(n) + [""] + _robot_module(wt, robot_guards)
+    lines = _turn_module(n, wt.action_labels()) + [""] + _robot_module(wt, robot_guards)
     for j in range(1, n + 1):
         lines += [""] + _mover_module(wt, j)
     return lines + [""] + _labels()
@@ -169,7 +179,7 @@ def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
         ]
     lines = [kind, "", *header(scenario, f"prism-{kind}", notes), ""]
     if pomdp:
-        lines.append("observables x, y, h, t endobservables")
+        lines.append(f"observables {', '.join(wt.robot_vars)}, t endobservables")
         for j in range(1, n + 1):
             lines.append(f"formula vis{j} = {wt.vis_expr(j)}; // mover {j} visible from R's cell")
         for j in range(1, n + 1):
@@ -236,20 +246,22 @@ def strategy_lookup(wt: WorldText, strategy: ObservationStrategy) -> str:
     Positions and observations the table does not contain are don't-care: they are
     unreachable under the strategy (the table covers every block of the game at R's turn).
     """
-    per_position: dict[tuple[int, int, int], dict[tuple, str]] = defaultdict(dict)
+    MOVEMENTS = wt.world.robot.actions  # noqa: N806 (the world's action names, in its order)
+    per_position: dict[tuple[int, ...], dict[tuple, str]] = defaultdict(dict)
     for ((x, y, hname), movers), act in strategy.table.items():
         if act not in MOVEMENTS:
             raise ExportError(f"strategy movement {act!r} is not one of {', '.join(MOVEMENTS)}")
         if len(movers) != wt.n_movers:
             raise ExportError(f"strategy observation {movers!r} has {len(movers)} movers, "
                               f"the scenario has {wt.n_movers}")
-        per_position[(x, y, int(Heading[hname]))][tuple(movers)] = act
+        key = (x, y, int(Heading[hname])) if wt.has_heading else (x, y)
+        per_position[key][tuple(movers)] = act
     if not per_position:
-        return str(MOVEMENTS.index("left"))
+        return str(MOVEMENTS.index("left") if "left" in MOVEMENTS else 0)
     grid = wt.world.grid
     leaves: dict[tuple[int, ...], str] = {}
-    for (x, y, h), table in per_position.items():  # output formatting: one leaf per position
-        rcell = grid.index((x, y))
+    for key, table in per_position.items():  # output formatting: one leaf per position
+        rcell = grid.index(key[:2])
         counts = Counter(table.values())
         default = max(MOVEMENTS, key=lambda m: (counts.get(m, 0), -MOVEMENTS.index(m)))
         leaf = str(MOVEMENTS.index(default))
@@ -257,8 +269,8 @@ def strategy_lookup(wt: WorldText, strategy: ObservationStrategy) -> str:
             mine = {o for o, a in table.items() if a == m}
             if m != default and mine:
                 leaf = f"({parenthesise(_obs_set_expr(wt, rcell, mine))} ? {MOVEMENTS.index(m)} : {leaf})"
-        leaves[(x, y, h)] = leaf
-    return lookup_tree(leaves, ("x", "y", "h"))
+        leaves[key] = leaf
+    return lookup_tree(leaves, wt.robot_vars)
 
 
 def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy, *, game_value: float | None = None) -> str:
@@ -275,8 +287,9 @@ def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy, *, game_value
     if game_value is not None:
         notes.append(f"Game value (guaranteed lower bound of this strategy): {game_value:.10f}")
     lines = ["dtmc", "", *header(scenario, "prism-dtmc", notes), ""]
-    lines.append(f"formula act = {strategy_lookup(wt, strategy)}; // R's movement: 0 fwd, 1 left, 2 right")
+    names = ", ".join(f"{i} {a}" for i, a in enumerate(wt.world.robot.actions))
+    lines.append(f"formula act = {strategy_lookup(wt, strategy)}; // R's movement: {names}")
     lines += _common_formulas(wt)
     lines.append("")
-    lines += _modules(wt, n, {m: f"act={i}" for i, m in enumerate(MOVEMENTS)})
+    lines += _modules(wt, n, {m: f"act={i}" for i, m in enumerate(wt.action_labels())})
     return "\n".join(lines) + "\n"

@@ -76,15 +76,43 @@ class WorldText:
 
     # --- declarations -----------------------------------------------------------------
 
+    @property
+    def has_heading(self) -> bool:
+        """Return whether R's state has a heading variable ``h`` (not a compass robot, section 10.2)."""
+        return self.world.robot.has_heading
+
+    @property
+    def robot_vars(self) -> tuple[str, ...]:
+        """Return R's PRISM variables: ``x``, ``y`` and, with a heading, ``h``."""
+        return ("x", "y", "h") if self.has_heading else ("x", "y")
+
+    def action_labels(self) -> tuple[str, ...]:
+        """Return the PRISM action label of each of R's actions (``world.robot.actions`` order).
+
+        ``fwd``, ``left``, ``right``; a compass robot's ``N``, ``E``, ``S``, ``W`` become
+        ``goN`` .. ``goW`` (one-letter names read like PRISM's own words).
+        """
+        actions = self.world.robot.actions
+        return actions if self.has_heading else tuple(f"go{a}" for a in actions)
+
+    def slipped(self, update: str) -> str:
+        """Return the distribution of a moving action with update ``update``: exact ``1-q : update + q : true``."""
+        q = self.world.robot.slip_exact
+        if q == 0:
+            return update
+        return f"{1 - q}:{update} + {q}:true"  # str(Fraction): exact rationals, e.g. 3/4
+
     def robot_decl(self) -> list[str]:
         """Return the declarations of R's variables with their initial values."""
         s = self.scenario
         (sx, sy), h0 = s.robot.start, int(s.robot.heading)
-        return [
+        out = [
             f"  x : [0..{s.width - 1}] init {sx}; // R's column",
             f"  y : [0..{s.height - 1}] init {sy}; // R's row (0 = top)",
-            f"  h : [0..3] init {h0}; // R's heading: N=0, E=1, S=2, W=3",
         ]
+        if self.has_heading:
+            out.append(f"  h : [0..3] init {h0}; // R's heading: N=0, E=1, S=2, W=3")
+        return out
 
     def mover_decl(self, j: int, init: tuple[int, int] | None = None) -> list[str]:
         """Return the declarations of mover ``j``'s cell (initially its start or ``init``)."""
@@ -107,7 +135,7 @@ class WorldText:
         return self.cells(mask)
 
     def fwd_expr(self, heading: int) -> str:
-        """Return "the cell ahead of R is free" for R facing ``heading``, over ``x``, ``y``."""
+        """Return "the cell ahead of R is free" for R facing ``heading`` (or moving that way), over ``x``, ``y``."""
         ok = np.flatnonzero(self.world.robot.ahead.reshape(-1, 4)[:, heading] >= 0)
         return self.cells(self.cell_mask(ok))
 
