@@ -11,7 +11,8 @@ allowed one.
 Spaces (``W x H`` grid, ``n`` movers)::
 
     action_space      = Discrete(3)                       # 0 fwd, 1 left, 2 right
-    observation_space = Dict(robot=MultiDiscrete([W, H, 4]),       # x, y, heading (0 N .. 3 W)
+                                                          # (compass robot: Discrete(4), 0 N .. 3 W)
+    observation_space = Dict(robot=MultiDiscrete([W, H, 4]),       # x, y, heading (0 N .. 3 W; 0 without)
                              movers=MultiDiscrete([W*H + 1] * n))  # y*W + x, or W*H = far
 
 Reward 1 on reaching the goal, else 0. A ``fwd`` into a wall or off the grid leaves R in
@@ -43,7 +44,7 @@ except ImportError:  # pragma: no cover - exercised in a subprocess by the tests
     raise ImportError("symgame.env needs gymnasium: pip install 'symgame[gym]'") from None
 
 from symgame.controller import Observation
-from symgame.model import Heading, Scenario
+from symgame.model import Scenario
 from symgame.shield import Shield, ShieldError
 from symgame.viz import frame as fr
 
@@ -88,7 +89,7 @@ class ScenarioEnv(gymnasium.Env):
         W, H, n = self.scenario.width, self.scenario.height, len(self.scenario.movers)
         # a frame stays near 800 pixels wide on large grids (the default of `symgame render`)
         self.cell_px = int(cell_px) if cell_px is not None else min(MAX_CELL_PX, fr.default_cell_px(W, H))
-        self.action_space = spaces.Discrete(3)
+        self.action_space = spaces.Discrete(self.world.robot.n_actions)  # world.robot.actions
         self.observation_space = spaces.Dict({
             "robot": spaces.MultiDiscrete(np.array([W, H, 4], dtype=np.int64)),
             "movers": spaces.MultiDiscrete(np.full(n, W * H + 1, dtype=np.int64)),
@@ -106,7 +107,7 @@ class ScenarioEnv(gymnasium.Env):
         # per-step look-ups as Python lists: a step touches a handful of scalars
         self._cell_xy = [(int(x), int(y)) for x, y in self._xy]
         self._pos_cell = self.world.robot.cell.tolist()
-        self._pos_head = [Heading(int(h)).name for h in self.world.robot.heading]
+        self._pos_head = [self.world.robot.heading_name(p) for p in range(self.world.robot.n_positions)]
         self._pos_goal = self.world.robot.goal.tolist()
         self._succ = self.world.robot.succ.tolist()
         self._pos = self.world.robot.initial
@@ -128,7 +129,7 @@ class ScenarioEnv(gymnasium.Env):
         xy = self._xy[self._cells]
         codes = np.where(self._visible(), xy[:, 1] * W + xy[:, 0], W * H)
         x, y = self._xy[self._rcell()]
-        return {"robot": np.array([x, y, self.world.robot.heading[self._pos]], dtype=np.int64),
+        return {"robot": np.array([x, y, max(int(self.world.robot.heading[self._pos]), 0)], dtype=np.int64),
                 "movers": codes.astype(np.int64)}
 
     def observation(self, turn: int = 0) -> Observation:
@@ -138,7 +139,7 @@ class ScenarioEnv(gymnasium.Env):
         return Observation(robot=(x, y, self._pos_head[self._pos]), turn=turn, movers=movers)
 
     def action_mask(self) -> np.ndarray:
-        """Return which of the 3 movements are enabled in R's current position."""
+        """Return which of R's actions (``world.robot.actions``) are enabled in its current position."""
         return np.array([s >= 0 for s in self._succ[self._pos]], dtype=np.int8)
 
     def _info(self, trace: list[Observation], success: bool) -> dict[str, Any]:
@@ -162,11 +163,16 @@ class ScenarioEnv(gymnasium.Env):
 
     def step(self, action: int):
         """Let R take ``action``, then every mover move; return the Gymnasium 5-tuple."""
-        if not isinstance(action, (int, np.integer)) or not 0 <= action < 3:
-            raise ValueError(f"action {action!r}: expected 0 (fwd), 1 (left) or 2 (right)")
+        actions = self.world.robot.actions
+        if not isinstance(action, (int, np.integer)) or not 0 <= action < len(actions):
+            names = ", ".join(f"{i} ({a})" for i, a in enumerate(actions))
+            raise ValueError(f"action {action!r}: expected one of {names}")
         if self._done:
             raise RuntimeError("the episode has ended: call reset()")
         nxt = self._succ[self._pos][int(action)]
+        robot = self.world.robot
+        if nxt >= 0 and robot.slip_exact != 0 and robot.moving[int(action)] and self.np_random.random() < robot.slip:
+            nxt = int(robot.fail[self._pos, int(action)])  # the move slipped (docs/semantics.md 10.2)
         if nxt >= 0:
             self._pos = nxt
         n = self._cells.size
@@ -195,7 +201,7 @@ class ScenarioEnv(gymnasium.Env):
         if self.render_mode != "rgb_array":
             return None
         x, y = self._cell_xy[self._rcell()]
-        pose = fr.Pose(x, y, int(self.world.robot.heading[self._pos]))
+        pose = fr.Pose(x, y, max(int(self.world.robot.heading[self._pos]), 0))
         movers = tuple(self._cell_xy[c] for c in self._cells.tolist())
         return fr.draw_frame(self.world, cell_px=self.cell_px, view=pose, robot=pose, movers=movers,
                              mover_starts=False)

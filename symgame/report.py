@@ -20,7 +20,8 @@ def scenario_summary(scenario: Scenario, visible_pairs: int) -> dict[str, Any]:
         "grid": {"width": scenario.width, "height": scenario.height},
         "free_cells": scenario.free_cell_count,
         "obstacle_cells": len(scenario.obstacles),
-        "robot": {"start": list(scenario.robot.start), "heading": scenario.robot.heading.name},
+        "robot": {"start": list(scenario.robot.start), "heading": scenario.robot.heading.name,
+                  "movement": scenario.robot.movement.value, "slip": str(scenario.robot.slip)},
         "movers": [{"name": m.name, "start": list(m.start)} for m in scenario.movers],
         "goal_cells": len(scenario.robot.goals),
         "view_range": scenario.view_range,
@@ -50,7 +51,9 @@ def format_summary(summary: dict[str, Any]) -> str:
         ("scenario", summary["name"] or "(unnamed)"),
         ("constants", consts),
         ("grid", f"{g['width']} x {g['height']} ({summary['free_cells']} free cells, {summary['obstacle_cells']} obstacle cells)"),
-        ("robot", f"R at ({r['start'][0]}, {r['start'][1]}) facing {r['heading']}"),
+        ("robot", f"R at ({r['start'][0]}, {r['start'][1]}) facing {r['heading']}"
+                  + ("" if r.get("movement", "heading") == "heading" else f", moves {r['movement']}")
+                  + ("" if r.get("slip", "0") == "0" else f", slip {r['slip']}")),
         ("movers", movers),
         ("goal cells", str(summary["goal_cells"])),
         ("view range", str(summary["view_range"])),

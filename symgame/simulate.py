@@ -190,6 +190,11 @@ def simulate(world: World, tables: CellTables, ctrl: ControllerTables, runs: int
         if np.any(a < 0):
             raise ControllerError("the controller has no action for a memory state met at R's turn")
         nxt = succ[p[alive], a]
+        if world.robot.slip_exact != 0:
+            # a moving action slips with probability q (docs/semantics.md section 10.2); no
+            # draw without slip, so runs without slip stay those of the same seed before
+            slipped = world.robot.moving[a] & (rng.random(alive.size) < world.robot.slip)
+            nxt = np.where(slipped & (nxt >= 0), world.robot.fail[p[alive], a], nxt)
         stuck = nxt < 0
         blocked += int(stuck.sum())
         p[alive] = np.where(stuck, p[alive], nxt)  # a disabled movement leaves R in place

@@ -97,7 +97,7 @@ def write_gif(path: str | Path, world: World, tables: CellTables, trace, strateg
         p = trace.positions[i]
         rcell = int(world.robot.cell[p])
         cx, cy = (int(v) for v in world.grid.free_cells[rcell])
-        pose = fr.Pose(cx, cy, int(world.robot.heading[p]))
+        pose = fr.Pose(cx, cy, max(int(world.robot.heading[p]), 0))
         cells = trace.cells[i]
         mask, known = beliefs(world, tables, strategy, rcell, cells, trace.memory[i], blocks)
         mover_xy = tuple((int(world.grid.free_cells[c, 0]), int(world.grid.free_cells[c, 1])) for c in cells)

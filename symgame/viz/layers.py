@@ -71,8 +71,9 @@ def far_blocks(solved: SolvedGame) -> np.ndarray:
 def value_map(solved: SolvedGame) -> np.ndarray:
     """Return ``(height, width)``: the best value over headings of R's far blocks, NaN where none."""
     world = solved.world
-    blocks = far_blocks(solved).reshape(-1, 4)  # (cell, heading)
-    v = np.where(blocks >= 0, solved.block_values[np.maximum(blocks, 0)], -np.inf).max(axis=1)
+    blocks = far_blocks(solved)  # per position (cell and heading, or cell alone for a compass robot)
+    v = np.full(world.grid.n_free, -np.inf)
+    np.maximum.at(v, world.robot.cell, np.where(blocks >= 0, solved.block_values[np.maximum(blocks, 0)], -np.inf))
     out = np.full((world.scenario.height, world.scenario.width), np.nan)
     xy = world.grid.free_cells
     out[xy[:, 1], xy[:, 0]] = np.where(np.isfinite(v), v, np.nan)
@@ -80,7 +81,11 @@ def value_map(solved: SolvedGame) -> np.ndarray:
 
 
 def strategy_arrows(solved: SolvedGame) -> np.ndarray:
-    """Return ``(height, width, 4)`` arrow codes (`symgame.viz.frame`) of R's move in its far blocks."""
+    """Return ``(height, width, 4)`` arrow codes (`symgame.viz.frame`) of R's move in its far blocks.
+
+    A heading robot's slot is its heading; a compass robot's move N, E, S or W is a forward
+    arrow in the slot of that direction.
+    """
     world = solved.world
     blocks = far_blocks(solved)
     p = np.arange(world.robot.n_positions)
@@ -90,6 +95,10 @@ def strategy_arrows(solved: SolvedGame) -> np.ndarray:
     # fwd keeps the heading; left turns to heading - 1, right to heading + 1 (mod 4)
     turned = np.where(act == LEFT, (heading - 1) % 4, (heading + 1) % 4)
     code = np.where(act == FWD, heading, np.where(act > FWD, TURN + turned, ARROW_NONE))
+    if not world.robot.has_heading:
+        # a compass robot: the arrow of its move's direction, drawn in that direction's slot
+        heading = np.maximum(act, 0)
+        code = act
     code = np.where(act < 0, ARROW_NONE, code)
     out = np.full((world.scenario.height, world.scenario.width, 4), ARROW_NONE, dtype=np.int64)
     xy = world.grid.free_cells[world.robot.cell[p]]
