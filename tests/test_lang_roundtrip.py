@@ -9,6 +9,7 @@ independent breadth-first search, not the checker's.
 from __future__ import annotations
 
 from collections import deque
+from fractions import Fraction
 from pathlib import Path
 
 import pytest
@@ -22,6 +23,7 @@ from symgame.model import (
     Cell,
     Comparison,
     Heading,
+    Movement,
     Mover,
     Refinement,
     Region,
@@ -92,11 +94,17 @@ def scenarios(draw: st.DrawFn) -> Scenario:
         st.none(),
         st.text(st.characters(exclude_characters="\n\r", exclude_categories=("Cs",)), max_size=12),
     ))
+    # a compass robot needs a free neighbour at its start (docs/semantics.md section 10.2)
+    sx, sy = start
+    open_start = any(0 <= x < width and 0 <= y < height and (x, y) not in obstacles
+                     for x, y in ((sx + 1, sy), (sx - 1, sy), (sx, sy + 1), (sx, sy - 1)))
+    movement = draw(st.sampled_from(list(Movement) if open_start else [Movement.HEADING]))
+    slip = draw(st.one_of(st.just(Fraction(0)), st.fractions(0, 1, max_denominator=1000).filter(lambda q: q < 1)))
     return Scenario(
         width=width,
         height=height,
         obstacles=frozenset(obstacles),
-        robot=Robot(start, draw(st.sampled_from(Heading)), goals, robot_name),
+        robot=Robot(start, draw(st.sampled_from(Heading)), goals, robot_name, movement, slip),
         movers=movers,
         view_range=draw(st.integers(0, 10)),
         cameras=cameras,
