@@ -589,8 +589,15 @@ def _size_params() -> list:
 
 
 def test_size_table_lists_every_example() -> None:
-    """The table has a row per example file."""
-    assert sorted(_size_rows()) == sorted(p.name for p in EXAMPLES.glob("*.sg"))
+    """The table has a row per example file the smg export takes (a heading robot without slip)."""
+    import lang
+    from symgame.model import Movement
+
+    def smg_exportable(path) -> bool:
+        robot = lang.load_file(path).robot
+        return robot.movement is Movement.HEADING and robot.slip == 0
+
+    assert sorted(_size_rows()) == sorted(p.name for p in EXAMPLES.glob("*.sg") if smg_exportable(p))
 
 
 @pytest.mark.parametrize(("name", "storm"), _size_params())

@@ -12,8 +12,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from dataclasses import replace
 from fractions import Fraction
 
@@ -26,6 +24,7 @@ from test_explicit_engine import small_worlds
 
 import lang
 from lang.printer import format_scenario
+from symgame.cli import main
 from symgame.engines import get_engine
 from symgame.model import Heading, Movement, Mover, Refinement, Robot, Scenario
 from symgame.progress import silent
@@ -77,25 +76,30 @@ def test_printer_round_trips(text):
     assert isinstance(again.robot.slip, Fraction)
 
 
+def _check(capsys, path) -> tuple[int, str]:
+    code = main(["check", str(path)])
+    return code, capsys.readouterr().err
+
+
 @pytest.mark.parametrize("slip", ["1", "1.5", "4/3"])
-def test_slip_out_of_range_is_an_error(tmp_path, slip):
+def test_slip_out_of_range_is_an_error(tmp_path, capsys, slip):
     path = tmp_path / "bad.sg"
     path.write_text(RING.format(slip=f" slip {slip}").replace("scenario \"2x2 ring\";\n", ""))
-    run = subprocess.run([sys.executable, "-m", "symgame.cli", "check", str(path)], capture_output=True, text=True)
-    assert run.returncode == 2
-    assert f"bad.sg:2:45: slip {slip} is outside [0, 1)" in run.stderr  # column of the probability
+    code, err = _check(capsys, path)
+    assert code == 2
+    assert f"bad.sg:2:45: slip {slip} is outside [0, 1)" in err  # the column of the probability
 
 
-def test_walled_in_compass_robot_is_an_error(tmp_path):
+def test_walled_in_compass_robot_is_an_error(tmp_path, capsys):
     path = tmp_path / "walled.sg"
     path.write_text("grid 3 x 3;\nobstacle (1, 0), (0, 1);\nrobot at (0, 0) facing E moves compass;\n"
                     "goal (0, 0);\nmover VC at (2, 2);\n")
-    run = subprocess.run([sys.executable, "-m", "symgame.cli", "check", str(path)], capture_output=True, text=True)
-    assert run.returncode == 2
-    assert "walled.sg:3:10: the compass robot can reach (0, 0), which has no free 4-neighbour" in run.stderr
+    code, err = _check(capsys, path)
+    assert code == 2
+    assert "walled.sg:3:10: the compass robot can reach (0, 0), which has no free 4-neighbour" in err
     # the same robot with a heading can still turn: no error
     path.write_text(path.read_text().replace(" moves compass", ""))
-    assert subprocess.run([sys.executable, "-m", "symgame.cli", "check", str(path)], capture_output=True).returncode == 0
+    assert _check(capsys, path)[0] == 0
 
 
 # --- the world table ------------------------------------------------------------------------------
