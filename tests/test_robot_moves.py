@@ -244,3 +244,16 @@ def test_compass_robot_has_fewer_states():
     compass = _solve("explicit", lang.load_string(text.format(m=" moves compass")))
     assert compass.mdp.states < heading.mdp.states
     assert compass.game.details["player1_states"] < heading.game.details["player1_states"]
+
+
+@pytest.mark.parametrize(("name", "constants"), [("sc1_slip.sg", {"W": 4, "H": 4}),
+                                                 ("warehouse_compass.sg", {"W": 7, "H": 7})])
+def test_engines_agree_on_the_examples(name, constants):
+    """explicit == hybrid (counts exactly, values to 1e-6) on the new examples, symbolic on the game."""
+    from pathlib import Path
+
+    s = lang.load_file(Path(__file__).resolve().parent.parent / "examples" / name, constants)
+    explicit = _solve("explicit", s)
+    _assert_same(_solve("hybrid", s), explicit)
+    _assert_same(_solve("symbolic", s, mdp=False, naive=False), _solve("explicit", s, mdp=False, naive=False))
+    assert explicit.game.value <= explicit.lifted.value + TOL <= explicit.mdp.value + 2 * TOL
