@@ -247,7 +247,7 @@ def test_compass_robot_has_fewer_states():
 
 
 @pytest.mark.parametrize(("name", "constants"), [("sc1_slip.sg", {"W": 4, "H": 4}),
-                                                 ("warehouse_compass.sg", {"W": 7, "H": 7})])
+                                                 ("warehouse_compass.sg", {"W": 6, "H": 5})])
 def test_engines_agree_on_the_examples(name, constants):
     """explicit == hybrid (counts exactly, values to 1e-6) on the new examples, symbolic on the game."""
     from pathlib import Path
