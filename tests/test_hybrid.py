@@ -52,7 +52,7 @@ def explicit_lifting_of(hybrid_result, refinement: Refinement):
     tables = cell_tables(world)
     ab = build_abstract_game(world, tables, refinement)
     F = world.grid.n_free
-    p = world.grid.index_of[st.decode("ry"), st.decode("rx")] * 4 + st.decode("rh")
+    p = world.robot.position_of(world.grid.index_of[st.decode("ry"), st.decode("rx")], st.decode("rh"))
     status = []
     for j in range(strat.sw.n_movers):
         k = st.decode(f"k{j}")
