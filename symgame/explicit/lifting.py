@@ -94,28 +94,34 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
         if np.any(bidx < 0):
             raise LiftingError(f"{int((bidx < 0).sum())} lifted states map to blocks missing from the game")
         act = actions[bidx]
-        nxt = world.robot.succ[p[r], np.minimum(act, 2)]
-        if np.any((act > 2) | (nxt < 0)):
+        robot = world.robot
+        if np.any((act < 0) | (act >= robot.n_actions)):
             raise LiftingError("the strategy picks a movement that is not enabled")
-        # R's view row after the step (docs/semantics.md section 10.3); its step's edge of the
-        # cell tables (-1 for a movement that keeps R's view: turns with fov 360)
+        if np.any(robot.succ[p[r], act] < 0):
+            raise LiftingError("the strategy picks a movement that is not enabled")
+        # every outcome of R's action (docs/semantics.md 10.2: a slip leaves R's pose, and so
+        # what it sees, unchanged)
+        o, nxt, prob = robot.outcomes(p[r], act)
+        ro = r[o]
+        # R's view row after the step (section 10.3) and its step's edge of the cell tables
+        # (-1 for an action that keeps R's view: turns with fov 360, and every slip)
         cell_to = world.view_of[nxt]
-        edge = np.full(r.size, -1, dtype=np.int64)
-        for m in range(3):
-            sel = act == m
-            edge[sel] = world.step_edge(p[r][sel], m)
-        step = edge >= 0
-        k2 = kinds[r].copy()
+        edge = np.full(ro.size, -1, dtype=np.int64)
+        for m in range(robot.n_actions):
+            sel = act[o] == m
+            edge[sel] = world.step_edge(p[ro][sel], m)
+        step = (edge >= 0) & (nxt != p[ro])
+        k2 = kinds[ro].copy()
         for j in range(n):
-            k = kinds[r, j]
-            seen = tables.visible(cell_to, cells[r, j])
+            k = kinds[ro, j]
+            seen = tables.visible(cell_to, cells[ro, j])
             far_info = np.maximum(k - FAR, 0)
             moved = step & (k >= FAR)
             far_info[moved] = history.after_robot(far_info[moved], edge[moved])
             lost = KNOWN if history.one_step else FAR
             k2[:, j] = np.where(seen, VISIBLE, np.where(k == VISIBLE, lost, FAR + far_info))
-        dst = encode(nxt, np.ones(r.size, np.int64), cells[r], k2)
-        parts.append(Entries(r, act, np.zeros(r.size, np.int64), dst, np.ones(r.size)))
+        dst = encode(nxt, np.ones(ro.size, np.int64), cells[ro], k2)
+        parts.append(Entries(ro, act[o], np.zeros(ro.size, np.int64), dst, prob))
         for mv in range(n):
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
             i, c2, prob = mover_successors(world, cells, m_idx, mv)

@@ -25,7 +25,7 @@ from symgame.symbolic.construct import SymbolicWorld, build_lifted_chain
 from symgame.symbolic.encoding import FAR, KNOWN, STAY, EncodingError
 from symgame.symbolic.model import SymbolicModel
 from symgame.world import World
-from symgame.world.graphs import MOVEMENTS
+from symgame.world.graphs import NO_HEADING
 
 
 @dataclass(eq=False)
@@ -90,11 +90,13 @@ class SymbolicBlockStrategy:
         mx = np.stack([col(f"mx{j}") for j in range(n)], axis=1).reshape(actions.size, n)
         my = np.stack([col(f"my{j}") for j in range(n)], axis=1).reshape(actions.size, n)
         table: dict = {}
+        names, has_heading = self.world.robot.actions, self.world.robot.has_heading
         for b in range(actions.size):  # output formatting only: one dict entry per decision
             movers = tuple("far" if kinds[b, j] == FAR else (int(mx[b, j]), int(my[b, j])) for j in range(n))
-            robot = (int(rx[b]), int(ry[b]), Heading(int(rh[b])).name)
-            table[(robot, movers)] = MOVEMENTS[int(actions[b])]
-        return ObservationStrategy(table=table, refinement=self.refinement.value, scenario=scenario_name)
+            robot = (int(rx[b]), int(ry[b]), Heading(int(rh[b])).name if has_heading else NO_HEADING)
+            table[(robot, movers)] = names[int(actions[b])]
+        return ObservationStrategy(table=table, refinement=self.refinement.value, scenario=scenario_name,
+                                   movements=names)
 
     def controller(self) -> ControllerTables:
         """Return the finite-memory controller of this strategy (memory: the block)."""
@@ -111,7 +113,7 @@ class SymbolicBlockStrategy:
         st, enc, world, n = view.states, self.sw.enc, self.world, self.sw.n_movers
         cols = {ref: st.decode(ref) for ref in st.x_vars}
         index_of = world.grid.index_of
-        p = index_of[cols["ry"], cols["rx"]] * 4 + cols["rh"]
+        p = world.robot.position_of(index_of[cols["ry"], cols["rx"]], cols["rh"])
         cells = np.stack([index_of[cols[f"my{j}"], cols[f"mx{j}"]] for j in range(n)], axis=1).reshape(st.n, n)
         turn = cols["t"]
         obs = observation_keys(world, cell_tables(world), p, turn, cells)

@@ -64,11 +64,11 @@ __all__ = [
 
 # VISIBLE, KNOWN, FAR: the values of the status-kind variables ``k<j>`` (the observation kinds)
 
-MOVE = 3
-"""Action value of a mover's move (the paper's bottom action)."""
-STAY = 4
+MOVE = 4
+"""Action value of a mover's move (the paper's bottom action); above R's at most 4 actions."""
+STAY = 5
 """Action value of the self-loop of an absorbing state."""
-N_ACTIONS = 5
+N_ACTIONS = 6
 
 MAX_KEY_BITS = 62
 """Largest group of bits `Encoding.enumerate` and `Encoding.pack` put into one int64 key."""

@@ -81,32 +81,31 @@ class World:
     def view_steps(self) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(src, dst)``: the view rows before and after each of R's steps (-1: disabled).
 
-        The steps that can change what R sees, indexed by *edge*: with ``fov 360`` the forward
-        steps ``e = p * 4 + heading`` (``p`` R's cell; turns keep R's cell and its view), with
-        a smaller field of view every movement ``e = position * M + m`` (``M`` movements,
-        turns included). `step_edge` maps (position, movement) to its edge.
+        The steps that can change what R sees, indexed by *edge*: with ``fov 360`` R's moving
+        steps, as the edge ids ``e = cell * 4 + direction`` of `RobotGraph.edge` (turns and
+        slips keep R's cell and its view); with a smaller field of view every action, as
+        ``e = position * A + a`` (``A`` actions, turns included; a slip keeps the pose).
+        `step_edge` maps (position, action) to its edge.
         """
+        robot = self.robot
         if not self.heading_view:
-            n = self.robot.n_positions
-            return np.arange(n, dtype=np.int64) // 4, self.robot.ahead.astype(np.int64)
-        succ = self.robot.succ
+            return np.arange(robot.n_edges, dtype=np.int64) // 4, robot.ahead.astype(np.int64)
+        succ = robot.succ
         src = np.repeat(self.view_of, succ.shape[1])
         nxt = succ.reshape(-1)
         dst = np.where(nxt >= 0, self.view_of[np.maximum(nxt, 0)], -1)
         return src, dst.astype(np.int64)
 
     def step_edge(self, position: np.ndarray, movement: int) -> np.ndarray:
-        """Return the edge (`view_steps`) of movement ``movement`` from R's ``position``, -1 if it keeps R's view."""
+        """Return the edge (`view_steps`) of action ``movement`` from R's ``position``, -1 if it keeps R's view."""
         position = np.asarray(position, dtype=np.int64)
         if self.heading_view:
             return position * self.robot.succ.shape[1] + movement
-        if movement == 0:  # fwd: edge = cell * 4 + heading, which is the position index
-            return position.copy()
-        return np.full(position.shape, -1, dtype=np.int64)
+        return self.robot.edge[position, movement].astype(np.int64)
 
     def changes_view(self, movement: int) -> bool:
-        """Return whether R's ``movement`` (a column of ``robot.succ``) can change its view row."""
-        return self.heading_view or movement == 0
+        """Return whether R's action ``movement`` (a column of ``robot.succ``) can change its view row."""
+        return self.heading_view or bool(self.robot.moving[movement])
 
     def require_cell_view(self, what: str) -> None:
         """Raise `UnsupportedError` when ``what`` cannot handle a heading-dependent view yet.
@@ -123,11 +122,16 @@ def build_world(scenario: Scenario) -> World:
     """Return the grid index, world graphs and visibility relation of ``scenario``."""
     grid = grid_index(scenario)
     robot = robot_graph(scenario, grid)
+    if scenario.fov != 360 and not robot.has_heading:
+        # docs/semantics.md 10.3: such a robot looks along its last move; the position layout
+        # exists (`robot_graph(..., compass_heading=True)`) but no engine reads it yet
+        raise UnsupportedError(f"a field of view (fov {scenario.fov}) with a compass robot is not supported yet; "
+                               f"use fov 360 or a heading robot")
     return World(
         scenario=scenario,
         grid=grid,
         robot=robot,
         mover=mover_graph(scenario, grid),
         visible=visibility(scenario, grid),
-        view_of=view_rows(scenario, robot.n_positions),
+        view_of=view_rows(scenario, robot.cell),
     )

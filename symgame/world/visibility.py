@@ -59,15 +59,18 @@ def in_field_of_view(fov: int, dx: int, dy: int, heading: Heading) -> bool:
     raise WorldError(f"field of view {fov!r} is not one of 90, 180, 270, 360 degrees")
 
 
-def view_rows(scenario: Scenario, n_positions: int) -> np.ndarray:
-    """Return the ``(n_positions,)`` view row of each R position ``p = cell * 4 + heading``.
+def view_rows(scenario: Scenario, robot_cell: np.ndarray) -> np.ndarray:
+    """Return the ``(n_positions,)`` view row of each R position, given R's cell per position.
 
-    ``p // 4`` (R's cell) with ``fov 360``, where visibility does not depend on the heading,
-    so every table keyed by view row is the table keyed by R's cell of section 4; ``p``
-    itself (R's pose) with a smaller field of view (docs/semantics.md section 10.3).
+    R's cell with ``fov 360``, where visibility does not depend on the heading, so every
+    table keyed by view row is the table keyed by R's cell of section 4; the position
+    ``p = cell * 4 + heading`` itself (R's pose) with a smaller field of view
+    (docs/semantics.md section 10.3).
     """
-    positions = np.arange(n_positions, dtype=np.int64)
-    return positions // 4 if scenario.fov == 360 else positions
+    robot_cell = np.asarray(robot_cell, dtype=np.int64)
+    if scenario.fov == 360:
+        return robot_cell.copy()
+    return np.arange(robot_cell.size, dtype=np.int64)
 
 
 @lru_cache(maxsize=4096)
