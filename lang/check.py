@@ -41,6 +41,7 @@ from symgame.model import (
     Comparison,
     Heading,
     Mover,
+    MoverRule,
     Refinement,
     Region,
     Robot,
@@ -128,7 +129,7 @@ class _State:
     maps: list[_Map] = field(default_factory=list)
     robot: tuple[str, Cell, S.Span, Heading] | None = None
     goals: list[_Placed] = field(default_factory=list)
-    movers: list[tuple[str, Cell, S.Span]] = field(default_factory=list)
+    movers: list[tuple[str, Cell, S.Span, _MoverModel]] = field(default_factory=list)
     view: int = DEFAULT_VIEW_RANGE
     cameras: list[_Placed] = field(default_factory=list)
     regions: list[tuple[str, _Placed]] = field(default_factory=list)
@@ -136,6 +137,21 @@ class _State:
     refine_span: S.Span | None = None
     cap: int | None = None
     spec: Specification = field(default_factory=Specification)
+
+
+@dataclass(frozen=True)
+class _MoverModel:
+    """A mover's movement model as the first pass evaluates it (its target not yet placed)."""
+
+    stay: Fraction = Fraction(0)
+    rule: MoverRule | None = None
+    weight: Fraction = Fraction(0)
+    target: Cell | None = None
+    target_span: S.Span | None = None
+
+
+def _fmt_fraction(value: Fraction) -> str:
+    return str(value.numerator) if value.denominator == 1 else f"{value.numerator}/{value.denominator}"
 
 
 def _fmt_cell(cell: Cell) -> str:
@@ -420,7 +436,57 @@ class _Checker:
 
     def _stmt_MoverStmt(self, st: S.MoverStmt) -> None:
         self._declare(st.name.text, "a mover", st.name.span)
-        self.state.movers.append((st.name.text, self._cell(st.start), st.start.span))
+        self.state.movers.append((st.name.text, self._cell(st.start), st.start.span, self._mover_model(st)))
+
+    def _probability(self, expr: S.Expr, what: str) -> Fraction:
+        """Return the exact probability written as a decimal, an integer or ``a / b`` (section 10.1)."""
+        if isinstance(expr, S.DecimalLit):
+            value = Fraction(expr.text)
+        elif isinstance(expr, S.Neg) and isinstance(expr.operand, S.DecimalLit):
+            value = -Fraction(expr.operand.text)
+        elif isinstance(expr, S.BinOp) and expr.op == "/":
+            hint = " (a probability a/b needs integer a and b)"
+            num, den = self.integer(expr.left, hint), self.integer(expr.right, hint)
+            if den == 0:
+                raise InvalidValueError(f"division by zero in the {what} probability {num}/0", expr.right.span)
+            value = Fraction(num, den)
+        else:
+            value = Fraction(self.integer(expr, " (a probability is a decimal such as 0.25, or a/b)"))
+        if not 0 <= value <= 1:
+            raise InvalidValueError(
+                f"{what} probability {_fmt_fraction(value)} is outside [0, 1]; expected a probability "
+                "between 0 and 1", expr.span)
+        return value
+
+    def _mover_model(self, st: S.MoverStmt) -> _MoverModel:
+        """Return the movement model of the clauses of ``st`` (docs/semantics.md section 10.1)."""
+        stay: Fraction | None = None
+        rule: tuple[MoverRule, Fraction, Cell | None, S.Span | None, S.Span] | None = None
+        for clause in st.clauses:
+            value = self._probability(clause.probability, clause.kind)
+            if clause.kind == "stay":
+                if stay is not None:
+                    raise InvalidValueError(f"mover '{st.name.text}' has two 'stay' clauses; give one", clause.span)
+                stay = value
+                continue
+            if rule is not None:
+                raise InvalidValueError(
+                    f"mover '{st.name.text}' has a second directed rule '{clause.kind}' after "
+                    f"'{rule[0].value}' (at {_where(rule[4])}); a mover has at most one of chase, avoid, toward",
+                    clause.span)
+            target = None if clause.target is None else self._cell(clause.target)
+            rule = (MoverRule(clause.kind), value, target,
+                    None if clause.target is None else clause.target.span, clause.span)
+        stay = Fraction(0) if stay is None else stay
+        if rule is None:
+            return _MoverModel(stay)
+        kind, weight, target, target_span, span = rule
+        if stay + weight > 1:
+            raise InvalidValueError(
+                f"mover '{st.name.text}': stay {_fmt_fraction(stay)} plus {kind.value} {_fmt_fraction(weight)} "
+                f"is {_fmt_fraction(stay + weight)}, above 1; the probabilities of a mover's model sum to at most 1",
+                span)
+        return _MoverModel(stay, kind, weight, target, target_span)
 
     def _stmt_ViewStmt(self, st: S.ViewStmt) -> None:
         self._once("view", st.span)
@@ -556,7 +622,7 @@ class _Checker:
                 )
 
         movers = []
-        for name, cell, span in st.movers:
+        for name, cell, span, model in st.movers:
             self._on_grid(*cell, span)
             if cell in obstacles:
                 raise PlacementError(
@@ -570,7 +636,17 @@ class _Checker:
                     "the scenario would begin with a collision",
                     span,
                 )
-            movers.append(Mover(name, cell))
+            if model.target is not None:
+                assert model.target_span is not None
+                self._on_grid(*model.target, model.target_span)
+                if model.target in obstacles:
+                    raise PlacementError(
+                        f"mover '{name}' heads toward {_fmt_cell(model.target)}, which is an obstacle; "
+                        "a 'toward' target must be a free cell",
+                        model.target_span,
+                    )
+            movers.append(Mover(name, cell, stay=model.stay, rule=model.rule, weight=model.weight,
+                                target=model.target))
 
         camera_parts = [part for placed in st.cameras for part in self._expand(placed)]
         self._require_free("camera", camera_parts, obstacles)

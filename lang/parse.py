@@ -309,8 +309,20 @@ class _ToSyntax(Transformer[Token, list[S.Statement]]):
     def goal_stmt(self, meta: Any, cells: S.CellSet) -> S.GoalStmt:
         return S.GoalStmt(cells, self._span(meta))
 
-    def mover_stmt(self, meta: Any, name: Token, start: S.CellExpr) -> S.MoverStmt:
-        return S.MoverStmt(self._name(name), start, self._span(meta))
+    def mover_stmt(self, meta: Any, name: Token, start: S.CellExpr, *clauses: S.MoverClause) -> S.MoverStmt:
+        return S.MoverStmt(self._name(name), start, self._span(meta), tuple(clauses))
+
+    def clause_stay(self, meta: Any, value: S.Expr) -> S.MoverClause:
+        return S.MoverClause("stay", value, None, self._span(meta))
+
+    def clause_chase(self, meta: Any, value: S.Expr) -> S.MoverClause:
+        return S.MoverClause("chase", value, None, self._span(meta))
+
+    def clause_avoid(self, meta: Any, value: S.Expr) -> S.MoverClause:
+        return S.MoverClause("avoid", value, None, self._span(meta))
+
+    def clause_toward(self, meta: Any, target: S.CellExpr, value: S.Expr) -> S.MoverClause:
+        return S.MoverClause("toward", value, target, self._span(meta))
 
     def view_stmt(self, meta: Any, value: S.Expr) -> S.ViewStmt:
         return S.ViewStmt(value, self._span(meta))

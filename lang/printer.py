@@ -17,9 +17,41 @@ from decimal import Decimal
 import numpy as np
 
 from lang.parse import keywords
-from symgame.model import Cell, Comparison, Refinement, Scenario
+from fractions import Fraction
+
+from symgame.model import Cell, Comparison, Mover, MoverRule, Refinement, Scenario
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def format_probability(value: Fraction) -> str:
+    """Return an exact probability as a decimal when it has a finite one (``0.25``), else ``a/b``."""
+    den = value.denominator
+    twos = fives = 0
+    while den % 2 == 0:
+        den //= 2
+        twos += 1
+    while den % 5 == 0:
+        den //= 5
+        fives += 1
+    if den != 1 or value.denominator == 1:
+        return str(value.numerator) if value.denominator == 1 else f"{value.numerator}/{value.denominator}"
+    digits = max(twos, fives)
+    text = f"{Decimal(value.numerator) / Decimal(value.denominator):.{digits}f}"
+    return text
+
+
+def _mover_model(mover: Mover) -> str:
+    """Return the clauses of ``mover``'s movement model (empty for the default model)."""
+    parts = []
+    if mover.stay != 0:
+        parts.append(f" stay {format_probability(mover.stay)}")
+    if mover.rule is MoverRule.TOWARD:
+        assert mover.target is not None
+        parts.append(f" toward {_cell(mover.target)} {format_probability(mover.weight)}")
+    elif mover.rule is not None:
+        parts.append(f" {mover.rule.value} {format_probability(mover.weight)}")
+    return "".join(parts)
 
 
 def format_scenario(scenario: Scenario) -> str:
@@ -49,7 +81,7 @@ def format_scenario(scenario: Scenario) -> str:
     out.append(f"robot{named} at {_cell(robot.start)} facing {robot.heading.name};")
     out.append(f"goal {format_cells(robot.goals)};")
     for mover in s.movers:
-        out.append(f"mover {_identifier(mover.name)} at {_cell(mover.start)};")
+        out.append(f"mover {_identifier(mover.name)} at {_cell(mover.start)}{_mover_model(mover)};")
     out.append(f"view {s.view_range};")
     if s.cameras:
         out.append(f"camera {format_cells(s.cameras)};")

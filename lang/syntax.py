@@ -195,12 +195,23 @@ class GoalStmt:
 
 
 @dataclass(frozen=True)
+class MoverClause:
+    """One clause of a mover's movement model: ``stay p``, ``chase p``, ``avoid p`` or ``toward (x, y) p``."""
+
+    kind: Literal["stay", "chase", "avoid", "toward"]
+    probability: Expr
+    target: CellExpr | None
+    span: Span
+
+
+@dataclass(frozen=True)
 class MoverStmt:
-    """``mover NAME at (x, y);``"""
+    """``mover NAME at (x, y) [clause ...];`` (clauses: docs/semantics.md section 10.1)"""
 
     name: Name
     start: CellExpr
     span: Span
+    clauses: tuple[MoverClause, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 Cell = tuple[int, int]
 """A grid cell ``(x, y)``: column from the left, row from the top, 0-based."""
@@ -96,12 +97,70 @@ class Robot:
     name: str = "R"
 
 
+class MoverRule(enum.Enum):
+    """The directed rule of a mover's movement model (docs/semantics.md section 10.1)."""
+
+    CHASE = "chase"
+    AVOID = "avoid"
+    TOWARD = "toward"
+
+
 @dataclass(frozen=True)
 class Mover:
-    """A randomly moving obstacle (a "VC"), named, with its start cell."""
+    """A randomly moving obstacle (a "VC"), named, with its start cell and movement model.
+
+    The model (docs/semantics.md section 10.1): with probability ``stay`` the mover stays on
+    its cell, with probability ``weight`` it follows its directed ``rule`` (``chase`` R,
+    ``avoid`` R, or ``toward`` the fixed free cell ``target``), and the remaining mass
+    ``1 - stay - weight`` is the uniform move of section 2. Probabilities are exact
+    fractions. The default (``stay = 0``, no rule) is the uniform mover of the paper.
+    """
 
     name: str
     start: Cell
+    stay: Fraction = Fraction(0)
+    rule: MoverRule | None = None
+    weight: Fraction = Fraction(0)
+    target: Cell | None = None
+
+    def __post_init__(self) -> None:
+        for what in ("stay", "weight"):
+            value = getattr(self, what)
+            if not isinstance(value, Fraction):
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ValueError(f"mover {self.name!r}: {what} must be a Fraction or an int, got {value!r}")
+                object.__setattr__(self, what, Fraction(value))
+        if not (0 <= self.stay <= 1 and 0 <= self.weight <= 1 and self.stay + self.weight <= 1):
+            raise ValueError(f"mover {self.name!r}: stay {self.stay} and rule weight {self.weight} must be in [0, 1] "
+                             "with a sum of at most 1")
+        if self.rule is None and self.weight != 0:
+            raise ValueError(f"mover {self.name!r}: a rule weight {self.weight} needs a rule")
+        if (self.rule is MoverRule.TOWARD) != (self.target is not None):
+            raise ValueError(f"mover {self.name!r}: a target cell goes with the rule 'toward' and only with it")
+
+    @property
+    def uniform(self) -> bool:
+        """Return whether the model is the uniform move of section 2 (``stay 0``, no rule mass)."""
+        return self.stay == 0 and (self.rule is None or self.weight == 0)
+
+    @property
+    def robot_dependent(self) -> bool:
+        """Return whether the move distribution depends on R's cell (``chase`` or ``avoid`` with mass)."""
+        return self.rule in (MoverRule.CHASE, MoverRule.AVOID) and self.weight > 0
+
+    @property
+    def may_stay(self) -> bool:
+        """Return whether the model may leave the mover on its cell (``stay`` or directed mass)."""
+        return not self.uniform
+
+    @property
+    def model_key(self) -> tuple:
+        """Return a key equal for two movers exactly when their move tables are equal."""
+        if self.uniform:
+            return ("uniform",)
+        if self.rule is None or self.weight == 0:
+            return ("model", self.stay, None, Fraction(0), None)
+        return ("model", self.stay, self.rule, self.weight, self.target)
 
 
 @dataclass(frozen=True)
