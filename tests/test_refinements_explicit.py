@@ -273,9 +273,9 @@ def test_the_tighter_hidden_move_rule_never_lowers_the_value(scenario):
 
 
 def _with_stays(world, stay: float):
-    """Return ``world`` whose mover stays put with probability ``stay`` on every cell (a future mover model)."""
+    """Return ``world`` whose history moves include a stay on every cell (as a ``stay`` mover model gives)."""
     T = world.mover.transition.toarray() * (1 - stay) + stay * np.eye(world.grid.n_free)
-    return dataclasses.replace(world, mover=dataclasses.replace(world.mover, transition=sp.csr_array(T)))
+    return dataclasses.replace(world, history_moves=sp.csr_array(T > 0))
 
 
 @pytest.mark.parametrize("stay", [0.0, 0.25])
@@ -288,7 +288,7 @@ def test_the_hidden_move_rule_reads_the_movers_transition_table(kind, stay):
     w = _with_stays(build_world(s), stay)
     t = cell_tables(w)
     h = RegionHistory(w, t) if kind == "regions" else ComponentHistory(w, t)
-    T = w.mover.transition.toarray() > 0
+    T = w.history_moves.toarray() > 0
     F = t.n_cells
     vis = w.visible.toarray()
     for p in range(F):

@@ -171,7 +171,7 @@ def evaluate_controller(world: World, tables: CellTables, ctrl: ControllerTables
         parts.append(Entries(r, act, np.zeros(r.size, np.int64), space.encode(nxt, t1, *cells[r].T, m2), np.ones(r.size)))
         for mv in range(n):
             mi = np.flatnonzero(~stop & (t == mv + 1))
-            i, c2, prob = mover_successors(world, cells, mi, mv)
+            i, c2, prob = mover_successors(world, cells, mi, mv, world.robot.cell[p])
             t2 = np.full(i.size, (mv + 2) % (n + 1))
             m2 = next_memory(m[i], obs_index(p[i], t2, c2))
             parts.append(Entries(i, np.full(i.size, MOVE), np.zeros(i.size, np.int64), space.encode(p[i], t2, *c2.T, m2), prob))

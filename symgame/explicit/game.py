@@ -33,7 +33,7 @@ import scipy.sparse as sp
 from symgame.world.cells import CellTables, expand_csr
 from symgame.explicit.explore import Entries, MixedRadix, explore, group_rows, lexsort_rows
 from symgame.world.history import FAR, History, make_history, status_cell, status_info, status_kind
-from symgame.explicit.mdp import MOVE, STAY, mover_steps
+from symgame.explicit.mdp import MOVE, STAY
 from symgame.model import Refinement, Region
 from symgame.solver import UnsupportedError
 from symgame.solving.sparse import PLAYER1, PLAYER2, SparseGame
@@ -232,7 +232,7 @@ def _mover_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
     ch_row = np.concatenate([known_rows, b_rows])
     ch_branch = np.concatenate([np.zeros(known_rows.size, np.int64), b_branch])
     ch_cell = np.concatenate([s[known_rows] % F, bcells])
-    steps_row, new_cell, prob = mover_steps(world, ch_cell.reshape(-1, 1), 0)
+    steps_row, new_cell, prob = world.move_table(mover).steps(ch_cell, rcell[ch_row])
     row = ch_row[steps_row]
     code = np.where(tables.visible(rcell[row], new_cell), new_cell, hidden_code[row])
     row = np.concatenate([row, interior])
@@ -264,8 +264,18 @@ def _successors(world: World, tables: CellTables, space: BlockSpace, history: Hi
     return successors
 
 
-def _support_sizes(world: World, tables: CellTables, rcell: np.ndarray, cell: np.ndarray) -> np.ndarray:
-    """Return the number of distinct successor statuses of a mover at ``cell`` seen from ``rcell``."""
+def _support_sizes(world: World, tables: CellTables, rcell: np.ndarray, cell: np.ndarray, mover: int) -> np.ndarray:
+    """Return the number of distinct successor statuses of a mover at ``cell`` seen from ``rcell``.
+
+    One per visible cell it may move to, plus one when it may end hidden (its move table's
+    support, docs/semantics.md section 10.1; a stay on a visible cell is a visible successor).
+    """
+    table = world.move_table(mover)
+    if table.uniform is None:
+        row, new, _ = table.steps(cell, rcell)
+        vis = tables.visible(rcell[row], new)
+        return (np.bincount(row[vis], minlength=cell.size)
+                + (np.bincount(row[~vis], minlength=cell.size) > 0)).astype(np.int64)
     nbr = world.mover.moves[cell]
     has = nbr >= 0
     vis = has & tables.visible(np.repeat(rcell[:, None], 4, axis=1), np.where(has, nbr, 0))
@@ -305,11 +315,11 @@ def _paper_counts(world: World, tables: CellTables, space: BlockSpace, history: 
         rc = rcell[sel]
         supp = np.zeros(sel.size)
         det = s < space.far
-        supp[det] = _support_sizes(world, tables, rc[det], s[det] % space.n_cells)
+        supp[det] = _support_sizes(world, tables, rc[det], s[det] % space.n_cells, mv)
         far_sel = np.flatnonzero(~det)
         # allowed boundary cells have their own support; every other allowed cell stays far
         pos, bcells = _allowed_boundary(tables, history, s[far_sel] - space.far, rc[far_sel])
-        bsupp = _support_sizes(world, tables, rc[far_sel][pos], bcells).astype(np.float64)
+        bsupp = _support_sizes(world, tables, rc[far_sel][pos], bcells, mv).astype(np.float64)
         n_b = np.bincount(pos, minlength=far_sel.size)
         supp[far_sel] = np.bincount(pos, weights=bsupp, minlength=far_sel.size) + (conc[sel[far_sel], mv] - n_b)
         others = all_conc[sel] / conc[sel, mv]

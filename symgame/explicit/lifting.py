@@ -114,7 +114,7 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
         parts.append(Entries(r, act, np.zeros(r.size, np.int64), dst, np.ones(r.size)))
         for mv in range(n):
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
-            i, c2, prob = mover_successors(world, cells, m_idx, mv)
+            i, c2, prob = mover_successors(world, cells, m_idx, mv, world.robot.cell[p])
             new = c2[:, mv]
             rcell = world.robot.cell[p[i]]
             k = kinds[i, mv]

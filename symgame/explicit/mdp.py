@@ -78,22 +78,24 @@ def absorbing(world: World, p: np.ndarray, cells: np.ndarray) -> tuple[np.ndarra
     return goal, collision
 
 
-def mover_steps(world: World, cells: np.ndarray, mover: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mover_steps(world: World, cells: np.ndarray, mover: int, rcells: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return ``(row, new_cell, prob)``: every move of ``mover`` from each row of ``cells``.
 
-    Uniform over free 4-neighbours; a mover with none stays put (docs/semantics.md section 2).
+    Read from the mover's own move table (docs/semantics.md sections 2 and 10.1);
+    ``rcells`` (R's cell per row) matters only for a ``chase``/``avoid`` mover.
     """
-    return world.mover.steps(cells[:, mover])  # the world's move table
+    return world.move_table(mover).steps(cells[:, mover], rcells)  # the world's move table
 
 
-def mover_successors(world: World, cells: np.ndarray, idx: np.ndarray, mover: int
+def mover_successors(world: World, cells: np.ndarray, idx: np.ndarray, mover: int, rcells: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return ``(src, new_cells, prob)``: the states ``idx`` after ``mover`` moves.
 
     ``src`` indexes ``cells`` (one row per move), ``new_cells`` are all movers' cells after
-    the move (only column ``mover`` changes).
+    the move (only column ``mover`` changes). ``rcells`` is R's cell per row of ``cells``.
     """
-    rows, new, prob = mover_steps(world, cells[idx], mover)
+    rows, new, prob = mover_steps(world, cells[idx], mover, rcells[idx])
     src = idx[rows]
     after = cells[src].copy()
     after[:, mover] = new
@@ -122,7 +124,7 @@ def _mdp_successors(world: World, space: StateSpace, robot_action: np.ndarray | 
             parts.append(Entries(i, np.full(i.size, m), np.zeros(i.size, np.int64), dst, np.ones(i.size)))
         for mv in range(n):
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
-            i, c2, prob = mover_successors(world, cells, m_idx, mv)
+            i, c2, prob = mover_successors(world, cells, m_idx, mv, world.robot.cell[p])
             dst = space.encode(p[i], np.full(i.size, (mv + 2) % (n + 1)), c2)
             parts.append(Entries(i, np.full(i.size, MOVE), np.zeros(i.size, np.int64), dst, prob))
         return Entries.concat(parts)

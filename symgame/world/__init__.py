@@ -17,13 +17,23 @@ from dataclasses import dataclass
 import scipy.sparse as sp
 
 from symgame.model import Scenario
-from symgame.world.graphs import MOVEMENTS, MoverGraph, RobotGraph, mover_graph, robot_graph
+from symgame.world.graphs import (
+    MOVEMENTS,
+    MoverGraph,
+    MoveTable,
+    RobotGraph,
+    history_moves,
+    move_tables,
+    mover_graph,
+    robot_graph,
+)
 from symgame.world.grid import GridIndex, WorldError, grid_index
 from symgame.world.visibility import blocking_offsets, is_visible, line_of_sight, visibility
 
 __all__ = [
     "MOVEMENTS",
     "GridIndex",
+    "MoveTable",
     "MoverGraph",
     "RobotGraph",
     "World",
@@ -51,15 +61,32 @@ class World:
     robot: RobotGraph
     mover: MoverGraph
     visible: sp.csr_array
+    moves: tuple[MoveTable, ...] = ()
+    """One move table per mover (docs/semantics.md section 10.1); `build_world` fills it."""
+    history_moves: sp.csr_array | None = None
+    """The moves the refinements' history rules read (`symgame.world.graphs.history_moves`)."""
+
+    def move_table(self, mover: int) -> MoveTable:
+        """Return mover ``mover``'s move table."""
+        return self.moves[mover]
+
+    @property
+    def robot_dependent(self) -> bool:
+        """Return whether some mover's moves depend on R's cell (``chase`` or ``avoid``)."""
+        return any(t.robot_dependent for t in self.moves)
 
 
 def build_world(scenario: Scenario) -> World:
     """Return the grid index, world graphs and visibility relation of ``scenario``."""
     grid = grid_index(scenario)
+    mover = mover_graph(scenario, grid)
+    tables = move_tables(scenario, grid, mover)
     return World(
         scenario=scenario,
         grid=grid,
         robot=robot_graph(scenario, grid),
-        mover=mover_graph(scenario, grid),
+        mover=mover,
         visible=visibility(scenario, grid),
+        moves=tables,
+        history_moves=history_moves(mover, tables),
     )

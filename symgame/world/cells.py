@@ -174,15 +174,17 @@ def invisible_components(world: World, tables: CellTables, max_components: int =
     bitmasks are int64).
     """
     F = tables.n_cells
-    nbr = world.mover.moves  # the VCs' move table, columns in heading order N, E, S, W
+    ahead = world.robot.ahead  # R's forward steps e = p * 4 + h -> cell (-1: none)
     vis = sp.csr_array(world.visible, dtype=bool)
     dtype = np.int16 if F < 2**15 else np.int32
     labels = np.full((F, F), -1, dtype=dtype)
     n_comp = np.zeros(F, dtype=np.int64)
     rows_per_chunk = max(1, _CHUNK_PAIRS // max(F, 1))
     cells = np.arange(F, dtype=np.int64)
-    # undirected graph: the E and S steps give every 4-neighbour pair once
-    pairs = [(cells[nbr[:, d] >= 0], nbr[nbr[:, d] >= 0, d]) for d in (1, 2)]
+    # undirected graph of the cells a mover can step between (either way; stays are no edges):
+    # every move of every mover model is along one of these edges (docs/semantics.md 10.1)
+    adj = sp.triu(world.mover.adjacency(), k=1).tocoo()
+    pairs = [(adj.row.astype(np.int64), adj.col.astype(np.int64))]
     for start in range(0, F, rows_per_chunk):
         ps = np.arange(start, min(F, start + rows_per_chunk))
         k = ps.size
@@ -215,12 +217,12 @@ def invisible_components(world: World, tables: CellTables, max_components: int =
     pr, pc = np.nonzero(labels >= 0)
     sizes = np.bincount(pr * max(K, 1) + labels[pr, pc].astype(np.int64), minlength=F * max(K, 1)).reshape(F, max(K, 1))[:, :K]
     transfer = np.zeros((4 * F, K), dtype=np.int64)
-    edges = np.flatnonzero(nbr.reshape(-1) >= 0)
+    edges = np.flatnonzero(ahead >= 0)
     powers = np.left_shift(np.int64(1), np.arange(K, dtype=np.int64))
     for start in range(0, edges.size, rows_per_chunk):
         e = edges[start:start + rows_per_chunk]
         a = labels[e // 4]
-        b = labels[nbr.reshape(-1)[e]]
+        b = labels[ahead[e]]
         r, c = np.nonzero((a >= 0) & (b >= 0))
         present = np.zeros((e.size, K * K), dtype=bool)
         present[r, a[r, c].astype(np.int64) * K + b[r, c]] = True

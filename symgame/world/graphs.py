@@ -9,19 +9,27 @@ These graphs are the world tables: R's move table (`RobotGraph.succ`, `RobotGrap
 and the VCs' move distribution (`MoverGraph.moves`, the flat `move_src/move_dst/move_prob`
 and `MoverGraph.steps`) are computed here once; the engines, the history rules, the
 exporters, the simulator and the controller checks read them, and nothing else derives a
-movement rule from the grid's neighbours. A new movement model of the VCs changes
-`mover_graph` (and the language that names it), nothing else.
+movement rule from the grid's neighbours.
+
+Mover movement models (docs/semantics.md section 10.1) give each mover its own `MoveTable`
+(`move_tables`): the uniform model's table delegates to the `MoverGraph` arrays (so the
+default worlds keep today's arrays bit for bit), movers with equal models share one
+table, and only ``chase``/``avoid`` movers get a table keyed by (R cell, mover cell).
+Probabilities are exact: every entry is ``num / den`` with integers, and ``prob`` is that
+fraction rounded to a float.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from symgame.model import Scenario
+from symgame.model import Mover, MoverRule, Scenario
 from symgame.world.grid import GridIndex
 
 MOVEMENTS: tuple[str, ...] = ("fwd", "left", "right")
@@ -182,3 +190,167 @@ def mover_graph(scenario: Scenario, grid: GridIndex) -> MoverGraph:
     initial = tuple(grid.index(m.start) for m in scenario.movers)
     moves = nb.astype(np.int64, copy=True)
     return MoverGraph(transition, degree, initial, moves, rows.astype(np.int64), cols.astype(np.int64), probs)
+
+
+MAX_ROBOT_DEPENDENT_CELLS = 1500
+"""Largest number of free cells for which a ``chase``/``avoid`` table, ``F * F`` rows of at
+most 5 moves (about ``F * F * 50`` bytes while it is built), is made (docs/limits.md)."""
+
+
+class MoverModelError(ValueError):
+    """A mover model the world layer refuses (an R-dependent table above `MAX_ROBOT_DEPENDENT_CELLS`)."""
+
+
+@dataclass(frozen=True, eq=False)
+class MoveTable:
+    """One mover model's move distribution over free cells (docs/semantics.md sections 2, 10.1).
+
+    Rows are mover cells, or ``rcell * F + cell`` when the table is ``robot_dependent``
+    (``chase``/``avoid``: the distribution depends on R's cell at the mover's turn). Row
+    ``k`` lists ``dst[ptr[k]:ptr[k + 1]]`` with float ``prob`` and the exact ``num / den``
+    (reduced). The table of the uniform model delegates to its `MoverGraph` (``uniform``),
+    so its entries are today's, in today's order.
+    """
+
+    n_cells: int
+    robot_dependent: bool
+    may_stay: bool
+    uniform: MoverGraph | None
+    ptr: np.ndarray
+    dst: np.ndarray
+    prob: np.ndarray
+    num: np.ndarray
+    den: np.ndarray
+    support: sp.csr_array
+    """bool ``(F, F)``: the moves ``c -> c2`` with positive probability for some R cell."""
+
+    def _rows(self, cells: np.ndarray, rcells: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        cells = np.asarray(cells, dtype=np.int64)
+        if self.robot_dependent:
+            if rcells is None:
+                raise ValueError("this mover's moves depend on R's cell: pass rcells")
+            key = np.broadcast_to(np.asarray(rcells, dtype=np.int64), cells.shape) * self.n_cells + cells
+        else:
+            key = cells
+        counts = self.ptr[key + 1] - self.ptr[key]
+        row = np.repeat(np.arange(cells.size, dtype=np.int64), counts)
+        offset = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
+        return row, np.repeat(self.ptr[key], counts) + offset
+
+    def steps(self, cells: np.ndarray, rcells: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(row, new_cell, prob)``: every move of the mover from each entry of ``cells``.
+
+        ``rcells`` (R's cell per entry) is needed by a ``robot_dependent`` table only.
+        """
+        if self.uniform is not None:
+            return self.uniform.steps(cells)
+        row, k = self._rows(cells, rcells)
+        return row, self.dst[k], self.prob[k]
+
+    def exact_steps(self, cells: np.ndarray, rcells: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(row, new_cell, num, den)``: `steps` with exact probabilities ``num / den``."""
+        if self.uniform is not None:
+            cells = np.asarray(cells, dtype=np.int64)
+            row, new, _ = self.uniform.steps(cells)
+            den = np.maximum(self.uniform.degree[cells[row]], 1)
+            return row, new, np.ones(row.size, dtype=np.int64), den.astype(np.int64)
+        row, k = self._rows(cells, rcells)
+        return row, self.dst[k], self.num[k], self.den[k]
+
+
+def _uniform_table(graph: MoverGraph) -> MoveTable:
+    """Return the table of the uniform model: the `MoverGraph` itself (section 2)."""
+    F = graph.degree.shape[0]
+    support = sp.csr_array(graph.transition, dtype=bool)
+    empty = np.zeros(0, dtype=np.int64)
+    return MoveTable(F, False, False, graph, np.zeros(F + 1, dtype=np.int64), empty, np.zeros(0), empty, empty, support)
+
+
+def _model_table(mover: Mover, graph: MoverGraph, grid: GridIndex) -> MoveTable:
+    """Return the table of a non-uniform model (docs/semantics.md section 10.1), exact integers throughout.
+
+    All masses share the denominator ``D = 12 * lcm(den(s), den(p))``: the uniform and the
+    directed mass split over at most 4 cells, and 12 is divisible by 1, 2, 3 and 4.
+    """
+    F = graph.degree.shape[0]
+    nb = graph.moves
+    has = nb >= 0
+    deg = graph.degree
+    stay = mover.stay
+    weight = mover.weight if mover.rule is not None else 0
+    weight = Fraction(weight)
+    D = 12 * math.lcm(stay.denominator, weight.denominator)
+    S, P = int(stay * D), int(weight * D)
+    U = D - S - P
+    base = np.zeros((F, 5), dtype=np.int64)
+    base[:, :4] = np.where(has, U // np.maximum(deg, 1)[:, None], 0)
+    base[:, 4] = S + np.where(deg == 0, U, 0)
+    dependent = mover.robot_dependent
+    if P == 0:
+        total = base
+    else:
+        if dependent and F > MAX_ROBOT_DEPENDENT_CELLS:
+            raise MoverModelError(
+                f"mover {mover.name!r} {mover.rule.value if mover.rule else ''}s R: its move table has F x F = "  # type: ignore[union-attr]
+                f"{F} x {F} rows (R cell, mover cell); at most {MAX_ROBOT_DEPENDENT_CELLS} free cells are supported "
+                "for chase/avoid (docs/limits.md)")
+        dist = graph.distances()
+        if dependent:
+            targets = np.arange(F, dtype=np.int64)
+        else:
+            assert mover.target is not None
+            targets = np.array([grid.index(mover.target)], dtype=np.int64)
+        d_self = dist[:, targets].T  # (T, F): distance from each cell to target t
+        d_nb = np.where(has[None], dist[np.where(has, nb, 0)][:, :, targets].transpose(2, 0, 1), -1)  # (T, F, 4)
+        valid = has[None] & (d_nb >= 0)
+        if mover.rule is MoverRule.AVOID:
+            best = np.where(valid, d_nb, -1).max(axis=2)
+            strict = (d_self >= 0) & (best > d_self)
+        else:
+            big = np.iinfo(np.int64).max
+            best = np.where(valid, d_nb, big).min(axis=2)
+            strict = (d_self >= 0) & (best < d_self)
+        chosen = valid & (d_nb == best[:, :, None]) & strict[:, :, None]
+        k = chosen.sum(axis=2)
+        total = np.repeat(base[None], targets.size, axis=0)
+        total[:, :, :4] += np.where(chosen, P // np.maximum(k, 1)[:, :, None], 0)
+        total[:, :, 4] += np.where(k == 0, P, 0)
+        total = total.reshape(-1, 5)
+    n_rows = total.shape[0]
+    rows, cols = np.nonzero(total > 0)
+    cell = rows % F
+    dst = np.where(cols < 4, nb[cell, np.minimum(cols, 3)], cell).astype(np.int64)
+    num = total[rows, cols]
+    g = np.gcd(num, D)
+    ptr = np.zeros(n_rows + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n_rows), out=ptr[1:])
+    support = sp.csr_array((np.ones(rows.size, dtype=bool), (cell, dst)), shape=(F, F))
+    support.sum_duplicates()
+    return MoveTable(F, dependent, True, None, ptr, dst, num / D, num // g, D // g, support)
+
+
+def move_tables(scenario: Scenario, grid: GridIndex, graph: MoverGraph) -> tuple[MoveTable, ...]:
+    """Return one move table per mover of ``scenario``; movers with equal models share one table."""
+    shared: dict[tuple, MoveTable] = {}
+    out = []
+    for mover in scenario.movers:
+        key = mover.model_key
+        if key not in shared:
+            shared[key] = _uniform_table(graph) if mover.uniform else _model_table(mover, graph, grid)
+        out.append(shared[key])
+    return tuple(out)
+
+
+def history_moves(graph: MoverGraph, tables: tuple[MoveTable, ...]) -> sp.csr_array:
+    """Return the bool ``(F, F)`` moves the refinements' history rules read (docs/semantics.md 10.1).
+
+    The uniform moves of section 2, plus a stay on every cell when some mover may stay: a
+    history is shared by all movers, so it allows what any of them can do.
+    """
+    support = sp.csr_array(graph.transition, dtype=bool)
+    if any(t.may_stay for t in tables):
+        F = support.shape[0]
+        support = sp.csr_array(support + sp.eye_array(F, dtype=bool, format="csr"), dtype=bool)
+    support.sort_indices()
+    return support

@@ -74,13 +74,13 @@ def far_status(info: np.ndarray, n_cells: int) -> np.ndarray:
 def _moves(world: World, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(row, cell)``: the cells a mover on each of ``cells`` can move to.
 
-    Read from the mover's own transition table (the support of each row), so a stay is a
-    move to the same cell: today only a mover without a free 4-neighbour stays
-    (docs/semantics.md section 2); a mover model that may stay anywhere gets the
-    rules below for free.
+    Read from the world's history moves (`symgame.world.graphs.history_moves`): the uniform
+    moves of section 2, plus a stay on every cell when some mover's model may stay
+    (docs/semantics.md section 10.1), so a stay is a move to the same cell and the region,
+    component and multi-step rules below count it like any move.
     """
     cells = np.asarray(cells, dtype=np.int64)
-    t = world.mover.transition
+    t = world.history_moves if world.history_moves is not None else world.mover.transition
     return expand_csr(t.indptr.astype(np.int64), t.indices.astype(np.int64), cells)
 
 
