@@ -233,12 +233,12 @@ def _mdp_parts(sw: SymbolicWorld, policy: Any | None) -> tuple[list[tuple[Any, A
     parts: list[tuple[Any, ADD | None]] = [(r_part, None)]
     for i in range(n):
         others = enc.same([v for j in range(n) if j != i for v in cells[j]])
-        move = rel.adjacent(cells[i], _cell_n(i))
+        move = rel.mover_support(i, R_CELL, cells[i], _cell_n(i))
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing
                 & enc.same(R_POS) & others & move)
         if policy is None:
             part = part & enc.eq("a", MOVE)
-        parts.append((part, rel.move_probability(cells[i], _cell_n(i))))
+        parts.append((part, rel.mover_probability(i, R_CELL, cells[i], _cell_n(i))))
     stay = absorbing & enc.same(x_vars)
     if policy is None:
         stay = stay & enc.eq("a", STAY)
@@ -299,6 +299,7 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
     refinement, history = sw.history_for(refinement)
     one_step = refinement is not Refinement.NONE
     enc, rel, n = sw.enc, sw.rel, sw.n_movers
+    world = sw.world
     x_vars = enc.state_vars(kinds=True)
     c_vars = enc.choice_vars()
     origin = {j: rel.cell_is(_cell_n(j), (0, 0)) for j in range(n)}
@@ -348,18 +349,23 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
         tmp = _cell_n(i)  # summed out inside the cell relations below
         far = enc.eq(_kind(i), FAR)
         others = enc.same([v for j in range(n) if j != i for v in _mover_state(enc, history, j)])
-        appear = (enc.eq(_kind_n(i), VISIBLE) & rel.adjacent(_choice(i), _cell_n(i)) & rel.visible(R_CELL, _cell_n(i))
+        appear = (enc.eq(_kind_n(i), VISIBLE) & rel.mover_support(i, R_CELL, _choice(i), _cell_n(i))
+                  & rel.visible(R_CELL, _cell_n(i))
                   & history.zero(i, nxt=True))
         # H' of a mover hidden after its move: a far one updates its history, a seen one starts one
         hidden_history = ((far & history.after_mover(i, R_CELL))
                           | (~far & history.disappear(i, _choice(i), R_CELL, tmp)))
-        vanish = enc.eq(_kind_n(i), FAR) & origin[i] & rel.can_hide(R_CELL, _choice(i), tmp) & hidden_history
+        vanish = enc.eq(_kind_n(i), FAR) & origin[i] & rel.mover_can_hide(i, R_CELL, _choice(i), tmp) & hidden_history
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing & enc.eq("a", MOVE)
                 & enc.same(R_POS) & others & all_choices & (appear | vanish))
-        inv_deg = rel.inverse_degree(_choice(i))
-        seen_targets = rel.visible_count(R_CELL, _choice(i), tmp)
         vis_kind = enc.to_add(enc.eq(_kind_n(i), VISIBLE))
-        prob = vis_kind.ite(inv_deg, 1.0 - seen_targets * inv_deg)
+        if world.move_table(i).uniform is not None:
+            inv_deg = rel.inverse_degree(_choice(i))
+            seen_targets = rel.visible_count(R_CELL, _choice(i), tmp)
+            prob = vis_kind.ite(inv_deg, 1.0 - seen_targets * inv_deg)
+        else:  # a mover model (section 10.1): appear with P(c -> c2), vanish with the hidden mass
+            prob = vis_kind.ite(rel.mover_probability(i, R_CELL, _choice(i), _cell_n(i)),
+                                1.0 - rel.visible_mass(i, R_CELL, _choice(i), tmp))
         parts.append((part, prob))
         border = hidden_ok[i] & rel.can_appear(R_CELL, _choice(i), tmp)
         inner = enc.lex_min(hidden_ok[i] & ~border, _choice(i))
@@ -449,8 +455,8 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
         kind = ((seen & enc.eq(_kind_n(i), VISIBLE) & history.zero(i, nxt=True))
                 | (~seen & enc.eq(_kind_n(i), FAR) & hidden_history))
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing & enc.same(R_POS)
-                & others & rel.adjacent(_cell(i), _cell_n(i)) & kind)
-        parts.append((part, rel.move_probability(_cell(i), _cell_n(i))))
+                & others & rel.mover_support(i, R_CELL, _cell(i), _cell_n(i)) & kind)
+        parts.append((part, rel.mover_probability(i, R_CELL, _cell(i), _cell_n(i))))
         images.append(Image(part))
 
     robot = world.robot

@@ -36,9 +36,13 @@ class WorldRelations:
         self.world, self.enc = world, enc
         grid = world.grid
         self._xy = grid.free_cells  # (F, 2): x, y of free cell i
-        # a mover's move table (every free 4-neighbour, or its own cell when it has none)
+        # the uniform move table (every free 4-neighbour, or its own cell when it has none)
         self._move_src = world.mover.move_src
         self._move_dst = world.mover.move_dst
+        # the moves the history rules read: the uniform ones, plus stays when a mover may stay
+        hm = sp.coo_array(world.history_moves) if world.history_moves is not None else None
+        self._adj_src = self._move_src if hm is None else hm.row.astype(np.int64)
+        self._adj_dst = self._move_dst if hm is None else hm.col.astype(np.int64)
         self._move_deg = np.maximum(world.mover.degree, 1).astype(np.int64)
         vis = sp.coo_array(world.visible)
         self._vis_p = vis.row.astype(np.int64)
@@ -122,9 +126,63 @@ class WorldRelations:
     # -- movers ------------------------------------------------------------------
 
     def adjacent(self, src: Cell, dst: Cell) -> Any:
-        """Return the BDD of a mover's possible moves ``src -> dst`` (self-loop when stuck)."""
+        """Return the BDD of the history moves ``src -> dst`` (self-loop when stuck, or when a mover may stay).
+
+        For uniform movers these are exactly their moves; `mover_support` gives one mover's own.
+        """
         return self.cached(("adjacent", src, dst), lambda: self.enc.relation(
+            {**self.columns(src, self._adj_src), **self.columns(dst, self._adj_dst)}))
+
+    def uniform_moves(self, src: Cell, dst: Cell) -> Any:
+        """Return the BDD of the uniform moves ``src -> dst`` of section 2."""
+        return self.cached(("uniform_moves", src, dst), lambda: self.enc.relation(
             {**self.columns(src, self._move_src), **self.columns(dst, self._move_dst)}))
+
+    def _model_columns(self, mover: int, robot: Cell, src: Cell, dst: Cell) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """Return the relation columns and probabilities of a non-uniform mover's table."""
+        table = self.world.move_table(mover)
+        F = self.world.grid.n_free
+        key = np.repeat(np.arange(table.ptr.size - 1, dtype=np.int64), np.diff(table.ptr))
+        cols = {**self.columns(src, key % F), **self.columns(dst, table.dst)}
+        if table.robot_dependent:
+            cols.update(self.columns(robot, key // F))
+        return cols, table.prob
+
+    def mover_support(self, mover: int, robot: Cell, src: Cell, dst: Cell) -> Any:
+        """Return the BDD of mover ``mover``'s moves ``src -> dst`` with positive probability (R on ``robot``).
+
+        The uniform model's is `adjacent`; a ``chase``/``avoid`` model's depends on ``robot``.
+        """
+        table = self.world.move_table(mover)
+        if table.uniform is not None:
+            return self.uniform_moves(src, dst)
+        return self.cached(("support", id(table), robot, src, dst), lambda: self.enc.relation(
+            self._model_columns(mover, robot, src, dst)[0]))
+
+    def mover_probability(self, mover: int, robot: Cell, src: Cell, dst: Cell) -> ADD:
+        """Return the ADD of mover ``mover``'s ``P(src -> dst)`` with R on ``robot`` (section 10.1)."""
+        table = self.world.move_table(mover)
+        if table.uniform is not None:
+            return self.move_probability(src, dst)
+        return self.cached(("mover_p", id(table), robot, src, dst), lambda: self.enc.add_relation(
+            *self._model_columns(mover, robot, src, dst)))
+
+    def visible_mass(self, mover: int, robot: Cell, src: Cell, tmp: Cell) -> ADD:
+        """Return the ADD: the probability that mover ``mover`` on ``src`` moves to a cell ``robot`` sees."""
+        def build() -> ADD:
+            a = self.mover_probability(mover, robot, src, tmp) * self.enc.to_add(self.visible(robot, tmp))
+            return a.exist(self.enc.bits(*tmp))
+        return self.cached(("vis_mass", id(self.world.move_table(mover)), robot, src, tmp), build)
+
+    def mover_can_hide(self, mover: int, robot: Cell, src: Cell, tmp: Cell) -> Any:
+        """Return the BDD of ``(robot, src)``: mover ``mover`` on ``src`` may move to a cell hidden from ``robot``."""
+        table = self.world.move_table(mover)
+        if table.uniform is not None:
+            return self.can_hide(robot, src, tmp)
+        def build() -> Any:
+            hidden_target = self.mover_support(mover, robot, src, tmp) & ~self.visible(robot, tmp)
+            return self.free(robot) & self.enc.exist(tmp, hidden_target)
+        return self.cached(("mover_can_hide", id(table), robot, src, tmp), build)
 
     def move_probability(self, src: Cell, dst: Cell) -> ADD:
         """Return the ADD of a mover's move probability ``P(src -> dst)`` (docs/semantics.md section 2)."""
@@ -157,19 +215,19 @@ class WorldRelations:
         ``tmp`` is a pair of variables free for use (summed out).
         """
         def build() -> ADD:
-            a = self.enc.to_add(self.adjacent(src, tmp) & self.visible(robot, tmp))
+            a = self.enc.to_add(self.uniform_moves(src, tmp) & self.visible(robot, tmp))
             return a.exist(self.enc.bits(*tmp))
         return self.cached(("vis_count", robot, src, tmp), build)
 
     def can_hide(self, robot: Cell, src: Cell, tmp: Cell) -> Any:
         """Return the BDD of ``(robot, src)``: a mover on ``src`` can move to a cell hidden from ``robot``."""
         def build() -> Any:
-            hidden_target = self.adjacent(src, tmp) & ~self.visible(robot, tmp)
+            hidden_target = self.uniform_moves(src, tmp) & ~self.visible(robot, tmp)
             return self.free(robot) & self.enc.exist(tmp, hidden_target)
         return self.cached(("can_hide", robot, src, tmp), build)
 
     def can_appear(self, robot: Cell, src: Cell, tmp: Cell) -> Any:
         """Return the BDD of ``(robot, src)``: a mover on ``src`` can move to a cell visible from ``robot``."""
         def build() -> Any:
-            return self.enc.exist(tmp, self.adjacent(src, tmp) & self.visible(robot, tmp))
+            return self.enc.exist(tmp, self.uniform_moves(src, tmp) & self.visible(robot, tmp))
         return self.cached(("can_appear", robot, src, tmp), build)
