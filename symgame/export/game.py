@@ -279,6 +279,17 @@ class _GameText:
             return f"({k}'={FAR})&({mx}'=0)&({my}'=0)"
         return f"({k}'=({s}?{VISIBLE}:{FAR}))&({mx}'=({s}?{cx}:0))&({my}'=({s}?{cy}:0))"
 
+    def move_commands(self, j: int, c: int) -> list[tuple[str, str]]:
+        """Return ``(R guard, distribution)`` of mover ``j``'s move from cell ``c``.
+
+        One entry with guard ``"true"``, or one per R cell for a ``chase``/``avoid`` mover
+        (docs/semantics.md section 10.1); probabilities are exact rationals.
+        """
+        if self.world.move_table(j - 1).uniform is not None:
+            return [("true", self.move_from(j, c))]
+        return [(rguard, " + ".join(f"{p}:{self.land(j, n)}" for p, n in dist))
+                for rguard, dist in self.wt.model_moves(j, c)]
+
     def move_from(self, j: int, c: int) -> str:
         """Return mover ``j``'s uniform move from cell ``c`` (docs/semantics.md section 2)."""
         nb = self.world.mover.moves[c]
@@ -451,7 +462,8 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
             guard = f"{k}!={FAR} & {mx}={cx} & {my}={cy}"
             if c in rim_cells:
                 guard = f"({guard}) | ({k}={FAR} & {rim_cells[c]})"
-            out.append(f"  [move{j}] {guard} -> {g.move_from(j, c)};")
+            for rguard, dist in g.move_commands(j, c):
+                out.append(f"  [move{j}] {guard if rguard == 'true' else f'({guard}) & {rguard}'} -> {dist};")
         out.append("endmodule")
         mover_lines += out
 

@@ -121,7 +121,8 @@ def _robot_module(wt: WorldText, guards: dict[str, str] | None = None) -> list[s
 def _mover_module(wt: WorldText, j: int) -> list[str]:
     """Return mover ``j``'s module: one command per neighbourhood shape of its cell."""
     name = wt.scenario.movers[j - 1].name
-    lines = [f"module mover{j} // {name}: to each free 4-neighbour with equal probability",
+    how = "to each free 4-neighbour with equal probability" if wt.world.move_table(j - 1).uniform is not None else "its movement model (exact rationals)"
+    lines = [f"module mover{j} // {name}: {how}",
              *wt.mover_decl(j)]
     for guard, dist in wt.mover_moves(j):
         lines.append(f"  [move{j}] {guard} -> {dist};")

@@ -29,6 +29,11 @@ def mover_vars(j: int) -> tuple[str, str]:
     return f"mx{j}", f"my{j}"
 
 
+def exact(num: int, den: int) -> str:
+    """Return the exact PRISM probability ``num/den`` (``1`` when it is one)."""
+    return str(num) if den == 1 else f"{num}/{den}"
+
+
 def fraction(k: int) -> str:
     """Return the exact PRISM probability ``1/k``."""
     return "1" if k == 1 else f"1/{k}"
@@ -123,14 +128,48 @@ class WorldText:
         """Return the updates of R's ``left`` and ``right`` turns (heading -1 / +1 mod 4)."""
         return {"left": "(h'=(h=0?3:h-1))", "right": "(h'=(h=3?0:h+1))"}
 
+    def model_moves(self, j: int, c: int) -> list[tuple[str, list[tuple[str, int]]]]:
+        """Return ``(R guard, [(probability, new cell), ...])`` of mover ``j`` (from 1) on cell ``c``.
+
+        Exact rationals from the mover's move table (docs/semantics.md section 10.1); the R
+        guard is ``"true"``, or ``x=..&y=..`` per R cell for a ``chase``/``avoid`` mover.
+        """
+        table = self.world.move_table(j - 1)
+        F = self.world.grid.n_free
+        r_cells = np.arange(F) if table.robot_dependent else np.zeros(1, dtype=np.int64)
+        row, new, num, den = table.exact_steps(np.full(r_cells.size, c, dtype=np.int64), r_cells)
+        out = []
+        for k, r in enumerate(r_cells):
+            sel = row == k
+            dist = [(exact(int(a), int(b)), int(n)) for a, b, n in zip(num[sel], den[sel], new[sel])]
+            if table.robot_dependent:
+                rx, ry = (int(v) for v in self.world.grid.free_cells[r])
+                out.append((f"x={rx}&y={ry}", dist))
+            else:
+                out.append(("true", dist))
+        return out
+
     def mover_moves(self, j: int) -> list[tuple[str, str]]:
         """Return ``(guard, distribution)`` per neighbourhood shape of mover ``j``'s cell.
 
         The guard says which free 4-neighbours mover ``j``'s cell has; the distribution
         moves it to each with equal probability, or keeps it put when it has none
-        (docs/semantics.md section 2).
+        (docs/semantics.md section 2). A mover with a movement model (section 10.1) gets one
+        command per cell (and per R cell for ``chase``/``avoid``) with exact rationals.
         """
         mx, my = mover_vars(j)
+        if self.world.move_table(j - 1).uniform is None:
+            out_m: list[tuple[str, str]] = []
+            for c in range(self.world.grid.n_free):
+                cx, cy = (int(v) for v in self.world.grid.free_cells[c])
+                for rguard, dist in self.model_moves(j, c):
+                    guard = f"{mx}={cx}&{my}={cy}" + ("" if rguard == "true" else f"&{rguard}")
+                    branches = []
+                    for prob, n in dist:
+                        nx, ny = (int(v) for v in self.world.grid.free_cells[n])
+                        branches.append(f"{prob}:({mx}'={nx})&({my}'={ny})")
+                    out_m.append((guard, " + ".join(branches)))
+            return out_m
         nb = self.world.mover.moves >= 0  # (F, 4) in heading order N, E, S, W
         shape = nb @ (1 << np.arange(4))
         out: list[tuple[str, str]] = []
