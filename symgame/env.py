@@ -175,6 +175,16 @@ class ScenarioEnv(gymnasium.Env):
         if not (goal or collision):
             for i in range(n):  # each mover in turn, from its true cell (section 2)
                 c = int(self._cells[i])
+                table = self.world.move_table(i)
+                if table.uniform is None:  # a movement model (docs/semantics.md section 10.1)
+                    _, new, prob = table.steps(np.array([c]), np.array([self._rcell()]))
+                    k = min(int(np.searchsorted(np.cumsum(prob), self.np_random.random(), side="right")), new.size - 1)
+                    self._cells[i] = new[k]
+                    trace.append(self.observation(turn=(i + 2) % (n + 1)))
+                    goal, collision = self._absorbing()
+                    if collision:
+                        break
+                    continue
                 lo, hi = self._m_ptr[c], self._m_ptr[c + 1]
                 u = self.np_random.random()
                 k = min(int(np.searchsorted(self._m_cdf[lo:hi], u, side="right")), hi - lo - 1)

@@ -201,6 +201,14 @@ def simulate(world: World, tables: CellTables, ctrl: ControllerTables, runs: int
         for j in range(n):
             if alive.size == 0:
                 break
+            table = world.move_table(j)
+            if table.uniform is None:  # a movement model (docs/semantics.md section 10.1)
+                cells[alive, j] = _sample_moves(table, cells[alive, j], rcell_of[p[alive]], rng)
+                t = (j + 2) % (n + 1)
+                finish(t)
+                update(alive, t)
+                record(t)
+                continue
             nb = nbr[cells[alive, j]]  # (runs, 4): free neighbours, -1 elsewhere
             ok = nb >= 0
             deg = ok.sum(axis=1)
@@ -407,3 +415,15 @@ def format_summary(doc: dict) -> str:
         lines.append(f"wrote {doc['gif']['path']}: run {doc['gif']['run']}, {doc['gif']['frames']} frames")
     return "\n".join(lines)
 
+
+def _sample_moves(table, cells: np.ndarray, rcells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Return one sampled move of a mover model from each of ``cells`` (R on ``rcells``), by its table."""
+    row, new, prob = table.steps(cells, rcells)
+    n = cells.size
+    first = np.searchsorted(row, np.arange(n))
+    cum = np.cumsum(prob)
+    local = cum - (cum[first] - prob[first])[row]
+    u = rng.random(n)
+    count = np.bincount(row, weights=(local <= u[row]), minlength=n).astype(np.int64)
+    size = np.bincount(row, minlength=n)
+    return new[first + np.minimum(count, size - 1)]

@@ -50,9 +50,10 @@ def _cited(text: str) -> list[str]:
 def test_the_reference_has_sections_1_to_10():
     sections = _sections()
     assert {str(n) for n in range(1, 11)} <= sections
-    # the extensions are announced as planned, not as implemented
+    # the extensions not yet built are announced as planned; 10.1 (mover models) is implemented
     ten = DOC.read_text().split("## 10.", 1)[1]
-    assert "not implemented" in ten.split("\n", 1)[0] and ten.count("(planned)") == 4
+    assert "not implemented" in ten.split("\n", 1)[0] and ten.count("(planned)") == 3
+    assert "### 10.1 Mover movement models\n" in ten
 
 
 def test_the_citation_parser_reads_ranges_lists_and_subsections():

@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from symgame.errors import UnsupportedError
 from symgame.model import Mover, MoverRule, Scenario
 from symgame.world.grid import GridIndex
 
@@ -197,7 +198,7 @@ MAX_ROBOT_DEPENDENT_CELLS = 1500
 most 5 moves (about ``F * F * 50`` bytes while it is built), is made (docs/limits.md)."""
 
 
-class MoverModelError(ValueError):
+class MoverModelError(UnsupportedError):
     """A mover model the world layer refuses (an R-dependent table above `MAX_ROBOT_DEPENDENT_CELLS`)."""
 
 

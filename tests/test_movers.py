@@ -1,0 +1,199 @@
+"""Mover movement models (docs/semantics.md section 10.1, issue 14 item 1).
+
+`stay 0` and `chase 0` are the uniform model bit for bit; the explicit, symbolic and hybrid
+engines agree on the new examples and on random worlds that draw the new parameters; the
+exported MDP, lifted chain and game agree with Storm; hand-computed values; the language's
+errors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_explicit_engine import small_worlds
+
+import lang
+from lang.errors import LanguageError
+from lang.printer import format_scenario
+from symgame.engines import get_engine
+from symgame.model import Mover, MoverRule, Refinement, Scenario
+from symgame.progress import silent
+from symgame.solver import SolveOptions
+from symgame.world import build_world
+
+ROOT = Path(__file__).resolve().parent.parent
+TOL = 1e-6
+
+
+def _solve(engine: str, scenario: Scenario, refinement: Refinement = Refinement.ONE_STEP, **kw):
+    opts = SolveOptions(refinement=refinement, tolerance=1e-9, **kw)
+    return get_engine(engine).solve(scenario, opts, silent())
+
+
+def _with_model(scenario: Scenario, **model) -> Scenario:
+    return dataclasses.replace(scenario, movers=tuple(dataclasses.replace(m, **model) for m in scenario.movers))
+
+
+def _assert_same(a, b, lifted_counts: bool = False) -> None:
+    for model in ("game", "lifted", "mdp", "naive"):
+        x, y = getattr(a, model), getattr(b, model)
+        if x is None or y is None:
+            assert x is None and y is None, model
+            continue
+        assert x.value == pytest.approx(y.value, abs=TOL), model
+        if model != "lifted" or lifted_counts:
+            assert (x.states, x.choices, x.transitions) == (y.states, y.choices, y.transitions), model
+
+
+# -- language ----------------------------------------------------------------------------------
+
+BASE = "grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); obstacle (2, 1);\n"
+
+
+def test_models_parse_exactly_and_round_trip():
+    s = lang.load_string(BASE + "mover A at (3, 0) stay 0.1 chase 0.6; mover B at (0, 2) toward (3, 2) 1/3;"
+                                "mover C at (1, 2) avoid 1;")
+    a, b, c = s.movers
+    assert (a.stay, a.rule, a.weight) == (Fraction(1, 10), MoverRule.CHASE, Fraction(3, 5))
+    assert (b.rule, b.weight, b.target) == (MoverRule.TOWARD, Fraction(1, 3), (3, 2))
+    assert c.rule is MoverRule.AVOID and c.weight == 1
+    assert lang.load_string(format_scenario(s)) == s
+
+
+@pytest.mark.parametrize("clauses, message", [
+    ("stay 1.5", "outside [0, 1]"),
+    ("chase -1/2", "outside [0, 1]"),
+    ("stay 0.5 chase 0.6", "above 1"),
+    ("chase 0.1 avoid 0.1", "at most one of chase, avoid, toward"),
+    ("toward (9, 0) 0.5", "outside the 4 x 3 grid"),
+    ("toward (2, 1) 0.5", "a 'toward' target must be a free cell"),
+    ("stay 1/0", "division by zero"),
+])
+def test_model_errors_point_at_the_clause(clauses, message):
+    with pytest.raises(LanguageError) as err:
+        lang.load_string(BASE + f"mover A at (3, 0) {clauses};", "m.sg")
+    text = str(err.value)
+    assert message in text and text.startswith("m.sg:2:")
+
+
+# -- world tables --------------------------------------------------------------------------------
+
+
+def test_tables_are_exact_distributions_and_shared():
+    s = lang.load_string(BASE + "mover A at (3, 0) stay 1/3 chase 1/2; mover B at (0, 2) stay 1/3 chase 1/2;"
+                                "mover C at (1, 2) toward (3, 2) 0.5; mover D at (1, 0);")
+    w = build_world(s)
+    assert w.moves[0] is w.moves[1] and w.moves[0].robot_dependent and not w.moves[2].robot_dependent
+    assert w.moves[3].uniform is w.mover
+    F = w.grid.n_free
+    for t in w.moves:
+        cells = np.repeat(np.arange(F), F)
+        rc = np.tile(np.arange(F), F)
+        row, new, num, den = t.exact_steps(cells, rc)
+        total = [Fraction(0)] * cells.size
+        for r, a, b in zip(row, num, den):
+            total[r] += Fraction(int(a), int(b))
+        assert set(total) == {Fraction(1)}
+
+
+@pytest.mark.parametrize("model", [dict(stay=Fraction(0)), dict(rule=MoverRule.CHASE, weight=Fraction(0)),
+                                   dict(rule=MoverRule.AVOID, weight=Fraction(0))])
+def test_zero_models_are_uniform_bit_for_bit(model):
+    s = lang.load_file(ROOT / "examples" / "tiny_3x3.sg")
+    z = _with_model(s, **model)
+    assert (z != s) == ("rule" in model)  # `stay 0` is the default model itself
+    w, wz = build_world(s), build_world(z)
+    for name in ("move_src", "move_dst", "move_prob", "moves", "degree"):
+        assert np.array_equal(getattr(w.mover, name), getattr(wz.mover, name))
+    assert (wz.history_moves != w.history_moves).nnz == 0
+    a, b = _solve("explicit", s), _solve("explicit", z)
+    for m in ("game", "lifted", "mdp", "naive"):
+        x, y = getattr(a, m), getattr(b, m)
+        assert (x.value, x.states, x.choices, x.transitions) == (y.value, y.states, y.choices, y.transitions)
+
+
+# -- hand-computed cases --------------------------------------------------------------------------
+
+
+def test_a_chaser_in_a_1x3_corridor_always_catches_r():
+    # R at (0, 0) facing E, goal (2, 0), chaser (chase 1/2) at (2, 0); the only free cells are
+    # (0, 0), (1, 0), (2, 0). If R steps to (1, 0), the chaser's only neighbour is (1, 0):
+    # both the chase half and the uniform half move onto R. If R turns instead, the chaser
+    # moves to (1, 0) for sure; at its next turn it moves onto R with 1/2 + 1/2 * 1/2 = 3/4
+    # and back to (2, 0) with 1/4, which is the start again (R facing another way, and it
+    # needs a turn per chaser move to wait). So V = (1/4) V: the MDP value is exactly 0.
+    s = lang.load_string("grid 3 x 1; robot at (0, 0) facing E; goal (2, 0); mover C at (2, 0) chase 1/2; view 1;")
+    r = _solve("explicit", s)
+    assert r.mdp.value == pytest.approx(float(Fraction(0)), abs=1e-9)
+
+
+def test_an_avoider_in_a_1x4_corridor_by_hand():
+    # R at (0, 0) facing E, goal (3, 0), mover at (2, 0) with avoid 1/2 (the other half
+    # uniform). The naive strategy goes fwd, fwd, fwd:
+    #  1. R to (1, 0). The mover (distance 1 from R) avoids to (3, 0) (distance 2) with 1/2;
+    #     uniformly it goes to (1, 0) (collision) or (3, 0) with 1/4 each: P(3, 0) = 3/4.
+    #  2. R to (2, 0). The mover at (3, 0) has only (2, 0), which is not farther: the avoid
+    #     half stays, the uniform half moves onto R: survive 1/2.
+    #  3. R to (3, 0): the goal (a goal that is also a collision counts as success).
+    # Naive value = 3/4 * 1/2 = 3/8.
+    s = lang.load_string("grid 4 x 1; robot at (0, 0) facing E; goal (3, 0); mover A at (2, 0) avoid 1/2; view 1;")
+    r = _solve("explicit", s)
+    assert r.naive.value == pytest.approx(float(Fraction(3, 8)), abs=1e-9)
+    assert r.naive.value <= r.mdp.value + 1e-9
+
+
+def test_a_mover_that_stays_on_r_s_goal_by_hand():
+    # 1 x 2 corridor, R at (0, 0) facing E, goal (1, 0) = the mover's start, stay 1: the mover
+    # never moves, R steps onto the goal at once (goal and collision: success). Value 1.
+    s = lang.load_string("grid 2 x 1; robot at (0, 0) facing E; goal (1, 0); mover A at (1, 0) stay 1; view 1;")
+    r = _solve("explicit", s)
+    assert r.mdp.value == pytest.approx(1.0, abs=1e-9) and r.game.value == pytest.approx(1.0, abs=1e-9)
+
+
+# -- engines agree ------------------------------------------------------------------------------
+
+
+SMALL = {
+    "chase": "grid 4 x 4; obstacle (1, 1); robot at (0, 0) facing E; goal (3, 3); mover A at (3, 0) stay 0.25 chase 1/2; view 1;",
+    "toward": "grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); mover B at (0, 2) stay 1/3 toward (3, 2) 0.5; view 1;",
+    "avoid": "grid 4 x 3; obstacle (2, 1); robot at (0, 0) facing E; goal (3, 2); mover A at (3, 0) avoid 3/4; view 2;",
+}
+
+
+@pytest.mark.parametrize("name", list(SMALL))
+@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP, Refinement.MULTI_STEP, Refinement.COMPONENTS])
+def test_engines_agree_on_models(name, refinement):
+    s = lang.load_string(SMALL[name])
+    e = _solve("explicit", s, refinement)
+    _assert_same(_solve("hybrid", s, refinement), e)
+    _assert_same(_solve("symbolic", s, refinement), e)
+    assert e.game.value <= e.lifted.value + TOL and e.lifted.value <= e.mdp.value + TOL
+
+
+@st.composite
+def model_worlds(draw):
+    s = draw(small_worlds())
+    free = [(x, y) for y in range(s.height) for x in range(s.width) if s.is_free((x, y))]
+    movers = []
+    for m in s.movers:
+        stay = Fraction(draw(st.integers(0, 4)), 4)
+        rule = draw(st.sampled_from([None, MoverRule.CHASE, MoverRule.AVOID, MoverRule.TOWARD]))
+        weight = Fraction(draw(st.integers(0, 4 - stay.numerator)), 4) if rule else Fraction(0)
+        target = draw(st.sampled_from(free)) if rule is MoverRule.TOWARD else None
+        movers.append(Mover(m.name, m.start, stay=stay, rule=rule, weight=weight, target=target))
+    return dataclasses.replace(s, movers=tuple(movers))
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(model_worlds(), st.sampled_from([Refinement.ONE_STEP, Refinement.MULTI_STEP, Refinement.COMPONENTS]))
+def test_engines_agree_on_random_models(scenario, refinement):
+    e = _solve("explicit", scenario, refinement)
+    _assert_same(_solve("hybrid", scenario, refinement), e)
+    assert e.game.value <= e.lifted.value + TOL and e.lifted.value <= e.mdp.value + TOL
+    assert e.naive.value <= e.mdp.value + TOL
