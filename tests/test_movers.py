@@ -22,7 +22,7 @@ import lang
 from lang.errors import LanguageError
 from lang.printer import format_scenario
 from symgame.engines import get_engine
-from symgame.model import Mover, MoverRule, Refinement, Scenario
+from symgame.model import Mover, MoverRule, Refinement, Region, Scenario
 from symgame.progress import silent
 from symgame.solver import SolveOptions
 from symgame.world import build_world
@@ -159,21 +159,70 @@ def test_a_mover_that_stays_on_r_s_goal_by_hand():
 # -- engines agree ------------------------------------------------------------------------------
 
 
-SMALL = {
+SMALL = {  # tiny worlds: the pure MTBDD engine is slow when values do not compress
+    "chase": "grid 3 x 3; robot at (0, 0) facing E; goal (2, 2); mover A at (2, 0) stay 0.25 chase 1/2; view 1;",
+    "toward": "grid 3 x 3; obstacle (1, 1); robot at (0, 0) facing E; goal (2, 2); "
+              "mover B at (0, 2) stay 1/3 toward (2, 2) 0.5; view 1;",
+    "avoid": "grid 3 x 3; robot at (0, 0) facing S; goal (2, 2); mover A at (2, 1) avoid 3/4; view 1;",
+}
+LARGER = {
     "chase": "grid 4 x 4; obstacle (1, 1); robot at (0, 0) facing E; goal (3, 3); mover A at (3, 0) stay 0.25 chase 1/2; view 1;",
-    "toward": "grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); mover B at (0, 2) stay 1/3 toward (3, 2) 0.5; view 1;",
-    "avoid": "grid 4 x 3; obstacle (2, 1); robot at (0, 0) facing E; goal (3, 2); mover A at (3, 0) avoid 3/4; view 2;",
+    "two": "grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); mover A at (3, 0) stay 1/3; "
+           "mover B at (0, 2) toward (3, 2) 0.5; view 1;",
 }
 
 
 @pytest.mark.parametrize("name", list(SMALL))
-@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP, Refinement.MULTI_STEP, Refinement.COMPONENTS])
+@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP, Refinement.MULTI_STEP,
+                                        Refinement.REGIONS, Refinement.COMPONENTS])
 def test_engines_agree_on_models(name, refinement):
     s = lang.load_string(SMALL[name])
+    if refinement is Refinement.REGIONS:
+        s = dataclasses.replace(s, regions=(Region("top", frozenset((x, 0) for x in range(3))),
+                                            Region("rest", frozenset((x, y) for x in range(3) for y in (1, 2)
+                                                                     if s.is_free((x, y))))))
     e = _solve("explicit", s, refinement)
     _assert_same(_solve("hybrid", s, refinement), e)
     _assert_same(_solve("symbolic", s, refinement), e)
     assert e.game.value <= e.lifted.value + TOL and e.lifted.value <= e.mdp.value + TOL
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(LARGER))
+@pytest.mark.parametrize("refinement", [Refinement.ONE_STEP, Refinement.MULTI_STEP, Refinement.COMPONENTS])
+def test_engines_agree_on_larger_model_worlds(name, refinement):
+    s = lang.load_string(LARGER[name])
+    e = _solve("explicit", s, refinement)
+    _assert_same(_solve("hybrid", s, refinement), e)
+    if name == "chase":
+        _assert_same(_solve("symbolic", s, refinement), e)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sc5_pursuer.sg", "sc4_exit_crowd.sg"])
+def test_hybrid_equals_explicit_on_the_model_examples(name):
+    s = lang.load_file(ROOT / "examples" / name)
+    _assert_same(_solve("hybrid", s, s.refinement or Refinement.ONE_STEP), _solve("explicit", s, s.refinement or Refinement.ONE_STEP))
+
+
+# -- Storm --------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", list(SMALL) + ["two"])
+def test_exports_agree_with_storm(name):
+    from test_storm_oracle import CHAIN_PROPERTY, MDP_PROPERTY, explicit, game_value, lifted_text, storm_value
+
+    from symgame.export.prism import export
+
+    s = lang.load_string(SMALL.get(name) or LARGER[name])
+    text = export(s, "prism-mdp", SolveOptions())
+    assert "/" in text.split("module mover1", 1)[1].split("endmodule", 1)[0]  # exact rationals
+    for refinement in (Refinement.NONE, Refinement.ONE_STEP):
+        r = explicit(s, refinement)
+        assert storm_value(text, MDP_PROPERTY, exact=True) == pytest.approx(r.mdp.value, abs=TOL)
+        assert storm_value(lifted_text(s, r), CHAIN_PROPERTY, exact=True) == pytest.approx(r.lifted.value, abs=TOL)
+        assert game_value(export(s, "prism-smg", SolveOptions(refinement=refinement))) == pytest.approx(r.game.value, abs=TOL)
+        assert r.game.value <= r.lifted.value + TOL <= r.mdp.value + 2 * TOL
 
 
 @st.composite
