@@ -13,6 +13,7 @@ from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -246,3 +247,67 @@ def test_engines_agree_on_random_models(scenario, refinement):
     _assert_same(_solve("hybrid", scenario, refinement), e)
     assert e.game.value <= e.lifted.value + TOL and e.lifted.value <= e.mdp.value + TOL
     assert e.naive.value <= e.mdp.value + TOL
+
+
+# -- refinements with movers that may stay (docs/semantics.md section 10.1) ---------------------
+
+LONE = ("grid 4 x 3; obstacle (1, 0), (1, 1), (3, 1); robot at (0, 0) facing S; goal (3, 2); "
+        "mover VC at (2, 2) stay 1/2; view 1;")
+
+
+def test_a_staying_movers_component_stays_possible_and_the_other_reading_loses_it():
+    # From some R cell a hidden cell has only visible free neighbours (a lone hidden
+    # component). A mover hidden there that may stay is still there after its turn: the
+    # component must stay possible. The other reading (the uniform moves only, no stay)
+    # drops it, so Player 2 would have nowhere to put a mover that is really there: the
+    # game it builds has a mover-turn block with no concrete state at all, which is not a
+    # game (the solver refuses it); the real mover is in that block's observation.
+    from symgame.solving.qualitative import SolvingError
+    from symgame.world.history import ComponentHistory
+    from symgame.explicit.game import build_abstract_game
+    from symgame.solving import solve_game
+    from symgame.world.cells import cell_tables
+
+    s = lang.load_string(LONE)
+    w = build_world(s)
+    other = dataclasses.replace(w, history_moves=sp.csr_array(w.mover.transition, dtype=bool))
+    t = cell_tables(w)
+    right, wrong = ComponentHistory(w, t), ComponentHistory(other, t)
+    vis = w.visible.toarray()
+    adj = w.mover.adjacency().toarray()
+    found = 0
+    for p in range(t.n_cells):
+        labels = right.components.labels[p]
+        for c in np.flatnonzero(~vis[p]):
+            if vis[p, np.flatnonzero(adj[c])].all():  # every free neighbour of c is visible from p
+                a = int(labels[c])
+                assert int(right.after_mover(np.array([1 << a]), np.array([p]))[0]) >> a & 1
+                assert not int(wrong.after_mover(np.array([1 << a]), np.array([p]))[0]) >> a & 1
+                found += 1
+    assert found
+    r = _solve("explicit", s, Refinement.COMPONENTS)
+    assert r.game.value <= r.lifted.value + TOL <= r.mdp.value + 2 * TOL
+    with pytest.raises((SolvingError, ValueError)):
+        a = build_abstract_game(other, cell_tables(other), Refinement.COMPONENTS)
+        solve_game(a.game, tolerance=1e-10)
+
+
+def test_a_stay_counts_in_the_multi_step_counter():
+    # The counter counts the mover's turns, a stay like a move: after a turn that ends out
+    # of view, (l, m) becomes (l, m + 1), and the stay cell l (distance 0) stays allowed.
+    from symgame.world.history import MultiStepHistory
+    from symgame.world.cells import cell_tables
+
+    s = lang.load_string(LONE)
+    w = build_world(s)
+    h = MultiStepHistory(w, cell_tables(w))
+    F = w.grid.n_free
+    cells = np.arange(F)
+    info = h.disappear(cells, np.zeros(F, dtype=np.int64))
+    for m in range(1, h.cap):
+        last, moves = h.decode(info)
+        assert (moves[last >= 0] == m).all()
+        assert h.admits(info, np.zeros(F, dtype=np.int64), np.where(last >= 0, last, 0))[last >= 0].all()
+        info = h.after_mover(info, np.zeros(F, dtype=np.int64))
+    r = _solve("explicit", s, Refinement.MULTI_STEP)
+    assert r.game.value <= r.lifted.value + TOL <= r.mdp.value + 2 * TOL
