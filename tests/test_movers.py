@@ -173,6 +173,7 @@ LARGER = {
 }
 
 
+@pytest.mark.slow  # 15.6 s for one parameter on the loaded 2-core machine (pure MTBDD engine)
 @pytest.mark.parametrize("name", list(SMALL))
 @pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP, Refinement.MULTI_STEP,
                                         Refinement.REGIONS, Refinement.COMPONENTS])
@@ -209,6 +210,7 @@ def test_hybrid_equals_explicit_on_the_model_examples(name):
 # -- Storm --------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # 5.0 s for one parameter on the loaded 2-core machine
 @pytest.mark.parametrize("name", list(SMALL) + ["two"])
 def test_exports_agree_with_storm(name):
     from test_storm_oracle import CHAIN_PROPERTY, MDP_PROPERTY, explicit, game_value, lifted_text, storm_value
@@ -240,6 +242,7 @@ def model_worlds(draw):
     return dataclasses.replace(s, movers=tuple(movers))
 
 
+@pytest.mark.slow  # several hybrid and explicit solves per example
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(model_worlds(), st.sampled_from([Refinement.ONE_STEP, Refinement.MULTI_STEP, Refinement.COMPONENTS]))
 def test_engines_agree_on_random_models(scenario, refinement):
