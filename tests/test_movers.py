@@ -314,3 +314,15 @@ def test_a_stay_counts_in_the_multi_step_counter():
         info = h.after_mover(info, np.zeros(F, dtype=np.int64))
     r = _solve("explicit", s, Refinement.MULTI_STEP)
     assert r.game.value <= r.lifted.value + TOL <= r.mdp.value + 2 * TOL
+
+
+def test_the_simulator_samples_a_models_table():
+    from symgame.simulate import _sample_moves
+
+    s = lang.load_string("grid 3 x 1; robot at (0, 0) facing E; goal (2, 0); mover C at (1, 0) stay 1/4 chase 1/2; view 1;")
+    w = build_world(s)
+    n = 40_000
+    got = _sample_moves(w.move_table(0), np.full(n, 1), np.full(n, 0), np.random.default_rng(1))
+    # from (1, 0) with R on (0, 0): stay 1/4, chase 1/2 to (0, 0), uniform 1/8 to each side
+    freq = np.bincount(got, minlength=3) / n
+    assert freq == pytest.approx([5 / 8, 1 / 4, 1 / 8], abs=0.01)
