@@ -124,7 +124,7 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
         parts.append(Entries(ro, act[o], np.zeros(ro.size, np.int64), dst, prob))
         for mv in range(n):
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
-            i, c2, prob = mover_successors(world, cells, m_idx, mv)
+            i, c2, prob = mover_successors(world, cells, m_idx, mv, world.robot.cell[p])
             new = c2[:, mv]
             rcell = world.view_of[p[i]]
             k = kinds[i, mv]

@@ -18,7 +18,16 @@ import numpy as np
 import scipy.sparse as sp
 
 from symgame.model import Scenario
-from symgame.world.graphs import MOVEMENTS, MoverGraph, RobotGraph, mover_graph, robot_graph
+from symgame.world.graphs import (
+    MOVEMENTS,
+    MoverGraph,
+    MoveTable,
+    RobotGraph,
+    history_moves,
+    move_tables,
+    mover_graph,
+    robot_graph,
+)
 from symgame.world.grid import GridIndex, WorldError, grid_index
 from symgame.errors import UnsupportedError
 from symgame.world.visibility import (
@@ -33,6 +42,7 @@ from symgame.world.visibility import (
 __all__ = [
     "MOVEMENTS",
     "GridIndex",
+    "MoveTable",
     "MoverGraph",
     "RobotGraph",
     "World",
@@ -117,6 +127,20 @@ class World:
             raise UnsupportedError(f"{what} does not support a field of view below 360 degrees yet "
                                    f"(the scenario has fov {self.scenario.fov}); use the explicit engine")
 
+    moves: tuple[MoveTable, ...] = ()
+    """One move table per mover (docs/semantics.md section 10.1); `build_world` fills it."""
+    history_moves: sp.csr_array | None = None
+    """The moves the refinements' history rules read (`symgame.world.graphs.history_moves`)."""
+
+    def move_table(self, mover: int) -> MoveTable:
+        """Return mover ``mover``'s move table."""
+        return self.moves[mover]
+
+    @property
+    def robot_dependent(self) -> bool:
+        """Return whether some mover's moves depend on R's cell (``chase`` or ``avoid``)."""
+        return any(t.robot_dependent for t in self.moves)
+
 
 def build_world(scenario: Scenario) -> World:
     """Return the grid index, world graphs and visibility relation of ``scenario``."""
@@ -127,11 +151,15 @@ def build_world(scenario: Scenario) -> World:
         # exists (`robot_graph(..., compass_heading=True)`) but no engine reads it yet
         raise UnsupportedError(f"a field of view (fov {scenario.fov}) with a compass robot is not supported yet; "
                                f"use fov 360 or a heading robot")
+    mover = mover_graph(scenario, grid)
+    tables = move_tables(scenario, grid, mover)
     return World(
         scenario=scenario,
         grid=grid,
         robot=robot,
-        mover=mover_graph(scenario, grid),
+        mover=mover,
         visible=visibility(scenario, grid),
         view_of=view_rows(scenario, robot.cell),
+        moves=tables,
+        history_moves=history_moves(mover, tables),
     )

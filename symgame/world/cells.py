@@ -182,15 +182,15 @@ def invisible_components(world: World, tables: CellTables, max_components: int =
     """
     F = tables.n_cells
     V = world.n_views
-    nbr = world.mover.moves  # the VCs' move table, columns in heading order N, E, S, W
     vis = sp.csr_array(world.visible, dtype=bool)
     dtype = np.int16 if F < 2**15 else np.int32
     labels = np.full((V, F), -1, dtype=dtype)
     n_comp = np.zeros(V, dtype=np.int64)
     rows_per_chunk = max(1, _CHUNK_PAIRS // max(F, 1))
-    cells = np.arange(F, dtype=np.int64)
-    # undirected graph: the E and S steps give every 4-neighbour pair once
-    pairs = [(cells[nbr[:, d] >= 0], nbr[nbr[:, d] >= 0, d]) for d in (1, 2)]
+    # undirected graph of the cells a mover can step between (either way; stays are no edges):
+    # every move of every mover model is along one of these edges (docs/semantics.md 10.1)
+    adj = sp.triu(world.mover.adjacency(), k=1).tocoo()
+    pairs = [(adj.row.astype(np.int64), adj.col.astype(np.int64))]
     for start in range(0, V, rows_per_chunk):
         ps = np.arange(start, min(V, start + rows_per_chunk))
         k = ps.size
