@@ -18,9 +18,16 @@ installable from the package registries this project uses).
     python bench/run.py --sizes 10 20 --engines explicit --build-sizes --no-storm
     python bench/run.py --out bench/results.md --plot bench/results.png
     python bench/run.py --sizes 10 20 --engines explicit --build-sizes --no-storm --precision 1e-6
+    python bench/run.py --sizes 50 --engines explicit hybrid --build-sizes --no-storm --mdp-max 0 \
+        --uncertified /tmp/old-checkout      # + the cost of certification against an older checkout
 
 Every value is certified (docs/certified.md): the table gives the width of the game's and the
-lifted chain's interval and the sweeps of their lower and upper iterates.
+lifted chain's interval and the sweeps of their lower and upper iterates. With
+``--uncertified CHECKOUT`` (a checkout of symgame from before certification, e.g.
+``git archive ac2a416 | tar -x -C /tmp/old``), every end-to-end run of an engine other than
+symbolic at a size of ``--cost-sizes`` (default 50 100) is repeated right after with that
+checkout's code (``PYTHONPATH=CHECKOUT``, its own ``--tolerance`` default), and a second
+table gives the certified and the uncertified game solve and end-to-end times side by side.
 
 Writes a Markdown table (stdout, and ``--out``) and optionally a PNG plot.
 """
@@ -108,16 +115,17 @@ def _rss_mb(pid: int) -> float:
     return 0.0
 
 
-def measure(cmd: list[str], timeout: float | None = None, mem_limit_mb: float | None = None
-            ) -> tuple[int, str, str, float, float]:
-    """Run ``cmd``; return (status, stdout, stderr, wall seconds, peak RSS in MB of the child).
+def measure(cmd: list[str], timeout: float | None = None, mem_limit_mb: float | None = None,
+            env: dict[str, str] | None = None, cwd: Path | None = None) -> tuple[int, str, str, float, float]:
+    """Run ``cmd`` (in ``env`` and ``cwd``, default this process's); return (status, stdout, stderr, wall seconds,
+    peak RSS in MB of the child).
 
     The child is killed after ``timeout`` seconds (status -1, "timeout" in stderr) or when
     its resident memory passes ``mem_limit_mb`` (status -2), checked ten times a second.
     """
     start = time.perf_counter()
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
-        proc = subprocess.Popen(cmd, stdout=out, stderr=err)
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=env, cwd=cwd)
         reason = ""
         try:
             while True:
@@ -155,13 +163,20 @@ class Limits:
 
 
 def run_symgame(engine: str, size: int, refine: str, mdp: bool, limits: Limits = Limits(),
-                precision: float | None = None) -> Run:
-    """Solve SC1 size x size with ``engine`` in a fresh process (game, lifted, and the MDP if asked)."""
+                precision: float | None = None, checkout: Path | None = None) -> Run:
+    """Solve SC1 size x size with ``engine`` in a fresh process (game, lifted, and the MDP if asked).
+
+    ``checkout``: run that checkout's code instead (``PYTHONPATH``), without ``--precision``,
+    which an uncertified checkout does not know.
+    """
     cmd = [sys.executable, "-m", "symgame.cli", "solve", str(SCENARIO), "-c", f"W={size}", "-c", f"H={size}",
            "--engine", engine, "--refine", refine, "--json", "-q", "--no-naive"] + ([] if mdp else ["--no-mdp"])
-    if precision is not None:
+    if precision is not None and checkout is None:
         cmd += ["--precision", repr(precision)]
-    code, out, err, wall, peak = measure(cmd, limits.timeout, limits.mem_limit_mb)
+    env, cwd = None, None
+    if checkout is not None:  # `python -m` puts the working directory first on sys.path: run there
+        env, cwd = {**os.environ, "PYTHONPATH": str(checkout)}, checkout
+    code, out, err, wall, peak = measure(cmd, limits.timeout, limits.mem_limit_mb, env=env, cwd=cwd)
     if code != 0:
         return Run(engine, size, False, wall, peak, error=err.strip().splitlines()[-1] if err.strip() else f"exit {code}")
     return Run(engine, size, True, wall, peak, json.loads(out))
@@ -268,6 +283,24 @@ def table(runs: list[Run], storm: list[Run], builds: list[Run] = ()) -> str:
     return "\n".join(lines)
 
 
+def cost_table(pairs: list[tuple[Run, Run]]) -> str:
+    """Return the Markdown table of certified against uncertified runs (``pairs``: certified, uncertified)."""
+    lines = ["| N | engine | game width | game sweeps L / U | game solve s certified | uncertified | ratio | "
+             "end to end s certified | uncertified | ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for cert, old in pairs:
+        if not (cert.ok and old.ok):
+            why = cert.error if not cert.ok else f"uncertified: {old.error}"
+            lines.append(f"| {cert.size} | {cert.engine} | failed: {why} | | | | | | | |")
+            continue
+        g, h = cert.doc["game"], old.doc["game"]
+        solve_ratio = g["solve_seconds"] / h["solve_seconds"] if h["solve_seconds"] > 0 else float("nan")
+        lines.append(f"| {cert.size} | {cert.engine} | {_width(g)} | {_sweeps(g)} | {_fmt(g['solve_seconds'])} | "
+                     f"{_fmt(h['solve_seconds'])} ({h.get('iterations', '-')} sweeps) | {solve_ratio:.2f} | "
+                     f"{_fmt(cert.wall)} | {_fmt(old.wall)} | {cert.wall / old.wall:.2f} |")
+    return "\n".join(lines)
+
+
 def plot(runs: list[Run], path: Path) -> None:
     """Write a PNG of total wall time and peak memory per engine over N."""
     import matplotlib
@@ -315,6 +348,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="largest N for which symgame also builds the explicit world MDP (default 30)")
     p.add_argument("--precision", type=float, default=None,
                    help="width of the certified intervals (default: symgame's, 1e-6)")
+    p.add_argument("--uncertified", type=Path, default=None,
+                   help="a checkout of symgame from before certification: repeat the runs of --cost-sizes with it")
+    p.add_argument("--cost-sizes", type=int, nargs="*", default=[50, 100],
+                   help="sizes at which --uncertified repeats the end-to-end runs (default 50 100)")
     p.add_argument("--out", type=Path, help="also write the Markdown table here")
     p.add_argument("--plot", type=Path, help="write a PNG plot here")
     args = p.parse_args(argv)
@@ -322,10 +359,18 @@ def main(argv: list[str] | None = None) -> int:
     runs: list[Run] = []
     storm: list[Run] = []
     builds: list[Run] = []
+    pairs: list[tuple[Run, Run]] = []
+
+    def text_so_far() -> str:
+        text = table(runs, storm, builds)
+        if pairs:
+            text += ("\n\nCost of certification: the same runs with the uncertified checkout "
+                     f"{args.uncertified}, each right after the certified one:\n\n" + cost_table(pairs))
+        return text
 
     def save() -> None:
         if args.out:  # keep what is measured so far, in case a large size does not finish
-            args.out.write_text(table(runs, storm, builds) + "\n")
+            args.out.write_text(text_so_far() + "\n")
 
     for n in args.sizes:
         for engine in args.engines:
@@ -335,6 +380,9 @@ def main(argv: list[str] | None = None) -> int:
             # the end-to-end pipeline (game, strategy, lifting), and separately with the MDP bound
             print(f"bench: {engine} N={n} ...", file=sys.stderr, flush=True)
             runs.append(run_symgame(engine, n, args.refine, False, limits, args.precision))
+            if args.uncertified is not None and n in args.cost_sizes and engine != "symbolic":
+                print(f"bench: {engine} N={n} uncertified ({args.uncertified}) ...", file=sys.stderr, flush=True)
+                pairs.append((runs[-1], run_symgame(engine, n, args.refine, False, limits, None, args.uncertified)))
             if n <= args.mdp_max and engine != "symbolic":
                 print(f"bench: {engine} N={n} with the MDP ...", file=sys.stderr, flush=True)
                 runs.append(run_symgame(engine, n, args.refine, True, limits, args.precision))
@@ -348,7 +396,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bench: storm N={n} ...", file=sys.stderr, flush=True)
             storm.append(run_storm(n))
             save()
-    text = table(runs, storm, builds)
+    text = text_so_far()
     print(text)
     if args.out:
         args.out.write_text(text + "\n")
