@@ -4,7 +4,8 @@ Implements `symgame.solver.Engine` with the symbolic constructions of
 `symgame.symbolic.construct` (docs/semantics.md sections 5-8: world MDP, abstract game, lifted
 chain, naive chain) and the symbolic solvers of `symgame.symbolic.solve` (BDD fixpoints for
 the qualitative sets, ADD value iteration ``V(s) = max_a min_c sum_s' P(s,a,c,s') V(s')``,
-the strategy as a BDD). No model is ever enumerated state by state: sizes are minterm
+the strategy as a BDD; every model by interval iteration with a lower and an upper ADD,
+`symgame.symbolic.solve.interval_symbolic`). No model is ever enumerated state by state: sizes are minterm
 counts. Pure MTBDD iteration is fast when values compress and slow when they do not; the
 hybrid engine (`symgame.symbolic.hybrid`) converts to sparse matrices instead.
 """
@@ -16,7 +17,7 @@ from symgame.progress import Progress
 from symgame.solver import ModelResult, SolveOptions, SolveResult, check_bounds
 from symgame.symbolic.construct import build_lifted_chain, build_naive_chain, build_world_mdp, model_counts, prepare_game
 from symgame.symbolic.model import SymbolicModel
-from symgame.symbolic.solve import certify_chain, solve_symbolic
+from symgame.symbolic.solve import certified_symbolic_game, certify_chain, interval_symbolic
 from symgame.world.routes import naive_actions
 
 
@@ -58,35 +59,37 @@ class SymbolicEngine:
         world, sw, game, counts = prepared.world, prepared.sw, prepared.game, prepared.counts
         result = SolveResult(engine=self.name, engine_reason="", refinement=options.refinement)
         with progress.phase("solve game"):
-            sol = solve_symbolic(game, tolerance=options.precision)
-        result.stopping_rule = sol.stopping_rule
+            cert = certified_symbolic_game(game, precision=options.precision)
+        result.stopping_rule = cert.stopping_rule
+        run = cert.run
         result.game = ModelResult(
             states=counts.states, choices=counts.choices, transitions=counts.transitions,
-            value=float(sol.initial_value),
+            value=cert.lower, lower=cert.lower, upper=cert.upper,
             build_seconds=progress.times["build game"], solve_seconds=progress.times["solve game"],
             details={"player1_states": counts.player1_states, "player2_states": counts.player2_states,
-                     "iterations": int(sol.iterations), "value_add_nodes": int(sol.values.dag_size()),
-                     **node_counts(game)},
+                     "iterations": int(run.lower_sweeps), "upper_iterations": int(run.upper_sweeps),
+                     "value_add_nodes": int(run.lower_values.dag_size()), **node_counts(game)},
         )
-        result.strategy = sol.strategy
+        result.strategy = cert.strategy
         if options.lift:
-            result.lifted = _chain("lifted", lambda: build_lifted_chain(sw, sol.strategy, options.refinement),
+            result.lifted = _chain("lifted", lambda: build_lifted_chain(sw, cert.strategy, options.refinement),
                                    progress, options.precision)
         if options.mdp:
             with progress.phase("build mdp"):
                 mdp = build_world_mdp(sw)
                 mc = model_counts(mdp)
             with progress.phase("solve mdp"):
-                ms = solve_symbolic(mdp, tolerance=options.precision, strategy=False)
+                ms = interval_symbolic(mdp, precision=options.precision)
             result.mdp = ModelResult(
-                states=mc.states, choices=mc.choices, transitions=mc.transitions, value=float(ms.initial_value),
+                states=mc.states, choices=mc.choices, transitions=mc.transitions, value=ms.upper,
+                lower=ms.lower, upper=ms.upper,
                 build_seconds=progress.times["build mdp"], solve_seconds=progress.times["solve mdp"],
-                details={"iterations": int(ms.iterations), **node_counts(mdp)})
+                details={"iterations": int(ms.lower_sweeps), "upper_iterations": int(ms.upper_sweeps),
+                         **node_counts(mdp)})
         if options.naive:
             result.naive = _chain("naive", lambda: build_naive_chain(sw, naive_actions(world)), progress,
                                   options.precision)
         result.times = dict(progress.times)
-        # the game's and the MDP's MTBDD iteration has no upper ADD yet: their values are
-        # lower bounds, checked with the old slack (docs/certified.md); the chains are certified
-        check_bounds(result, uncertified_slack=max(1e-6, 100 * options.precision))
+        # every model has a lower and an upper ADD: the checks compare certified intervals
+        check_bounds(result)
         return result

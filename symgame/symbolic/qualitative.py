@@ -23,6 +23,10 @@ Invalid encodings are masked once, in `GameView.of`: only ``reachable`` states, 
   `symgame.solving.qualitative.almost_sure_attractor`, which applies to the collapsed game
   read as a game whose Player-2 states are the pairs ``(x, a)``).
 
+`end_components` decomposes the states of a Player-1 view (an MDP, or a game with Player 2's
+reply fixed) into maximal end components, for the deflation of the upper bound in
+`symgame.symbolic.solve` (the symbolic twin of `symgame.solving.interval.end_components`).
+
 Each least fixpoint returns its BFS layers (``layers[k]`` = the states that entered in
 round ``k``; ``layers[0]`` the target) and its witness relation over ``(x, a)``: the
 actions with which each state of layer ``k >= 1`` entered, i.e. whose every choice meets
@@ -45,9 +49,12 @@ __all__ = [
     "SymbolicAttractor",
     "SymbolicSolvingError",
     "almost_sure_attractor",
+    "EndComponent",
     "attractor",
+    "end_components",
     "player2_attractor",
     "positive_attractor",
+    "strongly_connected",
 ]
 
 Function = Any
@@ -298,6 +305,108 @@ def almost_sure_attractor(
             )
         spoiled = player2_attractor(view, view.reachable & ~inner.states, blocked=view.goal)
         inside = inner.states & ~spoiled
+
+
+@dataclass(frozen=True, eq=False)
+class EndComponent:
+    """A maximal end component: its ``states`` (over x) and its own choices ``staying(x, a, c)``.
+
+    Every staying choice keeps all its successors in ``states``, and the graph of the staying
+    choices is strongly connected on ``states``.
+    """
+
+    states: Function
+    staying: Function
+
+
+def end_components(view: GameView, states: Function, *, max_components: int | None = None) -> list[EndComponent]:
+    """Return the maximal end components inside ``states`` of a view in which Player 2 has one choice per pair.
+
+    The classic decomposition, on BDDs: the candidate choices ``A(x, a, c)`` are those of
+    ``states`` that keep all successors in ``states``; repeat (1) peel: drop the choices
+    with a successor that has no candidate choice left, until nothing changes; (2) cut the
+    graph ``G(x, y) = \E a, c: A & T`` into strongly connected components
+    (`strongly_connected`); (3) drop the choices that leave their state's component; until
+    no choice is dropped. The components left are the MECs (each has a staying choice at
+    every state). ``max_components``: stop enumerating beyond this many (None: no limit);
+    a truncated list raises `SymbolicSolvingError`.
+    """
+    bdd = view.bdd
+    # A(x,a,c) = valid & states(x) & \A y: T -> states(y)
+    choices = view.stays_in(states) & states
+    while True:
+        while True:
+            # S(x) = \E a, c: A;   A <- A & \A y: T -> S(y)
+            alive = bdd.exist(view.a + view.c, choices)
+            kept = choices & view.stays_in(alive)
+            if kept == choices:
+                break
+            choices = kept
+        if choices == bdd.false:
+            return []
+        # G(x, y) = \E a, c: A(x,a,c) & T(x,a,c,y)
+        graph = dd.cudd.and_exists(choices, view.edges, view.a + view.c)
+        parts = strongly_connected(view, graph, alive, max_components=max_components)
+        # A_C = A & C(x) & \A y: T -> C(y), for every component C
+        own = [choices & part & view.stays_in(part) for part in parts]
+        union = bdd.false
+        for chosen in own:
+            union |= chosen
+        if union == choices:
+            return [EndComponent(states=part, staying=chosen) for part, chosen in zip(parts, own)
+                    if chosen != bdd.false]
+        choices = union
+
+
+def strongly_connected(view: GameView, graph: Function, states: Function, *,
+                       max_components: int | None = None) -> list[Function]:
+    """Return the nontrivial strongly connected components of ``graph(x, y)`` on ``states``.
+
+    Forward-backward decomposition (Xie and Beerel): trim the states without a successor or
+    without a predecessor inside the current set, pick a state ``v``, its component is the
+    set of states of ``F = post*(v)`` that reach ``v`` backwards inside ``F``; continue with
+    ``F`` minus the component and the set minus ``F``. A component of one state without a
+    self-loop is trivial and left out. One Python iteration per component (and per image
+    step), none per state of a component.
+    """
+    bdd = view.bdd
+    to_current = {yi: bdd.var(xi) for xi, yi in zip(view.x, view.y)}
+
+    def post(x_set: Function, within: Function) -> Function:
+        # post(X)(x) = (\E x: G(x, y) & X(x))[y := x]
+        return bdd.let(to_current, dd.cudd.and_exists(graph, x_set, view.x)) & within
+
+    def pre(x_set: Function, within: Function) -> Function:
+        # pre(X)(x) = \E y: G(x, y) & X(y)
+        return dd.cudd.and_exists(graph, bdd.let(view.to_next, x_set), view.y) & within
+
+    found: list[Function] = []
+    work = [states]
+    while work:
+        current = work.pop()
+        while True:  # trim: a state on a cycle inside `current` has a successor and a predecessor there
+            trimmed = current & pre(current, current) & post(current, current)
+            if trimmed == current:
+                break
+            current = trimmed
+        if current == bdd.false:
+            continue
+        pivot = bdd.cube(bdd.pick(current, care_vars=view.x))
+        forward = reached = pivot
+        while reached != bdd.false:
+            reached = post(reached, current) & ~forward
+            forward |= reached
+        component = reached = pivot
+        while reached != bdd.false:
+            reached = pre(reached, forward) & ~component
+            component |= reached
+        if component != pivot or pre(pivot, pivot) != bdd.false:
+            found.append(component)
+            if max_components is not None and len(found) > max_components:
+                raise SymbolicSolvingError(f"more than {max_components} strongly connected components")
+        work.append(forward & ~component)
+        work.append(current & ~forward)
+    return found
 
 
 def _names(indices: tuple[int, ...], names: dict[int, str]) -> tuple[str, ...]:

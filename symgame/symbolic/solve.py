@@ -246,6 +246,15 @@ class BellmanSystem:
 
     def apply(self, v: ADD) -> ADD:
         """Return one Jacobi sweep from ``v`` (an ADD over the x bits, zero outside U)."""
+        q = self.q_values(v)
+        if q is None:  # no undecided state
+            return v.manager.zero
+        # V(x) = max_a Q(x,a): -inf (disabled) never wins
+        return q.max_abstract(self.a_bits)
+
+    def q_values(self, v: ADD) -> ADD | None:
+        """Return ``Q(x, a) = min_c (sum_y P(x, a, c, y) v(y) + b(x, a, c))`` on U (``-inf`` on disabled
+        actions, 0 outside U), or None without undecided pairs; `apply` is its max over ``a``."""
         renamed: dict[tuple[Any, ...], ADD] = {}
         best: ADD | None = None
         for group in self.groups:
@@ -263,10 +272,7 @@ class BellmanSystem:
             value = group.offset if q is None else q + group.offset
             value = value.min_abstract(group.c_bits)
             best = value if best is None else best.minimum(value)
-        if best is None:  # no undecided state
-            return v.manager.zero
-        # V(x) = max_a Q(x,a): -inf (disabled) never wins
-        return best.max_abstract(self.a_bits)
+        return best
 
 
 def _choice_reps(model: SymbolicModel, view: GameView, valid: Function, enabled: Function) -> Function:
@@ -730,3 +736,335 @@ def certify_chain(
     slack = ROUNDING_SLACK
     return ChainInterval(lower=max(lo - slack, 0.0), upper=min(hi + slack, 1.0), iterations=sweeps,
                          lower_values=one + low, seconds=time.perf_counter() - start)
+
+
+# ---------------------------------------------------------------------------------------------
+# Interval iteration for games and MDPs: a lower and an upper ADD (symgame.solving.interval)
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SymbolicDeflation:
+    """Deflation of the MECs of a Player-1 view (an MDP, or a game against a fixed Player-2 reply).
+
+    Per MEC ``C`` (`symgame.symbolic.qualitative.end_components`) its members as a 0/1 ADD over
+    x and its exits, the enabled pairs ``(x, a)`` of ``C`` that are not among its own
+    choices, as a 0/1 ADD over ``(x, a)``. `cap` gives, from the Q-values of one sweep,
+    the bound ``max(0, max_{(t, a) exit of C} Q(t, a))`` on every state of ``C`` and
+    ``+inf`` elsewhere: a play that never takes an exit stays in ``C`` without goal.
+    """
+
+    components: tuple[tuple[ADD, ADD], ...]
+    members: Function
+
+    @classmethod
+    def of(cls, model: SymbolicModel, view: GameView, undecided: Function) -> SymbolicDeflation:
+        """Return the deflation of the MECs inside ``undecided`` (one Player-2 choice per pair in ``view``)."""
+        from symgame.symbolic.qualitative import end_components
+
+        mgr, bdd = model.adds, view.bdd
+        parts = []
+        members = bdd.false
+        for ec in end_components(view, undecided):
+            # exits(x, a) = C(x) & enabled(x, a) & ~\E c: staying(x, a, c)
+            exits = ec.states & view.enabled & ~bdd.exist(view.c, ec.staying)
+            parts.append((bdd_to_add(mgr, ec.states), bdd_to_add(mgr, exits)))
+            members |= ec.states
+        return cls(components=tuple(parts), members=members)
+
+    def cap(self, q: ADD) -> ADD | None:
+        """Return the deflation bound from the Q-values ``q(x, a)`` of the current upper iterate
+        (None without MECs)."""
+        if not self.components:
+            return None
+        mgr = q.manager
+        bound = mgr.constant(INF)
+        for members, exits in self.components:
+            # e_C = max over the exits (t, a) of C of Q(t, a); -inf without exit (value 0)
+            best = exits.ite(q, -INF).max_value()
+            # bound(x) = max(0, e_C) on C
+            bound = members.ite(max(best, 0.0), bound)
+        return bound
+
+
+def player2_reply(model: SymbolicModel, view: GameView, values: ADD) -> SymbolicModel:
+    """Return ``model`` with Player 2 fixed to the first choice minimising ``sum_y P(x, a, c, y) values(y)``.
+
+    ``values`` is an ADD over x (e.g. the lower iterate, 1 on the almost-sure states). Only
+    choices of ``model.choice_reps`` are taken when it keeps a choice of every pair (the same
+    value). The result has one valid choice per enabled pair: Player 1's MDP against this
+    memoryless reply, whose value bounds the game's from above.
+    """
+    mgr, bdd = model.adds, view.bdd
+    candidates = view.valid & _choice_reps(model, view, view.valid, view.enabled)
+    # q(x,a,c) = sum_y P(x,a,c,y) V(y)
+    q = (model.transitions * values.swap(model.x_bits, model.y_bits)).exist(model.y_bits)
+    # only candidate choices compete: +inf elsewhere
+    masked = bdd_to_add(mgr, candidates).ite(q, INF)
+    # argmin(x,a,c) = candidate & q(x,a,c) <= min_c' q(x,a,c')
+    argmin = add_to_bdd(masked.less_equal(masked.min_abstract(model.c_bits)), bdd) & candidates
+    reply = pick_one_action(bdd, argmin, view.c)
+    return SymbolicModel(
+        bdd=model.bdd, adds=mgr, x_bits=model.x_bits, y_bits=model.y_bits, a_bits=model.a_bits,
+        c_bits=model.c_bits, reachable=model.reachable, initial=model.initial, goal=model.goal, bad=model.bad,
+        valid=model.valid & reply, transitions=model.transitions * bdd_to_add(mgr, reply),
+        absorbing=model.absorbing, kind=model.kind, info={**model.info, "player2_reply": True},
+        encoding=model.encoding)
+
+
+@dataclass(frozen=True, eq=False)
+class SymbolicInterval:
+    """Certified bounds of ``P [ !bad U goal ]`` by symbolic interval iteration (`interval_symbolic`).
+
+    ``lower <= value <= upper`` at the initial states (the minimum over them, as
+    `SymbolicSolution.initial_value`), widened outwards by the float64 allowance of
+    `symgame.solving.interval.ROUNDING_SLACK`; ``lower_values`` and ``upper_values`` are the
+    lower and upper ADDs over x (exact 1 on the almost-sure states, 0 outside the positive
+    ones). ``lower_sweeps`` / ``upper_sweeps`` count the Jacobi sweeps of each iterate
+    (``upper_sweeps`` over all Player-2 replies, ``replies``); ``end_components`` the MECs
+    deflated (over all replies).
+    """
+
+    lower: float
+    upper: float
+    lower_values: ADD
+    upper_values: ADD
+    lower_sweeps: int
+    upper_sweeps: int
+    replies: int
+    end_components: int
+    converged: bool
+    stopping_rule: str
+    positive: SymbolicAttractor
+    almost_sure: SymbolicAttractor
+    view: GameView
+    statistics: dict[str, int | float] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def gap(self) -> float:
+        """Return ``upper - lower`` at the initial states."""
+        return self.upper - self.lower
+
+
+def interval_symbolic(
+    model: SymbolicModel, *, precision: float, max_iterations: int = DEFAULT_MAX_ITERATIONS,
+) -> SymbolicInterval:
+    """Return interval iteration with a lower and an upper ADD until they are ``precision`` apart
+    at the initial states (or ``max_iterations`` lower sweeps).
+
+    The method of `symgame.solving.interval` with Jacobi sweeps of `BellmanSystem`:
+
+    * ``L`` from 0 on the undecided states (value 0 and 1 decided by the BDD fixpoints),
+      ``L <- F(L)``, increasing to the value;
+    * ``U`` from 1 on the undecided states, ``U <- min(F'(U), cap)`` with ``F'`` the operator
+      of Player 1's MDP against a Player-2 reply to ``L`` (`player2_reply`; the model itself
+      for an MDP or chain) and ``cap`` the deflation of that MDP's MECs
+      (`SymbolicDeflation`; a chain has none). Every such ``U`` bounds the value from above.
+      In a game the reply is taken once ``L`` changes by at most ``precision`` in a sweep,
+      and taken again from the improved ``L`` when ``U`` stalls (changes by at most
+      ``precision / 4``) while the interval is still too wide; the least ``U`` is kept.
+    """
+    from symgame.solving.interval import ROUNDING_SLACK
+
+    start = time.perf_counter()
+    if not precision > 0:
+        raise SymbolicSolvingError(f"precision must be > 0, got {precision}")
+    if max_iterations < 0:
+        raise SymbolicSolvingError(f"max_iterations must be >= 0, got {max_iterations}")
+    mgr, bdd = model.adds, model.bdd
+    view = GameView.of(model)
+    initial = model.initial & view.reachable
+    if initial == bdd.false:
+        raise SymbolicSolvingError("the model has no reachable initial state")
+    positive = positive_attractor(view)
+    almost = almost_sure_attractor(view, positive.states)
+    undecided = positive.states & ~almost.states
+    one = bdd_to_add(mgr, almost.states)
+    at_initial = bdd_to_add(mgr, initial)
+    game = bool(model.c_bits) and model.kind == "game"
+    chain = model.kind == "chain"
+
+    def at_start(v: ADD) -> float:
+        # min over the initial states of (1 on the almost-sure states) + v
+        return at_initial.ite(one + v, INF).min_value()
+
+    low = mgr.zero
+    lower_sweeps = upper_sweeps = replies = n_mecs = 0
+    stats: dict[str, int | float] = {"undecided_states": bdd.count(undecided, nvars=len(model.x_bits))}
+    if undecided == bdd.false:
+        lo = hi = at_start(low)
+        up = low
+        rule = "no undecided states: every value was decided exactly by graph analysis"
+        converged = True
+    else:
+        system = BellmanSystem.build(model, view, undecided, one)
+        goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)  # room for the final widening
+        if game:
+            # a reply to L = 0 is arbitrary: let L find its shape first (|F(L) - L| <= precision)
+            while lower_sweeps < max_iterations:
+                previous, low = low, system.apply(low)
+                lower_sweeps += 1
+                if low.equal_sup_norm(previous, precision):
+                    break
+
+        def upper_for(current: ADD) -> tuple[BellmanSystem, SymbolicDeflation | None]:
+            if chain:
+                return system, None
+            target = player2_reply(model, view, one + current) if game else model
+            tview = GameView.of(target) if game else view
+            operator = BellmanSystem.build(target, tview, undecided, one) if game else system
+            return operator, SymbolicDeflation.of(target, tview, undecided)
+
+        start_up = bdd_to_add(mgr, undecided)  # U = 1 on the undecided states, 0 outside
+        upper_op, deflation = upper_for(low)
+        replies = 1 if game else 0
+        n_mecs = 0 if deflation is None else len(deflation.components)
+        up, kept = start_up, None  # kept: the least upper iterate of earlier replies
+        lo, hi = at_start(low), at_start(up)
+        while hi - lo > goal and lower_sweeps < max_iterations:
+            # L <- F(L)
+            low = system.apply(low)
+            lower_sweeps += 1
+            # U <- max_a Q_U(x, a) with Q_U of the reply's MDP, then deflated:
+            # U(s) <- min(U(s), max(0, max_{(t,a) exit of MEC(s)} Q_U(t, a)))
+            q = upper_op.q_values(up)
+            new = q.max_abstract(upper_op.a_bits)
+            bound = None if deflation is None else deflation.cap(q)
+            if bound is not None:
+                new = new.minimum(bound)
+            upper_sweeps += 1
+            stalled = game and new.equal_sup_norm(up, precision / 4)
+            up = new
+            lo = at_start(low)
+            hi = at_start(up if kept is None else up.minimum(kept))
+            if stalled and hi - lo > goal:
+                # U has (nearly) reached the value of the MDP against this reply, still too
+                # high: reply again to the improved L (every reply's U is sound; keep the least)
+                kept = up if kept is None else up.minimum(kept)
+                upper_op, deflation = upper_for(low)
+                n_mecs += 0 if deflation is None else len(deflation.components)
+                replies += 1
+                up = start_up
+        if kept is not None:
+            up = up.minimum(kept)
+        converged = hi - lo <= goal
+        what = f"{lower_sweeps} lower sweeps, {upper_sweeps} upper sweeps"
+        if game:
+            what += f", {replies} Player-2 repl{'y' if replies == 1 else 'ies'}"
+        if not chain:
+            what += f", {n_mecs} end components deflated"
+        if converged:
+            rule = (f"interval iteration (MTBDD): stopped when upper - lower = {hi - lo:.3g} <= {precision:g} "
+                    f"at the initial state ({what}); both bounds are sound")
+        else:
+            rule = (f"not converged: upper - lower = {hi - lo:.3g} > {precision:g} at the initial state after "
+                    f"{what} (the limit); both bounds are still sound")
+        stats["lower_value_nodes"] = low.dag_size()
+        stats["upper_value_nodes"] = up.dag_size()
+    slack = ROUNDING_SLACK
+    lower, upper = max(lo - slack, 0.0), min(hi + slack, 1.0)
+    return SymbolicInterval(
+        lower=lower, upper=upper, lower_values=one + low, upper_values=one + up,
+        lower_sweeps=lower_sweeps, upper_sweeps=upper_sweeps, replies=replies, end_components=n_mecs,
+        converged=upper - lower <= precision, stopping_rule=rule, positive=positive, almost_sure=almost,
+        view=view, statistics=stats, seconds=time.perf_counter() - start)
+
+
+def guaranteeing_strategy(
+    model: SymbolicModel, run: SymbolicInterval, tolerance: float, rounding: float,
+) -> Function | None:
+    """Return a Player-1 strategy (BDD over ``(x, a)``) that guarantees ``run.lower_values`` from
+    every state, or None if this rule finds none.
+
+    The rule of `symgame.solving.strategy.guaranteeing_strategy` on the collapsed form: with
+    ``L`` the lower ADD, *safe* actions have ``Q_L(x, a) = min_c sum_y P L >= L(x) -
+    rounding``; the attractor towards the value-1 states in which Player 1 uses safe actions
+    only (any Player-2 choice) must hold every undecided state with ``L > 0``, and each such
+    state plays a witness action of that attractor (it enters a lower layer), the lowest
+    encoding among those within ``tolerance`` of the best safe witness. ``L`` is then a
+    submartingale along every play and no bottom SCC keeps ``L > 0`` outside goal, so the
+    strategy reaches goal with probability at least ``L`` (the argument there). Value-1
+    states play the almost-sure witness, the others any action.
+    """
+    mgr = model.adds
+    view = run.view
+    bdd = view.bdd
+    lower = run.lower_values
+    positive, almost = run.positive, run.almost_sure
+    q = action_values(model, view, lower)
+    enabled = bdd_to_add(mgr, view.enabled)
+    # safe(x, a) = enabled & Q_L(x, a) >= L(x) - rounding
+    safe = add_to_bdd(q.greater_equal(lower - rounding) * enabled, bdd)
+    toward = attractor(view, almost.states, blocked=~positive.states, allowed=safe)
+    undecided = positive.states & ~almost.states
+    # needed(x) = undecided & L(x) > 0 (goal is almost sure already)
+    needed = undecided & add_to_bdd(lower.greater(0.0), bdd)
+    if needed & ~toward.states != bdd.false:
+        return None
+    moves = toward.witness & undecided
+    moves_add = bdd_to_add(mgr, moves)
+    # among the safe progress moves the highest Q_L, ties within `tolerance`
+    score = moves_add.ite(q, -INF)
+    top = score.max_abstract(model.a_bits)
+    progress = add_to_bdd(score.greater_equal(top - tolerance) * moves_add, bdd)
+    # states the attractor did not reach have L = 0: any action guarantees that
+    rest = (view.reachable & ~positive.states) | view.goal | view.fail | (undecided & ~toward.states)
+    choice = almost.witness | progress | (view.enabled & rest)
+    return pick_one_action(bdd, choice, view.a)
+
+
+@dataclass(frozen=True, eq=False)
+class CertifiedSymbolicGame:
+    """A game's interval whose lower end the returned Player-1 strategy is certified to guarantee.
+
+    ``run`` is the game's interval iteration (its upper bounds the value); ``strategy`` a BDD
+    over ``(x, a)``; ``evaluation`` None when `guaranteeing_strategy` found it, else the
+    interval iteration of the game with Player 1 fixed to the tie-rule strategy, whose lower
+    end is then ``lower``. ``rounds`` counts the precisions tried (as
+    `symgame.solving.numeric.certified_game`).
+    """
+
+    run: SymbolicInterval
+    strategy: Function
+    evaluation: SymbolicInterval | None
+    lower: float
+    upper: float
+    rounds: int
+
+    @property
+    def stopping_rule(self) -> str:
+        """Return in words how the interval was obtained."""
+        tail = "" if self.rounds == 1 else f" after {self.rounds} rounds of tighter precision"
+        if self.evaluation is None:
+            how = "the strategy read off the lower ADD provably guarantees it (safe progress choices)"
+        else:
+            how = (f"lower bound = the extracted strategy's certified value (Player 1 fixed: "
+                   f"{self.evaluation.lower_sweeps} lower, {self.evaluation.upper_sweeps} upper sweeps)")
+        return f"{self.run.stopping_rule}; {how}{tail}"
+
+
+def certified_symbolic_game(
+    model: SymbolicModel, *, precision: float, max_rounds: int = 4, max_iterations: int = DEFAULT_MAX_ITERATIONS,
+) -> CertifiedSymbolicGame:
+    """Return a Player-1 strategy and an interval of width ``<= precision`` at the initial states
+    whose lower end the strategy guarantees: `symgame.solving.numeric.certified_game` with
+    `interval_symbolic`, `guaranteeing_strategy` and, where that finds none, the tie rule of
+    `optimal_strategy` evaluated with Player 1 fixed (`fix_player1`)."""
+    from symgame.solving.interval import ROUNDING_PER_SWEEP
+
+    eps = precision
+    rounds = 0
+    while True:
+        rounds += 1
+        run = interval_symbolic(model, precision=eps, max_iterations=max_iterations)
+        sigma = guaranteeing_strategy(model, run, eps, ROUNDING_PER_SWEEP)
+        if sigma is not None:
+            return CertifiedSymbolicGame(run=run, strategy=sigma, evaluation=None, lower=run.lower,
+                                         upper=run.upper, rounds=rounds)
+        tie = optimal_strategy(model, run.view, run.lower_values, run.positive, run.almost_sure, eps)
+        ev = interval_symbolic(fix_player1(model, tie), precision=precision / 2, max_iterations=max_iterations)
+        if run.upper - ev.lower <= precision or rounds >= max_rounds:
+            return CertifiedSymbolicGame(run=run, strategy=tie, evaluation=ev, lower=ev.lower, upper=run.upper,
+                                         rounds=rounds)
+        eps /= 10
