@@ -299,7 +299,7 @@ def test_cli_bad_precision_exits_2(args, capsys) -> None:
     assert "Traceback" not in err and ("precision" in err or "tolerance" in err)
 
 
-def test_symbolic_chains_are_certified() -> None:
+def test_symbolic_models_are_certified() -> None:
     from test_export_prism import make
 
     from symgame.explicit.mdp import build_fixed_policy_chain
@@ -307,15 +307,21 @@ def test_symbolic_chains_are_certified() -> None:
     from symgame.world.routes import naive_actions
 
     scenario = make(3, 2, view_range=1)
-    opts = SolveOptions(mdp=False, precision=1e-7)
+    opts = SolveOptions(precision=1e-7)
     sym = get_engine("symbolic").solve(scenario, opts, silent())
     world = build_world(scenario)
     naive = build_fixed_policy_chain(world, naive_actions(world)).game
     exact = exact_chain_values(naive)[naive.initial]
     assert inside(exact, sym.naive.lower, sym.naive.upper) and sym.naive.upper - sym.naive.lower <= 1e-7
     assert sym.lifted.upper - sym.lifted.lower <= 1e-7
-    assert sym.game.upper is None  # MTBDD game iteration: a lower bound only, and said so
-    assert any("not certified" in c for c in sym.checks)
+    # the game and the MDP too, by a lower and an upper ADD (issue 11 item 5)
+    exp = ExplicitEngine().solve(scenario, opts, silent())
+    for name in ("game", "mdp"):
+        s, e = getattr(sym, name), getattr(exp, name)
+        assert s.upper is not None and s.upper - s.lower <= 1e-7, name
+        assert s.lower <= e.upper + 1e-12 and e.lower <= s.upper + 1e-12, name
+    assert sym.game.lower <= sym.lifted.upper + 1e-12 and sym.lifted.lower <= sym.mdp.upper + 1e-12
+    assert not any("not certified" in c for c in sym.checks)
 
 
 def test_bench_table_shows_widths_and_sweeps(capsys) -> None:

@@ -325,18 +325,18 @@ def end_components(view: GameView, states: Function, *, max_components: int | No
     The classic decomposition, on BDDs: the candidate choices ``A(x, a, c)`` are those of
     ``states`` that keep all successors in ``states``; repeat (1) peel: drop the choices
     with a successor that has no candidate choice left, until nothing changes; (2) cut the
-    graph ``G(x, y) = \E a, c: A & T`` into strongly connected components
+    graph ``G(x, y) = \\E a, c: A & T`` into strongly connected components
     (`strongly_connected`); (3) drop the choices that leave their state's component; until
     no choice is dropped. The components left are the MECs (each has a staying choice at
     every state). ``max_components``: stop enumerating beyond this many (None: no limit);
     a truncated list raises `SymbolicSolvingError`.
     """
     bdd = view.bdd
-    # A(x,a,c) = valid & states(x) & \A y: T -> states(y)
+    # A(x,a,c) = valid & states(x) & \\A y: T -> states(y)
     choices = view.stays_in(states) & states
     while True:
         while True:
-            # S(x) = \E a, c: A;   A <- A & \A y: T -> S(y)
+            # S(x) = \\E a, c: A;   A <- A & \\A y: T -> S(y)
             alive = bdd.exist(view.a + view.c, choices)
             kept = choices & view.stays_in(alive)
             if kept == choices:
@@ -344,10 +344,10 @@ def end_components(view: GameView, states: Function, *, max_components: int | No
             choices = kept
         if choices == bdd.false:
             return []
-        # G(x, y) = \E a, c: A(x,a,c) & T(x,a,c,y)
+        # G(x, y) = \\E a, c: A(x,a,c) & T(x,a,c,y)
         graph = dd.cudd.and_exists(choices, view.edges, view.a + view.c)
         parts = strongly_connected(view, graph, alive, max_components=max_components)
-        # A_C = A & C(x) & \A y: T -> C(y), for every component C
+        # A_C = A & C(x) & \\A y: T -> C(y), for every component C
         own = [choices & part & view.stays_in(part) for part in parts]
         union = bdd.false
         for chosen in own:
@@ -373,11 +373,11 @@ def strongly_connected(view: GameView, graph: Function, states: Function, *,
     to_current = {yi: bdd.var(xi) for xi, yi in zip(view.x, view.y)}
 
     def post(x_set: Function, within: Function) -> Function:
-        # post(X)(x) = (\E x: G(x, y) & X(x))[y := x]
+        # post(X)(x) = (\\E x: G(x, y) & X(x))[y := x]
         return bdd.let(to_current, dd.cudd.and_exists(graph, x_set, view.x)) & within
 
     def pre(x_set: Function, within: Function) -> Function:
-        # pre(X)(x) = \E y: G(x, y) & X(y)
+        # pre(X)(x) = \\E y: G(x, y) & X(y)
         return dd.cudd.and_exists(graph, bdd.let(view.to_next, x_set), view.y) & within
 
     found: list[Function] = []
