@@ -78,6 +78,9 @@ STOPPING_RULES = ("sup-norm", "extrapolated")
 
 INF = math.inf
 
+REPLY_EVERY = 8
+"""A stalled upper ADD whose Player-2 reply did not change looks for a new one this many sweeps later."""
+
 
 @dataclass(frozen=True, eq=False)
 class SymbolicSolution:
@@ -908,16 +911,17 @@ def interval_symbolic(
                 if low.equal_sup_norm(previous, precision):
                     break
 
-        def upper_for(current: ADD) -> tuple[BellmanSystem, SymbolicDeflation | None]:
+        def upper_for(target: SymbolicModel) -> tuple[BellmanSystem, SymbolicDeflation | None]:
             if chain:
                 return system, None
-            target = player2_reply(model, view, one + current) if game else model
             tview = GameView.of(target) if game else view
             operator = BellmanSystem.build(target, tview, undecided, one) if game else system
             return operator, SymbolicDeflation.of(target, tview, undecided)
 
         start_up = bdd_to_add(mgr, undecided)  # U = 1 on the undecided states, 0 outside
-        upper_op, deflation = upper_for(low)
+        target = player2_reply(model, view, one + low) if game else model
+        upper_op, deflation = upper_for(target)
+        next_reply = 0  # the upper sweep from which a stalled U may look for a new reply
         replies = 1 if game else 0
         n_mecs = 0 if deflation is None else len(deflation.components)
         up, kept = start_up, None  # kept: the least upper iterate of earlier replies
@@ -938,11 +942,17 @@ def interval_symbolic(
             up = new
             lo = at_start(low)
             hi = at_start(up if kept is None else up.minimum(kept))
-            if stalled and hi - lo > goal:
+            if stalled and hi - lo > goal and upper_sweeps >= next_reply:
                 # U has (nearly) reached the value of the MDP against this reply, still too
-                # high: reply again to the improved L (every reply's U is sound; keep the least)
+                # high: reply again to the improved L (every reply's U is sound; keep the least).
+                # An unchanged reply keeps U; the reply is then looked at again REPLY_EVERY sweeps later
+                again = player2_reply(model, view, one + low)
+                if again.valid == target.valid:
+                    next_reply = upper_sweeps + REPLY_EVERY
+                    continue
+                target = again
                 kept = up if kept is None else up.minimum(kept)
-                upper_op, deflation = upper_for(low)
+                upper_op, deflation = upper_for(target)
                 n_mecs += 0 if deflation is None else len(deflation.components)
                 replies += 1
                 up = start_up
