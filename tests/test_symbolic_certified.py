@@ -29,7 +29,7 @@ from symgame.progress import silent
 from symgame.solver import SolveOptions
 from symgame.solving import PLAYER1, PLAYER2, fix_strategies
 from symgame.symbolic.add import bdd_to_add
-from symgame.symbolic.from_sparse import decode_strategy, dense_state_values, symbolic_from_sparse
+from symbolic_from_sparse import decode_strategy, dense_state_values, symbolic_from_sparse
 from symgame.symbolic.qualitative import GameView, almost_sure_attractor, end_components, positive_attractor
 from symgame.symbolic.solve import BellmanSystem, certified_symbolic_game, interval_symbolic
 
@@ -51,7 +51,7 @@ def test_symbolic_upper_add_converges_on_end_components() -> None:
     assert run.lower <= 0.5 <= run.upper and run.upper - run.lower <= 1e-9
     assert run.upper_sweeps < 100
     values = dense_state_values(model, run.upper_values)
-    states = model.info["sparse_state"]
+    states = model.sparse_state
     for s, exact in zip(states, values):
         if s in (0, 1, 2):
             assert exact == pytest.approx(0.5, abs=1e-9)
@@ -86,7 +86,7 @@ def test_symbolic_random_game_intervals_contain_exact_value(seed: int) -> None:
         assert inside(exact[game.initial], run.lower, run.upper), (exact[game.initial], run.lower, run.upper)
         assert run.upper - run.lower <= precision
         # every state: lower ADD <= exact <= upper ADD (up to the rounding allowance)
-        states = model.info["sparse_state"]
+        states = model.sparse_state
         lows = dense_state_values(model, run.lower_values)
         highs = dense_state_values(model, run.upper_values)
         for s, lo, hi in zip(states, lows, highs):

@@ -34,6 +34,7 @@ because masked entries are only ever added to 0 or compared).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -812,12 +813,9 @@ def player2_reply(model: SymbolicModel, view: GameView, values: ADD) -> Symbolic
     # argmin(x,a,c) = candidate & q(x,a,c) <= min_c' q(x,a,c')
     argmin = add_to_bdd(masked.less_equal(masked.min_abstract(model.c_bits)), bdd) & candidates
     reply = pick_one_action(bdd, argmin, view.c)
-    return SymbolicModel(
-        bdd=model.bdd, adds=mgr, x_bits=model.x_bits, y_bits=model.y_bits, a_bits=model.a_bits,
-        c_bits=model.c_bits, reachable=model.reachable, initial=model.initial, goal=model.goal, bad=model.bad,
-        valid=model.valid & reply, transitions=model.transitions * bdd_to_add(mgr, reply),
-        absorbing=model.absorbing, kind=model.kind, info={**model.info, "player2_reply": True},
-        encoding=model.encoding)
+    # the relation and its parts stay as they are: the solver meets them with `valid` only
+    return dataclasses.replace(model, valid=model.valid & reply,
+                               transitions=model.transitions * bdd_to_add(mgr, reply), choice_reps=None)
 
 
 @dataclass(frozen=True, eq=False)
