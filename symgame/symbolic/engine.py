@@ -4,8 +4,9 @@
 game, lifted chain, naive chain) as BDDs/ADDs with `symgame.symbolic.construct`; the hybrid
 engine (`symgame.symbolic.hybrid`) uses it too. `MtbddChecker` solves them with
 `symgame.symbolic.solve` (BDD fixpoints for the qualitative sets, ADD value iteration
-``V(s) = max_a min_c sum_s' P(s,a,c,s') V(s')``, the strategy as a BDD). No model is ever
-enumerated state by state: sizes are minterm counts. Pure MTBDD iteration is fast when
+``V(s) = max_a min_c sum_s' P(s,a,c,s') V(s')``, the strategy as a BDD; every model by
+interval iteration with a lower and an upper ADD, `symgame.symbolic.solve.interval_symbolic`).
+No model is ever enumerated state by state: sizes are minterm counts. Pure MTBDD iteration is fast when
 values compress and slow when they do not; the hybrid engine converts to sparse matrices
 instead. `symgame.pipeline` drives the phases.
 """
@@ -30,7 +31,7 @@ from symgame.symbolic.construct import (
 )
 from symgame.symbolic.encoding import STAY, EncodingError
 from symgame.symbolic.model import SymbolicModel
-from symgame.symbolic.solve import certify_chain, solve_symbolic
+from symgame.symbolic.solve import certified_symbolic_game, certify_chain, interval_symbolic
 from symgame.symbolic.strategy import SymbolicBlockStrategy
 from symgame.world import World
 from symgame.world.routes import naive_actions
@@ -114,13 +115,14 @@ class SymbolicBuilder:
 
 
 class MtbddChecker:
-    """Solve symbolic models by MTBDD value iteration (`symgame.symbolic.solve`).
+    """Solve symbolic models by MTBDD interval iteration (`symgame.symbolic.solve`).
 
-    The game's and the MDP's iteration has no upper ADD: their value is reported without
-    an interval (``certified`` False); chains are certified by a lower and an upper ADD.
+    Every model gets a certified interval: a lower and an upper ADD iterated until
+    ``upper - lower <= precision`` at the initial state (`interval_symbolic`; games with
+    a Player-2 reply read off the lower ADD and end components deflated, docs/certified.md).
     """
 
-    certified = False
+    certified = True
     converts = False
 
     def convert(self, kind: str, built: Built) -> str | None:
@@ -128,12 +130,14 @@ class MtbddChecker:
         return None
 
     def game(self, built: Built, precision: float) -> Checked:
-        """Return the game's value at the initial state and its strategy BDD."""
-        sol = solve_symbolic(built.model, tolerance=precision)
+        """Return the game's certified interval and a strategy BDD that guarantees its lower end."""
+        cert = certified_symbolic_game(built.model, precision=precision)
+        run = cert.run
         built.nodes = node_counts(built.model)
-        return Checked(value=float(sol.initial_value), lower=None, upper=None,
-                       details={"iterations": int(sol.iterations), "value_add_nodes": int(sol.values.dag_size())},
-                       stopping_rule=sol.stopping_rule, strategy=sol.strategy)
+        return Checked(value=cert.lower, lower=cert.lower, upper=cert.upper,
+                       details={"iterations": int(run.lower_sweeps), "upper_iterations": int(run.upper_sweeps),
+                                "value_add_nodes": int(run.lower_values.dag_size())},
+                       stopping_rule=cert.stopping_rule, strategy=cert.strategy)
 
     def chain(self, built: Built, precision: float) -> Checked:
         """Return the certified interval of a chain (lower and upper ADD iterated to ``precision``)."""
@@ -143,11 +147,11 @@ class MtbddChecker:
                        details={"iterations": int(bounds.iterations), "upper_iterations": int(bounds.iterations)})
 
     def mdp(self, built: Built, precision: float) -> Checked:
-        """Return the MDP's value at the initial state (no strategy)."""
-        ms = solve_symbolic(built.model, tolerance=precision, strategy=False)
+        """Return the MDP's certified interval (``value`` is its upper end, the bound on every strategy)."""
+        ms = interval_symbolic(built.model, precision=precision)
         built.nodes = node_counts(built.model)
-        return Checked(value=float(ms.initial_value), lower=None, upper=None,
-                       details={"iterations": int(ms.iterations)})
+        return Checked(value=ms.upper, lower=ms.lower, upper=ms.upper,
+                       details={"iterations": int(ms.lower_sweeps), "upper_iterations": int(ms.upper_sweeps)})
 
 
 class SymbolicEngine(PipelineEngine):
