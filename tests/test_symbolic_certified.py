@@ -26,12 +26,12 @@ from test_solving_games import make_game, random_game
 from symgame.engines import get_engine
 from symgame.model import Refinement
 from symgame.progress import silent
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 from symgame.solving import PLAYER1, PLAYER2, fix_strategies
 from symgame.symbolic.add import bdd_to_add
 from symbolic_from_sparse import decode_strategy, dense_state_values, symbolic_from_sparse
 from symgame.symbolic.qualitative import GameView, almost_sure_attractor, end_components, positive_attractor
-from symgame.symbolic.solve import BellmanSystem, certified_symbolic_game, interval_symbolic
+from symgame.symbolic.solve import SymbolicBellman, certified_symbolic_game, interval_symbolic
 
 
 def test_symbolic_upper_add_converges_on_end_components() -> None:
@@ -41,7 +41,7 @@ def test_symbolic_upper_add_converges_on_end_components() -> None:
     almost = almost_sure_attractor(view, positive.states)
     undecided = positive.states & ~almost.states
     one = bdd_to_add(model.adds, almost.states)
-    system = BellmanSystem.build(model, view, undecided, one)
+    system = SymbolicBellman.build(model, view, undecided, one)
     up = bdd_to_add(model.adds, undecided)
     for _ in range(200):  # the plain operator from 1: the loop of states 0 and 1 keeps 1 for ever
         up = system.apply(up)

@@ -859,7 +859,7 @@ def interval_symbolic(
     """Return interval iteration with a lower and an upper ADD until they are ``precision`` apart
     at the initial states (or ``max_iterations`` lower sweeps).
 
-    The method of `symgame.solving.interval` with Jacobi sweeps of `BellmanSystem`:
+    The method of `symgame.solving.interval` with Jacobi sweeps of `SymbolicBellman`:
 
     * ``L`` from 0 on the undecided states (value 0 and 1 decided by the BDD fixpoints),
       ``L <- F(L)``, increasing to the value;
@@ -904,7 +904,7 @@ def interval_symbolic(
         rule = "no undecided states: every value was decided exactly by graph analysis"
         converged = True
     else:
-        system = BellmanSystem.build(model, view, undecided, one)
+        system = SymbolicBellman.build(model, view, undecided, one)
         goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)  # room for the final widening
         if game:
             # a reply to L = 0 is arbitrary: let L find its shape first (|F(L) - L| <= precision)
@@ -914,11 +914,11 @@ def interval_symbolic(
                 if low.equal_sup_norm(previous, precision):
                     break
 
-        def upper_for(target: SymbolicModel) -> tuple[BellmanSystem, SymbolicDeflation | None]:
+        def upper_for(target: SymbolicModel) -> tuple[SymbolicBellman, SymbolicDeflation | None]:
             if chain:
                 return system, None
             tview = GameView.of(target) if game else view
-            operator = BellmanSystem.build(target, tview, undecided, one) if game else system
+            operator = SymbolicBellman.build(target, tview, undecided, one) if game else system
             return operator, SymbolicDeflation.of(target, tview, undecided)
 
         start_up = bdd_to_add(mgr, undecided)  # U = 1 on the undecided states, 0 outside
