@@ -22,7 +22,7 @@ import pytest
 import scipy.sparse as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_explicit_engine import small_worlds
+from strategies import worlds
 from test_solving_games import make_game, random_game
 
 from symgame.engines import get_engine
@@ -236,24 +236,28 @@ def _overlap(a, b, precision: float) -> None:
         assert r.game.lower <= r.lifted.upper + 1e-12 and r.lifted.lower <= r.mdp.upper + 1e-12
 
 
-def _engines_overlap(scenario, refinement: Refinement, precision: float = 1e-6) -> None:
-    opts = SolveOptions(refinement=refinement, precision=precision)
+def _engines_overlap(scenario, refinement: Refinement, precision: float = 1e-6, history_cap: int | None = None) -> None:
+    opts = SolveOptions(refinement=refinement, precision=precision, history_cap=history_cap)
     _overlap(get_engine("explicit").solve(scenario, opts, silent()), get_engine("hybrid").solve(scenario, opts, silent()),
              precision)
 
 
 @settings(max_examples=2, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds())
+@given(worlds())
 def test_engine_intervals_overlap_on_random_worlds(scenario) -> None:
     _engines_overlap(scenario, Refinement.ONE_STEP)
 
 
 @pytest.mark.slow
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds(), st.sampled_from([Refinement.NONE, Refinement.ONE_STEP, Refinement.COMPONENTS,
-                                        Refinement.MULTI_STEP]))
-def test_engine_intervals_overlap_on_many_random_worlds(scenario, refinement) -> None:
-    _engines_overlap(scenario, refinement)
+@given(worlds(), st.sampled_from([Refinement.NONE, Refinement.ONE_STEP, Refinement.COMPONENTS,
+                                  Refinement.MULTI_STEP]), st.integers(1, 3))
+def test_engine_intervals_overlap_on_many_random_worlds(scenario, refinement, cap) -> None:
+    # Uncapped, the multi-step history of two movers (last-seen cell and age of each) makes
+    # games of millions of states on these grids: one example ran for many minutes and the
+    # test for over half an hour. Two movers get a cap of 1-3, as in the refinement tests.
+    history_cap = cap if refinement is Refinement.MULTI_STEP and len(scenario.movers) > 1 else None
+    _engines_overlap(scenario, refinement, history_cap=history_cap)
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""The README's examples run: the scenario block loads and the commands it names exist."""
+"""The README's scenario block loads and its commands are the tested ones (its shell blocks run in tests/test_doc_commands.py)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ import re
 from pathlib import Path
 
 import lang
-from symgame.cli import build_parser
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
@@ -17,15 +16,6 @@ def test_readme_scenario_block_loads():
     assert blocks, "the README shows a scenario"
     s = lang.load_string(blocks[0], "README.md")
     assert s.width == 10 and s.cameras and s.regions
-
-
-def test_readme_commands_exist():
-    sub = next(a for a in build_parser()._actions if a.dest == "command")
-    code = "\n".join(re.findall(r"```\n(.*?)```", README, re.S))
-    commands = re.findall(r"^(?:\$ )?symgame (\w+)", code, re.M)
-    assert len(set(commands)) >= 6
-    for command in commands:
-        assert command in sub.choices, command
 
 
 def test_readme_quick_start_and_test_commands():

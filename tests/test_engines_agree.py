@@ -2,8 +2,9 @@
 
 Counts exactly (states, Player-1/Player-2 states, choices, transitions of every model),
 values to 1e-6: game, lifted (each engine lifts its own strategy), MDP and naive. The
-pure MTBDD engine is slow when values do not compress, so it runs on the smallest worlds
-and without the MDP on the others.
+pure MTBDD engine is slow when values do not compress, so it runs without the MDP here;
+the engine contract (tests/engine_contract.py) runs it with every model on the smallest
+worlds.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from symgame.engines import get_engine
 from symgame.model import Heading, Mover, Refinement, Robot, Scenario
 from symgame.progress import silent
 from symgame.solver import SolveOptions
-from test_explicit_engine import small_worlds
+from strategies import worlds
 
 ROOT = Path(__file__).resolve().parent.parent
 TOL = 1e-6
@@ -65,13 +66,6 @@ def test_hybrid_equals_explicit_on_the_two_rooms(name):
     _assert_same(_solve("hybrid", s, Refinement.ONE_STEP, mdp=False), _solve("explicit", s, Refinement.ONE_STEP, mdp=False))
 
 
-@pytest.mark.parametrize("name", ["tiny_3x3.sg"])
-@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP])
-def test_symbolic_equals_explicit_with_every_model(name, refinement):
-    s = _example(name)
-    _assert_same(_solve("symbolic", s, refinement), _solve("explicit", s, refinement))
-
-
 @pytest.mark.parametrize("name", ["sc1_grid.sg", "sc5_corridor.sg"])
 def test_symbolic_equals_explicit_game_and_lifting(name):
     s = _example(name)
@@ -87,7 +81,7 @@ def test_symbolic_with_two_movers_and_a_camera():
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds())
+@given(worlds())
 def test_three_engines_agree_on_random_worlds(scenario):
     explicit = _solve("explicit", scenario, Refinement.ONE_STEP, mdp=False)
     _assert_same(_solve("hybrid", scenario, Refinement.ONE_STEP, mdp=False), explicit)

@@ -1,8 +1,9 @@
-"""The explicit engine end to end: known values, bound relations, refinement, ties.
+"""The explicit engine end to end: bound relations, refinement, ties.
 
-Known values are those of SEMANTICS.md section 5; the relations are those of section 8
-(game <= lifted <= MDP) and section 7 (a refinement never lowers the game value; a camera
-never lowers it).
+The relations are those of SEMANTICS.md section 8 (game <= lifted <= MDP) and section 7 (a
+refinement never lowers the game value; a camera never lowers it). The known values of
+section 5 and the literal reference game are checked for every engine by the engine
+contract (tests/engine_contract.py).
 """
 
 from __future__ import annotations
@@ -11,11 +12,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from worlds import draw_grid
+from strategies import worlds
 
-from symgame.world.cells import cell_tables
 from symgame.explicit.engine import ExplicitEngine, observation_strategy
-from symgame.explicit.game import build_abstract_game
 from symgame.world.routes import naive_actions
 from symgame.explicit.mdp import build_world_mdp
 from symgame.model import Heading, Mover, Refinement, Robot, Scenario
@@ -38,18 +37,6 @@ def solve(scenario: Scenario, refinement=Refinement.ONE_STEP, **kw):
     # values are compared to 1e-6 with numbers rounded to 6 decimals: certify them tighter
     kw.setdefault("precision", 1e-8)
     return ExplicitEngine().solve(scenario, SolveOptions(refinement=refinement, **kw), silent())
-
-
-@pytest.mark.parametrize("size, value, states, choices", [(3, 0.832264, 290, 506), (4, 0.955596, 967, 1762)])
-@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP])
-def test_sc1_known_values(size, value, states, choices, refinement):
-    # r = 3 makes these grids fully observable: game, lifted and MDP values coincide
-    r = solve(sc1(size, size), refinement)
-    assert r.mdp.states == states and r.mdp.choices == choices
-    for m in (r.game, r.lifted, r.mdp):
-        assert m.value == pytest.approx(value, abs=1e-6)
-    # the game's blocks are exactly the MDP's states when everything is visible
-    assert r.game.details["player1_states"] == states
 
 
 def test_mdp_rows_are_distributions_and_absorbing_states_loop():
@@ -120,44 +107,8 @@ def test_observation_strategy_covers_reachable_decisions():
     assert set(table.values()) <= {"fwd", "left", "right"}
 
 
-ORACLE_WORLDS = [
-    sc1(3, 3, view=1),
-    sc1(3, 3, view=0),
-    sc1(4, 3, view=1, cameras={(2, 1)}),
-    Scenario(width=4, height=3, obstacles=frozenset({(1, 1), (2, 1)}),
-             robot=Robot((0, 0), Heading.S, frozenset({(3, 2)})), movers=(Mover("VC", (3, 0)),), view_range=2),
-    sc1(3, 2, view=1, movers=(Mover("A", (2, 1)), Mover("B", (0, 1)))),
-]
-
-
-@pytest.mark.parametrize("scenario", ORACLE_WORLDS)
-@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP])
-def test_game_equals_the_literal_reference(scenario, refinement):
-    from oracle_game import build_oracle
-
-    ref = build_oracle(scenario, one_step=refinement is Refinement.ONE_STEP)
-    w = build_world(scenario)
-    c = build_abstract_game(w, cell_tables(w), refinement).counts
-    assert (c.player1_states, c.player2_states, c.choices, c.transitions) == (
-        ref.player1_states, ref.player2_states, ref.choices, ref.transitions)
-    assert solve(scenario, refinement, lift=False, mdp=False, naive=False).game.value == pytest.approx(ref.value, abs=1e-7)
-
-
-@st.composite
-def small_worlds(draw):
-    w, h, obstacles, free = draw_grid(draw, st)
-    start, goal = (0, 0), (w - 1, h - 1)
-    n_movers = draw(st.integers(1, 2)) if len(free) <= 12 else 1
-    starts = [c for c in free if c != start]
-    movers = tuple(Mover(f"M{i}", draw(st.sampled_from(starts))) for i in range(n_movers))
-    cameras = frozenset(draw(st.lists(st.sampled_from(free), max_size=2)))
-    return Scenario(width=w, height=h, obstacles=obstacles,
-                    robot=Robot(start, draw(st.sampled_from(list(Heading))), frozenset({goal})),
-                    movers=movers, view_range=draw(st.integers(1, 3)), cameras=cameras)
-
-
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds(), st.data())
+@given(worlds(), st.data())
 def test_bounds_refinement_and_cameras_on_random_worlds(scenario, data):
     coarse = solve(scenario, Refinement.NONE)
     fine = solve(scenario, Refinement.ONE_STEP)

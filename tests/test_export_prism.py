@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import re
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +33,7 @@ from symgame.export.world import WorldText, mover_vars
 from symgame.model import Cell, Heading, Mover, Refinement, Robot, Scenario
 from symgame.solver import SolveOptions, UnsupportedError
 from symgame.world import build_world
+from strategies import worlds
 
 # --- scenarios -----------------------------------------------------------------------------
 
@@ -263,33 +263,6 @@ def test_lookup_tree(table) -> None:
 # --- the world lookups -------------------------------------------------------------------------
 
 
-@st.composite
-def small_worlds(draw, max_size: int = 5):
-    """Draw a world up to ``max_size`` x ``max_size``: random obstacles (the goal reachable
-    from R's start), one mover, view range 1-3, up to two cameras."""
-    width, height = draw(st.integers(2, max_size)), draw(st.integers(2, max_size))
-    cells = [(x, y) for y in range(height) for x in range(width)]
-    start, goal = draw(st.lists(st.sampled_from(cells), min_size=2, max_size=2, unique=True))
-    mover = draw(st.sampled_from([c for c in cells if c != start]))
-    obstacles = draw(st.sets(st.sampled_from(cells), max_size=len(cells) // 3)) - {start, goal, mover}
-    free = [c for c in cells if c not in obstacles]
-    # keep the goal reachable: breadth-first search over free 4-neighbours
-    seen, frontier = {start}, [start]
-    while frontier:
-        x, y = frontier.pop()
-        for nxt in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if nxt in free and nxt not in seen:
-                seen.add(nxt)
-                frontier.append(nxt)
-    if goal not in seen:
-        obstacles = set()  # the empty grid always connects start and goal
-        free = cells
-    cameras = draw(st.sets(st.sampled_from(free), max_size=2))
-    return make(width, height, obstacles=obstacles, cameras=cameras,
-                view_range=draw(st.integers(1, 3)), movers=(mover,), start=start, goal=goal,
-                heading=draw(st.sampled_from(list(Heading))))
-
-
 def check_visibility_formulas(scenario: Scenario) -> None:
     """Assert that ``vis_j``, ``seen(c)`` and the per-cell visibility match the world layer."""
     world = build_world(scenario)
@@ -316,7 +289,7 @@ def test_visibility_formulas(name: str) -> None:
 
 
 @settings(max_examples=25, deadline=None)
-@given(small_worlds())
+@given(worlds(ends="random", movers=1))
 def test_visibility_formulas_random(scenario: Scenario) -> None:
     """The visibility lookups equal `symgame.world.visibility` on random small worlds."""
     check_visibility_formulas(scenario)
@@ -409,7 +382,7 @@ def test_smg_counts(name: str, refinement: Refinement) -> None:
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds(max_size=5))
+@given(worlds(ends="random", movers=1))
 def test_smg_counts_random(scenario: Scenario) -> None:
     """The same on random worlds up to 5x5, with obstacles and cameras."""
     for refinement in (Refinement.NONE, Refinement.ONE_STEP):
@@ -478,7 +451,7 @@ def test_smg_formulas(name: str) -> None:
 
 
 @settings(max_examples=15, deadline=None)
-@given(small_worlds())
+@given(worlds(ends="random", movers=1))
 def test_smg_formulas_random(scenario: Scenario) -> None:
     """The smg's reveal formulas are exact on random small worlds."""
     check_smg_formulas(scenario)
@@ -529,10 +502,10 @@ def test_cli_export(tmp_path: Path) -> None:
     assert main(["export", str(src), "--format", "prism-smg", "--refine", "regions", "-o", str(bad)]) == 2
 
 
-def test_export_10x10_is_fast() -> None:
-    """A 10x10 world with obstacles and a camera exports in under a second per format.
+def test_export_10x10_is_compact() -> None:
+    """A 10x10 world with obstacles and a camera exports to compact files Storm parses.
 
-    CPU time, not wall time: the tests share the machine with other jobs.
+    How fast (under a second of CPU per format) is measured by bench/timings.py.
     """
     rng = np.random.default_rng(7)
     cells = [(x, y) for y in range(10) for x in range(10)]
@@ -540,20 +513,16 @@ def test_export_10x10_is_fast() -> None:
     obstacles = {cells[i] for i in picks} - {(0, 0), (9, 9), (0, 1), (1, 0), (8, 9), (9, 8)}
     scenario = make(10, 10, obstacles=obstacles, cameras={(5, 0)} - obstacles or set())
     for fmt in ("prism-mdp", "prism-pomdp", "prism-smg"):
-        start = time.process_time()
         text = export(scenario, fmt, SolveOptions())
-        assert time.process_time() - start < 1.0, fmt
         assert len(text) < 200_000, fmt
     strategy, _ = synthesise(scenario, SolveOptions())
-    start = time.process_time()
     text = lifted_dtmc(scenario, strategy)
-    assert time.process_time() - start < 1.0
     assert len(text) < 300_000
     storm_program(text)
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds())
+@given(worlds(ends="random", movers=1))
 def test_random_worlds_build(scenario: Scenario) -> None:
     """On random small worlds, Storm's MDP and POMDP sizes equal symgame's."""
     model, _ = storm_model(export(scenario, "prism-pomdp", SolveOptions()))

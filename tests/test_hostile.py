@@ -15,7 +15,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +28,23 @@ ROOT = Path(__file__).resolve().parent.parent
 REG = ROOT / "tests" / "regressions"
 TINY = str(ROOT / "examples" / "tiny_3x3.sg")
 SC1 = str(ROOT / "examples" / "sc1_grid.sg")
+
+
+@pytest.fixture
+def nothing_built(monkeypatch):
+    """Fail the test if the world's grid index (the first per-cell structure) is built.
+
+    "Refused before anything is built" is checked this way, not by the clock: how fast a
+    refusal is belongs to bench/timings.py.
+    """
+    import symgame.world
+    import symgame.world.grid
+
+    def refuse(*_args, **_kw):
+        raise AssertionError("the world was built before the input was refused")
+
+    monkeypatch.setattr(symgame.world, "grid_index", refuse)
+    monkeypatch.setattr(symgame.world.grid, "grid_index", refuse)
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -52,23 +68,19 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
     ("squaring_40.sg", r"squaring_40\.sg:7:12: the value 18446744073709551616 is beyond the limit"),
     ("fuzz_many_tokens.sg", r"more than 100,000 tokens"),
 ])
-def test_hostile_scenarios_are_input_errors(capsys, name, message):
-    start = time.perf_counter()
+def test_hostile_scenarios_are_input_errors(capsys, nothing_built, name, message):
     code, _, err = run(capsys, "check", str(REG / name))
     assert code == 2
     assert re.search(message, err), err
-    assert time.perf_counter() - start < 10
 
 
 @pytest.mark.parametrize("name, written", [("view_1000.sg", 1000), ("view_1000000.sg", 1000000)])
 def test_a_view_range_beyond_the_grid_sees_the_whole_grid(capsys, name, written):
-    start = time.perf_counter()
     code, out, err = run(capsys, "check", str(REG / name), "--json")
     assert code == 0, err
     summary = json.loads(out)
     # every pair of the empty 5 x 5 grid is in range and visible; the scenario keeps its range
     assert summary["visible_pairs"] == 25 * 25 and summary["view_range"] == written
-    assert time.perf_counter() - start < 5
 
 
 def test_a_huge_history_cap_is_clamped_with_a_note(capsys):
@@ -87,11 +99,9 @@ def test_a_huge_history_cap_is_clamped_with_a_note(capsys):
     (("W=1000000000",), r"a 1000000000 x 10 grid has 10,000,000,000 cells"),
     (("W=1000", "H=1000"), r"1,000,000 free cells with view range 3 give up to 49,000,000 visible cell pairs"),
 ])
-def test_huge_grids_are_refused_before_anything_is_built(capsys, consts, message):
-    start = time.perf_counter()
+def test_huge_grids_are_refused_before_anything_is_built(capsys, nothing_built, consts, message):
     code, _, err = run(capsys, "check", SC1, *[a for c in consts for a in ("-c", c)])
     assert code == 2 and re.search(message, err), err
-    assert time.perf_counter() - start < 5
 
 
 def test_too_many_movers_for_the_explicit_engine(capsys):
@@ -161,8 +171,7 @@ def test_synthesize_json_with_output_prints_only_json(capsys, tmp_path):
 
 # ----- output files ----------------------------------------------------------------------
 
-def test_unwritable_outputs_are_refused_before_solving(capsys, tmp_path):
-    start = time.perf_counter()
+def test_unwritable_outputs_are_refused_before_solving(capsys, tmp_path, nothing_built):
     code, _, err = run(capsys, "strategy", SC1, "-c", "W=60", "-c", "H=60", "-o", str(tmp_path / "no" / "c.json"))
     assert code == 2 and "does not exist" in err
     readonly = tmp_path / "ro.json"
@@ -171,7 +180,6 @@ def test_unwritable_outputs_are_refused_before_solving(capsys, tmp_path):
     code, _, err = run(capsys, "export", SC1, "--format", "prism-mdp", "-o", str(readonly))
     assert code == 2 and "ro.json: the file is read-only" in err
     assert readonly.read_text() == "old\n"
-    assert time.perf_counter() - start < 5  # a 60 x 60 strategy would take far longer
 
 
 def test_the_input_file_is_never_overwritten(capsys, tmp_path):

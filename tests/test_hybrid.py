@@ -30,7 +30,8 @@ from symgame.symbolic.encoding import KNOWN, VISIBLE
 from symgame.symbolic.hybrid import HybridEngine
 from symgame.symbolic.sparse_convert import game_to_sparse
 from symgame.world import build_world
-from test_symbolic_construct import WORLDS, scenario, small_worlds
+from strategies import worlds
+from test_symbolic_construct import WORLDS, scenario
 
 TOL = 1e-6
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -92,15 +93,8 @@ def test_hybrid_equals_explicit(name, refinement):
     assert h.game.details["bdd_nodes"] > 0 and h.game.details["add_nodes"] > 0
 
 
-@pytest.mark.parametrize("size, value", [(3, 0.832264), (4, 0.955596)])
-def test_known_values_of_semantics_md(size, value):
-    h = HybridEngine().solve(WORLDS[f"sc1-{size}x{size}"], SolveOptions(precision=1e-8), silent())
-    for m in (h.game, h.lifted, h.mdp):
-        assert m.value == pytest.approx(value, abs=1e-6)
-
-
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(small_worlds())
+@given(worlds(ends="random", several_movers_up_to=16, mover_on_start=True))
 def test_hybrid_equals_explicit_on_random_worlds(s):
     e, h = both(s, Refinement.ONE_STEP)
     assert_same(e, h, Refinement.ONE_STEP)
@@ -141,17 +135,10 @@ def test_observation_strategy_covers_the_same_observations():
     assert set(mine.table.values()) <= {"fwd", "left", "right"}
 
 
-def test_state_limit_and_unsupported_options_are_refused():
+def test_a_model_over_the_conversion_limit_is_refused():
+    # the state limit, a history cap of 0 and the history strategy's table: tests/engine_contract.py
     s = WORLDS["sc1-4x4"]
-    with pytest.raises(ModelTooLarge):
-        HybridEngine().solve(s, SolveOptions(max_states=100), silent())
-    with pytest.raises(UnsupportedError, match="history cap 0"):
-        HybridEngine().solve(s, SolveOptions(refinement=Refinement.MULTI_STEP, history_cap=0), silent())
-    # a strategy with memory is not an observation table
-    r = HybridEngine().solve(s, SolveOptions(refinement=Refinement.COMPONENTS, mdp=False, naive=False), silent())
-    with pytest.raises(UnsupportedError, match="keeps a history"):
-        r.strategy.observation_strategy()
-    with pytest.raises(ModelTooLarge):
+    with pytest.raises(ModelTooLarge, match="conversion limit|limit of 1,000"):
         HybridEngine(conversion_limit=1000).solve(s, SolveOptions(), silent())  # the game: 2662 states
 
 

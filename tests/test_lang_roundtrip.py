@@ -3,12 +3,11 @@
 On every example file and on hypothesis-generated valid scenarios (small grids, random
 obstacles, a robot whose goals it can reach, one or two movers, cameras, disjoint
 regions, a refinement, a specification, constants). Reachability in the strategy is an
-independent breadth-first search, not the checker's.
+independent breadth-first search, not the checker's (tests/strategies.py).
 """
 
 from __future__ import annotations
 
-from collections import deque
 from pathlib import Path
 
 import pytest
@@ -16,101 +15,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import lang
-from lang.parse import keywords
 from lang.printer import format_cells
-from symgame.model import (
-    Cell,
-    Comparison,
-    Heading,
-    Mover,
-    Refinement,
-    Region,
-    Robot,
-    Scenario,
-    Specification,
-)
+from strategies import valid_scenarios
+from symgame.model import Comparison, Mover, Specification
 
 EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.sg"))
 
 
-def bfs(start: Cell, free: set[Cell]) -> set[Cell]:
-    """Return the cells of ``free`` 4-connected to ``start`` (plain breadth-first search)."""
-    seen = {start}
-    queue = deque([start])
-    while queue:
-        x, y = queue.popleft()
-        for nxt in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if nxt in free and nxt not in seen:
-                seen.add(nxt)
-                queue.append(nxt)
-    return seen
-
-
-NAMES = st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,5}", fullmatch=True).filter(
-    lambda name: name not in keywords()
-)
-
-
-@st.composite
-def scenarios(draw: st.DrawFn) -> Scenario:
-    """Draw a valid Scenario: one that satisfies every invariant the checker establishes."""
-    width = draw(st.integers(1, 6))
-    height = draw(st.integers(2 if width == 1 else 1, 6))
-    cells = [(x, y) for y in range(height) for x in range(width)]
-    obstacles = draw(st.sets(st.sampled_from(cells), max_size=len(cells) - 2))
-    free = [c for c in cells if c not in obstacles]
-    start = draw(st.sampled_from(free))
-    reachable = sorted(bfs(start, set(free)))
-    goals = draw(st.frozensets(st.sampled_from(reachable), min_size=1))
-    others = [c for c in free if c != start]
-    robot_name = draw(st.one_of(st.just("R"), NAMES))
-    names = draw(st.lists(NAMES.filter(lambda n: n != robot_name), min_size=8, max_size=8, unique=True))
-    mover_names, region_names, const_names = names[:2], names[2:5], names[5:]
-    movers = tuple(
-        Mover(name, draw(st.sampled_from(others)))
-        for name in mover_names[: draw(st.integers(1, 2))]
-    )
-    cameras = draw(st.frozensets(st.sampled_from(free)))
-    refinement = draw(st.one_of(st.none(), st.sampled_from(Refinement)))
-    # Regions: label every free cell with a region index, or -1 for no region (which
-    # `refine regions` forbids: there the regions must cover the free cells).
-    low = 0 if refinement is Refinement.REGIONS else -1
-    labels = draw(st.lists(st.integers(low, 2), min_size=len(free), max_size=len(free)))
-    regions = tuple(
-        Region(region_names[k], frozenset(c for c, lab in zip(free, labels) if lab == k))
-        for k in range(3)
-        if k in labels
-    )
-    cap = draw(st.one_of(st.none(), st.integers(1, 50))) if refinement is Refinement.MULTI_STEP else None
-    comparison = draw(st.sampled_from(Comparison))
-    threshold = None if comparison is Comparison.QUERY else draw(st.floats(0.0, 1.0))
-    constants = tuple(
-        (name, draw(st.integers(-10**12, 10**12)))
-        for name in const_names[: draw(st.integers(0, 3))]
-    )
-    name = draw(st.one_of(
-        st.none(),
-        st.text(st.characters(exclude_characters="\n\r", exclude_categories=("Cs",)), max_size=12),
-    ))
-    return Scenario(
-        width=width,
-        height=height,
-        obstacles=frozenset(obstacles),
-        robot=Robot(start, draw(st.sampled_from(Heading)), goals, robot_name),
-        movers=movers,
-        view_range=draw(st.integers(0, 10)),
-        cameras=cameras,
-        regions=regions,
-        refinement=refinement,
-        history_cap=cap,
-        spec=Specification(comparison, threshold),
-        name=name,
-        constants=constants,
-    )
-
-
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(scenarios())
+@given(valid_scenarios())
 def test_round_trip_of_generated_scenarios(scenario):
     text = lang.format_scenario(scenario)
     assert lang.load_string(text, "printed.sg") == scenario

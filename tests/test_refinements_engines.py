@@ -20,7 +20,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_engines_agree import TINY, _assert_same
-from test_refinements_explicit import ORACLE_CASES, REFINED, band, grid, repro_4x4, worlds_with_regions
+from strategies import worlds_with_regions
+from test_refinements_explicit import ORACLE_CASES, REFINED, band, grid, repro_4x4
 
 import lang
 from oracle_game import build_oracle

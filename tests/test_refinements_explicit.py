@@ -17,7 +17,7 @@ import scipy.sparse as sp
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from worlds import draw_grid
+from strategies import worlds_with_regions
 
 from loose_history import LooseComponentHistory, LooseRegionHistory
 from oracle_game import build_oracle
@@ -236,23 +236,6 @@ def test_soundness_relations_on_fixed_worlds():
                regions=[band(4, 0, 0, "row0")])
     _check_chain(two, [(Refinement.MULTI_STEP, {"history_cap": 3}), (Refinement.REGIONS, {}),
                        (Refinement.COMPONENTS, {})])
-
-
-@st.composite
-def worlds_with_regions(draw):
-    w, h, obstacles, free = draw_grid(draw, st)
-    start, goal = (0, 0), (w - 1, h - 1)
-    n_movers = draw(st.integers(1, 2)) if len(free) <= 9 else 1
-    starts = [c for c in free if c != start]
-    movers = tuple(Mover(f"M{i}", draw(st.sampled_from(starts))) for i in range(n_movers))
-    # a random partition of the free cells into up to 4 regions; label -1 leaves a cell to "rest"
-    labels = [draw(st.integers(-1, 3)) for _ in free]
-    regions = tuple(Region(f"r{k}", frozenset(c for c, lab in zip(free, labels) if lab == k))
-                    for k in range(4) if k in labels)
-    return Scenario(width=w, height=h, obstacles=obstacles,
-                    robot=Robot(start, draw(st.sampled_from(list(Heading))), frozenset({goal})),
-                    movers=movers, view_range=draw(st.integers(0, 2)),
-                    cameras=frozenset(draw(st.lists(st.sampled_from(free), max_size=1))), regions=regions)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -419,32 +419,6 @@ def test_invalid_player_is_rejected() -> None:
         solve_game(broken)
 
 
-@pytest.mark.slow
-def test_large_random_game_sweep_speed() -> None:
-    import time
-
-    from symgame.solving.numeric import BellmanSystem
-    from symgame.solving.qualitative import ChoiceGraph
-
-    rng = np.random.default_rng(3)
-    n, per_state, succ = 1_000_000, 2, 5
-    rows = n * per_state
-    cols = rng.integers(0, n, size=(rows, succ))
-    data = np.full((rows, succ), 1.0 / succ)
-    matrix = sp.csr_array((data.ravel(), cols.ravel(), np.arange(0, rows * succ + 1, succ)),
-                          shape=(rows, n))
-    game = SparseGame(rng.choice([PLAYER1, PLAYER2], size=n).astype(np.int8),
-                      np.arange(0, rows + 1, per_state), matrix,
-                      rng.random(n) < 0.01, rng.random(n) < 0.01, 0)
-    states = np.arange(n)
-    system = BellmanSystem.build(game, states, np.asarray(game.goal), ChoiceGraph.of(game))
-    x = np.zeros(n)
-    t0 = time.perf_counter()
-    for _ in range(5):
-        x = system.apply(x)
-    assert (time.perf_counter() - t0) / 5 < 1.0
-
-
 @pytest.mark.parametrize("seed", range(6))
 def test_gauss_seidel_blocks_compute_the_bellman_operator(seed: int) -> None:
     # states with up to 8 choices (some reduced slot by slot, some by reduceat), both

@@ -31,7 +31,8 @@ import pytest
 import scipy.sparse as sp
 import stormpy
 from hypothesis import HealthCheck, given, settings
-from test_export_prism import SC1_3, SC1_4, SCENARIOS, make, small_worlds, storm_model, storm_smg_counts
+from strategies import worlds
+from test_export_prism import SC1_3, SC1_4, SCENARIOS, make, storm_model, storm_smg_counts
 
 from symgame.explicit.engine import ExplicitEngine, observation_strategy
 from symgame.export.game import predicted_counts
@@ -204,7 +205,7 @@ def test_storm_cannot_check_smg() -> None:
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds())
+@given(worlds(ends="random", movers=1))
 def test_random_worlds(scenario: Scenario) -> None:
     """On random worlds up to 5x5, Storm's MDP and lifted values equal the explicit ones."""
     result = explicit(scenario)
@@ -215,7 +216,7 @@ def test_random_worlds(scenario: Scenario) -> None:
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds(max_size=4))
+@given(worlds(max_side=4, ends="random", movers=1))
 def test_random_worlds_game(scenario: Scenario) -> None:
     """On random worlds up to 4x4, the SMG's value equals the explicit game value."""
     for refinement in (Refinement.NONE, Refinement.ONE_STEP):

@@ -7,12 +7,9 @@ SEMANTICS.md section 5. Symbolic counts come from minterm counting only.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings
 
 from symgame.world.cells import cell_tables
 from symgame.explicit.explore import index_of_keys
@@ -34,6 +31,7 @@ from symgame.symbolic.construct import (
 from symgame.symbolic.encoding import FAR, KNOWN, ORDERS, VISIBLE
 from symgame.symbolic.sparse_convert import chain_to_sparse, state_index, strategy_bdd
 from symgame.world import build_world
+from strategies import worlds
 
 REFINEMENTS = (Refinement.NONE, Refinement.ONE_STEP)
 
@@ -57,34 +55,6 @@ WORLDS = {
     "4x3-stuck-mover": scenario(4, 3, view=1, obstacles={(1, 0), (0, 1)}, start=(1, 1), goal=(3, 2),
                                 movers=(Mover("A", (0, 0)), Mover("B", (3, 0)))),
 }
-
-
-def _reachable(free: set, a, b) -> bool:
-    seen, todo = {a}, deque([a])
-    while todo:
-        x, y = todo.popleft()
-        for c in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if c in free and c not in seen:
-                seen.add(c)
-                todo.append(c)
-    return b in seen
-
-
-@st.composite
-def small_worlds(draw) -> Scenario:
-    """Draw a world up to 5x5: random obstacles (goal reachable), 1-2 movers, view 1-3, cameras."""
-    w, h = draw(st.integers(2, 5)), draw(st.integers(2, 5))
-    cells = [(x, y) for y in range(h) for x in range(w)]
-    obstacles = draw(st.sets(st.sampled_from(cells), max_size=len(cells) // 3))
-    free = [c for c in cells if c not in obstacles]
-    assume(len(free) >= 2)
-    start, goal = draw(st.sampled_from(free)), draw(st.sampled_from(free))
-    assume(start != goal and _reachable(set(free), start, goal))
-    n_movers = draw(st.integers(1, 2 if len(free) <= 16 else 1))
-    movers = tuple(Mover(f"M{i}", draw(st.sampled_from(free))) for i in range(n_movers))
-    cameras = draw(st.sets(st.sampled_from(free), max_size=2))
-    return scenario(w, h, view=draw(st.integers(1, 3)), movers=movers, cameras=cameras, obstacles=obstacles,
-                    start=start, heading=draw(st.sampled_from(list(Heading))), goal=goal)
 
 
 def explicit_block_keys(sw, game_model, abstract) -> np.ndarray:
@@ -134,7 +104,7 @@ def test_counts_and_blocks_equal_the_explicit_engine(name):
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(small_worlds())
+@given(worlds(ends="random", several_movers_up_to=16, mover_on_start=True))
 def test_counts_equal_the_explicit_engine_on_random_worlds(s):
     check_world(s)
 

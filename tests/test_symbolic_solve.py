@@ -11,7 +11,6 @@ equality with the explicit strategy.
 from __future__ import annotations
 
 import gc
-import time
 
 import dd.cudd
 import numpy as np
@@ -581,35 +580,6 @@ def test_chain_game_values() -> None:
     model = symbolic_from_sparse(chain)
     sol = evaluate_chain(model, tolerance=1e-12)
     np.testing.assert_allclose(dense_state_values(model, sol.values), expected, atol=1e-10)
-
-
-def _report(label: str, game: SparseGame, **options: object) -> None:
-    """Print build and solve times of ``game`` (for docs/symbolic_solving.md)."""
-    t = time.perf_counter()
-    model = symbolic_from_sparse(game)
-    build = time.perf_counter() - t
-    sol = solve_symbolic(model, **options)  # type: ignore[arg-type]
-    stats = sol.statistics
-    print(f"\n{label}: build {build:.2f} s, {sol.iterations} sweeps, "
-          f"{1e3 * stats.get('seconds_per_iteration', 0.0):.3f} ms/sweep, "
-          f"P nodes {stats['transition_nodes']}, peak V nodes {stats.get('peak_value_nodes')}, "
-          f"layers {stats['positive_layers']}/{stats['almost_sure_layers']}, "
-          + ", ".join(f"{k} {v:.2f} s" for k, v in sol.timings.items()))
-
-
-@pytest.mark.slow
-def test_timings_report() -> None:
-    rng = np.random.default_rng(99)
-    _report("random 40-state game", random_collapsible_game(rng, 40, p2_share=0.4),
-            tolerance=TOL)
-    _report("random 2000-state game", random_collapsible_game(rng, 2000, p2_share=0.4),
-            tolerance=TOL)
-    n = 100_000
-    _report("chain 1e5, uniform 0.5/0.3", chain_game(n, np.full(n - 2, 0.5), np.full(n - 2, 0.3)))
-    forward = rng.uniform(0.4, 0.6, n - 2)
-    _report("chain 1e5, random probabilities", chain_game(n, forward, (1 - forward) / 2))
-    _report("chain 1e5, 0.9 forward, 200 sweeps",
-            chain_game(n, np.full(n - 2, 0.9), np.zeros(n - 2)), max_iterations=200)
 
 
 def test_a_game_whose_undecided_pairs_all_have_several_choices() -> None:

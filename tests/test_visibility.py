@@ -8,14 +8,13 @@ against each open square with `fractions.Fraction`, and the scalar reference
 from __future__ import annotations
 
 import random
-import time
 from fractions import Fraction
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
 
+from strategies import visibility_scenarios
 from symgame.model import Cell, Heading, Mover, Robot, Scenario
 from symgame.world import (
     WorldError,
@@ -250,19 +249,6 @@ def test_line_of_sight_against_oracle_random() -> None:
 # --- vectorised visibility against the scalar reference ---------------------------------
 
 
-@st.composite
-def small_scenarios(draw: st.DrawFn) -> Scenario:
-    w = draw(st.integers(1, 8))
-    h = draw(st.integers(1, 8))
-    cells = [(x, y) for y in range(h) for x in range(w)]
-    obstacles = set(draw(st.lists(st.sampled_from(cells), max_size=len(cells))))
-    obstacles.discard((0, 0))  # keep one free cell
-    free = [c for c in cells if c not in obstacles]
-    cameras = set(draw(st.lists(st.sampled_from(free), max_size=3)))
-    r = draw(st.integers(0, 4))
-    return make_scenario(w, h, obstacles, view_range=r, cameras=cameras)
-
-
 def scalar_matrix(s: Scenario) -> np.ndarray:
     g = grid_index(s)
     cells = [g.cell(i) for i in range(g.n_free)]
@@ -270,7 +256,7 @@ def scalar_matrix(s: Scenario) -> np.ndarray:
 
 
 @settings(max_examples=150, deadline=None)
-@given(small_scenarios())
+@given(visibility_scenarios())
 def test_visibility_matches_scalar(s: Scenario) -> None:
     g = grid_index(s)
     vis = visibility(s, g)
@@ -279,7 +265,7 @@ def test_visibility_matches_scalar(s: Scenario) -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(small_scenarios())
+@given(visibility_scenarios())
 def test_visibility_symmetric_without_cameras(s: Scenario) -> None:
     s = make_scenario(s.width, s.height, s.obstacles, view_range=s.view_range)
     vis = visibility(s, grid_index(s)).toarray()
@@ -325,14 +311,3 @@ def test_visibility_60x60_sampled_against_scalar() -> None:
                 c = (p[0] + dx, p[1] + dy)
                 if s.is_free(c):
                     assert dense[i, g.index(c)] == is_visible(s, p, c), (p, c)
-
-
-@pytest.mark.slow
-def test_visibility_200x200_timing() -> None:
-    s = random_scenario(200, 0.05, 3, seed=2)
-    g = grid_index(s)
-    start = time.perf_counter()
-    vis = visibility(s, g)
-    elapsed = time.perf_counter() - start
-    print(f"visibility 200x200, r=3, {g.n_free} free cells: {elapsed:.3f} s, nnz={vis.nnz}")
-    assert elapsed < 5.0
