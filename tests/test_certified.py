@@ -254,8 +254,11 @@ def test_engine_intervals_overlap_on_random_worlds(scenario) -> None:
                                   Refinement.MULTI_STEP]), st.integers(1, 3))
 def test_engine_intervals_overlap_on_many_random_worlds(scenario, refinement, cap) -> None:
     # Uncapped, the multi-step history of two movers (last-seen cell and age of each) makes
-    # games of millions of states on these grids: one example ran for many minutes and the
-    # test for over half an hour. Two movers get a cap of 1-3, as in the refinement tests.
+    # games of hundreds of thousands of states even on these small grids: on an empty 3 x 4
+    # grid with view 1, 402,949 game states, 20 s in the explicit engine and 377 s in the
+    # hybrid one (2026-12-18, loaded machine), so the test ran for over half an hour and, as
+    # Hypothesis replays a failing example, outlived pytest-timeout. Two movers get a cap of
+    # 1-3, as in the refinement tests.
     history_cap = cap if refinement is Refinement.MULTI_STEP and len(scenario.movers) > 1 else None
     _engines_overlap(scenario, refinement, history_cap=history_cap)
 
