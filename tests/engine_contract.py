@@ -7,7 +7,8 @@ share no code with any engine: the literal abstract game of tests/oracle_game.py
 and value) and the numbers of docs/semantics.md section 5 (SC1 3 x 3). The contract:
 
 * counts: game (states, Player-1 and Player-2 states, choices, transitions), MDP and
-  naive chain equal the oracle's exactly; the game's also the literal reference's;
+  naive chain equal those of the explicit builders exactly (no engine result involved);
+  the game's also the literal reference's;
 * values: game, MDP and naive equal the oracle's within `TOL`; the game's the literal
   reference's; the lifted value equals the oracle's whenever both engines chose the same
   strategy (each engine lifts its own, and ties may be broken differently);
@@ -75,6 +76,28 @@ def solved(engine: str, world: str, refinement: Refinement = Refinement.ONE_STEP
 
 
 @functools.lru_cache(maxsize=None)
+def built_counts(world: str, refinement: Refinement) -> dict[str, tuple]:
+    """Return the sizes of every model as the explicit builders make them (no engine involved).
+
+    ``{"game": (states, choices, transitions, Player-1 states, Player-2 states),
+    "mdp": (states, choices, transitions), "naive": (states, None, transitions)}``.
+    """
+    from symgame.explicit.game import build_abstract_game
+    from symgame.explicit.mdp import build_fixed_policy_chain, build_world_mdp
+    from symgame.world import build_world
+    from symgame.world.cells import cell_tables
+    from symgame.world.routes import naive_actions
+
+    w = build_world(WORLDS[world])
+    c = build_abstract_game(w, cell_tables(w), refinement).counts
+    mdp = build_world_mdp(w).game
+    naive = build_fixed_policy_chain(w, naive_actions(w)).game
+    return {"game": (c.states, c.choices, c.transitions, c.player1_states, c.player2_states),
+            "mdp": (mdp.n_states, mdp.n_choices, mdp.n_transitions),
+            "naive": (naive.n_states, None, naive.n_transitions)}
+
+
+@functools.lru_cache(maxsize=None)
 def literal(world: str, refinement: Refinement):
     """Return the literal reference game (tests/oracle_game.py) of ``WORLDS[world]``."""
     return build_oracle(WORLDS[world], refinement=refinement.value)
@@ -123,14 +146,14 @@ class EngineContract:
 
     def test_counts_equal_the_oracle(self) -> None:
         for world, refinement in self.cases():
-            mine, theirs = self.result(world, refinement), self.oracle(world, refinement)
-            for name in MODELS:
-                a, b = getattr(mine, name), getattr(theirs, name)
-                if name == "lifted":  # a chain of the engine's own strategy: compared in the value test
-                    continue
-                assert (a.states, a.choices, a.transitions) == (b.states, b.choices, b.transitions), (world, name)
-            for key in ("player1_states", "player2_states"):
-                assert mine.game.details[key] == theirs.game.details[key], (world, key)
+            r, want = self.result(world, refinement), built_counts(world, refinement)
+            d = r.game.details
+            assert (r.game.states, r.game.choices, r.game.transitions, d["player1_states"],
+                    d["player2_states"]) == want["game"], (world, refinement)
+            for name in ("mdp", "naive"):
+                m = getattr(r, name)
+                assert (m.states, m.choices, m.transitions) == want[name], (world, name)
+            # the lifted chain is the engine's own strategy's: compared in the value test
 
     def test_game_counts_and_value_equal_the_literal_reference(self) -> None:
         for world, refinement in self.cases():
