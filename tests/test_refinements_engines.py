@@ -230,8 +230,8 @@ AT_FILE_SIZE = [n for n in EXAMPLES if not n.startswith("sc3_random")]
 constants to shrink them): each needs over 10 minutes here for both engines and every
 refinement (2026-12-18, on this 2-core machine under load: sc3_random_s1 was stopped by
 the 600 s per-test timeout, its explicit components game alone ran over 6 minutes, while
-SC1 10 x 10 took 43 s and SC2 12 x 12 92 s). At that size they are solved in the sweeps
-and the paper run (bench/); their refinements are compared on the small examples."""
+SC1 10 x 10 took 43 s and SC2 12 x 12 92 s). So no test compares the engines' refinements
+on maps of that size; random maps are compared up to 5 x 5 (tests/strategies.py)."""
 
 
 @pytest.mark.slow
