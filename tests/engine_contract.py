@@ -63,6 +63,8 @@ WORLDS = {
     "obstacles-4x3": _sc1(4, 3, 2, obstacles={(1, 1), (2, 1)}, heading=Heading.S, movers=(Mover("VC", (3, 0)),)),
     "two-movers-3x2": _sc1(3, 2, 1, movers=(Mover("A", (2, 1)), Mover("B", (0, 1)))),
 }
+EVERY_WORLD = tuple(w for w in WORLDS if w != "sc1-4x4")
+"""The worlds of the slow classes (sc1-4x4 serves only the known values)."""
 KNOWN = {"sc1-3x3": (290, 506, 0.832264), "sc1-4x4": (967, 1762, 0.955596)}
 """docs/semantics.md section 5: world MDP states, choices and Pmax of SC1 3 x 3 and 4 x 4."""
 MEMORYLESS = (Refinement.NONE, Refinement.ONE_STEP)
@@ -126,8 +128,8 @@ class EngineContract:
     ENGINE: str = ""
     UNCERTIFIED: frozenset[str] = frozenset()
     """Models whose value is a bound without a certified interval (``upper`` None)."""
-    WORLD_NAMES: tuple[str, ...] = tuple(w for w in WORLDS if w != "sc1-4x4")
-    """The worlds compared with the oracles (the pure MTBDD engine is slow, so it may take fewer)."""
+    WORLD_NAMES: tuple[str, ...] = ("sc1-3x3-r1", "camera-4x3", "two-movers-3x2")
+    """The worlds compared with the oracles in the default run (`EVERY_WORLD` with ``-m slow``)."""
     REFINEMENTS: tuple[Refinement, ...] = MEMORYLESS
     """The refinements compared on every world."""
     KNOWN_WORLDS: tuple[str, ...] = tuple(KNOWN)

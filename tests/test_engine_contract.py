@@ -1,15 +1,17 @@
 """The engine contract (tests/engine_contract.py) run for every engine against the explicit oracle.
 
-One class per engine, as one suite runs per backend. The pure MTBDD engine iterates slowly
+One class per engine, as one suite runs per backend. The default run compares three worlds
+(a partially observable 3 x 3, a camera, two movers); the ``Everywhere`` classes
+(``-m slow``) compare every world of the contract. The pure MTBDD engine iterates slowly
 when values do not compress (seconds per 3 x 3 world), so its default run takes one world
-and one refinement; `TestSymbolicEngineEverywhere` (``-m slow``) runs it on all of them.
+and one refinement.
 """
 
 from __future__ import annotations
 
 import pytest
 
-from engine_contract import EngineContract, TableContract
+from engine_contract import EVERY_WORLD, EngineContract, TableContract
 from symgame.model import Refinement
 
 
@@ -30,7 +32,17 @@ class TestSymbolicEngine(EngineContract):
 
 
 @pytest.mark.slow
+class TestExplicitEngineEverywhere(TestExplicitEngine):
+    WORLD_NAMES = EVERY_WORLD
+
+
+@pytest.mark.slow
+class TestHybridEngineEverywhere(TestHybridEngine):
+    WORLD_NAMES = EVERY_WORLD
+
+
+@pytest.mark.slow
 class TestSymbolicEngineEverywhere(TestSymbolicEngine):
-    WORLD_NAMES = EngineContract.WORLD_NAMES
+    WORLD_NAMES = EVERY_WORLD
     REFINEMENTS = EngineContract.REFINEMENTS
     KNOWN_WORLDS = ("sc1-3x3",)
