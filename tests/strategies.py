@@ -3,7 +3,7 @@
 * `grids`: a grid with obstacles, R's start and a goal reachable from it;
 * `worlds`: a solvable scenario on such a grid (movers, view range, cameras, regions), the
   random worlds of the engine, refinement, export and Storm tests; its keyword options
-  give each test family the worlds it had before (see `worlds`);
+  give each test family about the worlds it drew before (see `worlds`);
 * `worlds_with_regions`: `worlds` with a random partition into regions (refinement tests);
 * `visibility_scenarios`: grids up to 8 x 8 with any obstacles, for the visibility relation
   (no reachability needed);
