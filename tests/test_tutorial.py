@@ -31,7 +31,7 @@ def _within(rounded: float, interval: tuple[float, float]) -> bool:
     return interval[0] - 5e-7 <= rounded <= interval[1] + 5e-7
 
 
-@pytest.mark.slow  # about 25 s: eleven commands, among them a refinement loop
+@pytest.mark.slow  # eleven commands, among them a refinement loop: 6 minutes on the loaded 2-core machine (2026-12-18)
 def test_tutorial_commands_run(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     scenarios = re.findall(r"```sg\n(.*?)```", TUTORIAL, re.S)
