@@ -70,7 +70,7 @@ def export_10x10() -> Iterator[tuple[str, float, float | None]]:
     from test_export_prism import make
 
     from symgame.export.prism import export, lifted_dtmc, synthesise
-    from symgame.solver import SolveOptions
+    from symgame.results import SolveOptions
 
     rng = np.random.default_rng(7)
     cells = [(x, y) for y in range(10) for x in range(10)]

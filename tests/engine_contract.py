@@ -36,7 +36,7 @@ from symgame.engines import get_engine
 from symgame.errors import ModelTooLarge, UnsupportedError
 from symgame.model import Heading, Mover, Refinement, Robot, Scenario
 from symgame.progress import silent
-from symgame.solver import SolveOptions, SolveResult, bounds_of
+from symgame.results import SolveOptions, SolveResult, bounds_of
 from symgame.world.graphs import MOVEMENTS
 
 TOL = 1e-6
@@ -106,20 +106,12 @@ def literal(world: str, refinement: Refinement):
 
 
 def observation_table(result: SolveResult) -> dict | None:
-    """Return the result's strategy as an observation table, or None if the engine gives none.
-
-    The hybrid engine's strategy converts itself; the explicit engine's block strategy goes
-    through `symgame.explicit.engine.observation_strategy`; the symbolic engine's strategy
-    is a BDD over (block, action) with no table.
-    """
+    """Return the result's strategy as an observation table (the `symgame.strategy.Strategy`
+    protocol every engine's strategy implements), or None when the result has no strategy."""
     strategy = result.strategy
-    if hasattr(strategy, "observation_strategy"):
-        return strategy.observation_strategy().table
-    from symgame.explicit.engine import BlockStrategy, observation_strategy
-
-    if isinstance(strategy, BlockStrategy):
-        return observation_strategy(strategy).table
-    return None
+    if strategy is None:
+        return None
+    return strategy.observation_table().table
 
 
 class EngineContract:

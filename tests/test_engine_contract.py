@@ -25,7 +25,6 @@ class TestHybridEngine(TableContract):
 
 class TestSymbolicEngine(EngineContract):
     ENGINE = "symbolic"
-    UNCERTIFIED = frozenset({"game", "mdp"})  # MTBDD game and MDP iteration: lower bounds only (docs/certified.md)
     WORLD_NAMES = ("sc1-3x3-r1",)
     REFINEMENTS = (Refinement.ONE_STEP,)
     KNOWN_WORLDS = ()

@@ -15,8 +15,6 @@ from hypothesis import strategies as st
 from strategies import worlds
 
 from symgame.explicit.engine import ExplicitEngine
-from symgame.explicit.game import build_abstract_game
-from symgame.explicit.engine import ExplicitEngine, observation_strategy
 from symgame.world.routes import naive_actions
 from symgame.explicit.mdp import build_world_mdp
 from symgame.model import Heading, Mover, Refinement, Robot, Scenario
