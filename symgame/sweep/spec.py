@@ -12,14 +12,18 @@ section 7 for the refinements, section 9 for the SC3 maps of the generator)::
     W = [4, 5, 6]
     [options]                              # options of `symgame solve`, each a value or a list
     refine = ["none", "one-step"]
+                                           # or groups of options, each its own product:
+                                           # [[options]] refine = ["one-step", "components"]
+                                           # [[options]] refine = "regions"  regions = "9x9"
     [limits]                               # per case
     seconds = 600
     memory = "2 GB"
 
 Everything is checked before any case starts: an unknown key, an empty range, a missing
-file, a bad constant or option is a `SpecError` that names its line and column in the TOML
-file (tomllib gives positions only for syntax errors, so `_Locator` finds a key's line
-itself).
+file, a bad constant or option, or a combination of options ``symgame solve`` refuses (e.g.
+``regions`` with a refinement other than regions) is a `SpecError` that names its line and
+column in the TOML file (tomllib gives positions only for syntax errors, so `_Locator` finds
+a key's line itself).
 """
 
 from __future__ import annotations
@@ -110,10 +114,12 @@ class _Locator:
     """Find the line and column of a key (``("constants", "W")``) in TOML text.
 
     It follows ``[table]`` headers and ``key = value`` lines, dotted keys included; inside a
-    multi-line array it finds nothing, which is fine: every key starts a line of its own.
+    multi-line array it finds nothing, which is fine: every key starts a line of its own. The
+    i-th ``[[name]]`` header (from 0) is the table ``(name, "#i")``.
     """
 
     _HEADER = re.compile(r'^\s*\[\s*([^\[\]]+?)\s*\]')
+    _ARRAY_HEADER = re.compile(r'^\s*\[\[\s*([^\[\]]+?)\s*\]\]')
     _KEY = re.compile(r'^(\s*)((?:[A-Za-z0-9_-]+|"[^"]*"|\'[^\']*\')(?:\s*\.\s*(?:[A-Za-z0-9_-]+|"[^"]*"|\'[^\']*\'))*)\s*=')
 
     def __init__(self, text: str, filename: str):
@@ -121,7 +127,16 @@ class _Locator:
         self.filename = filename
         self.keys: dict[tuple[str, ...], Span] = {}
         table: tuple[str, ...] = ()
+        arrays: dict[tuple[str, ...], int] = {}
         for number, line in enumerate(text.split("\n"), start=1):
+            array = self._ARRAY_HEADER.match(line)
+            if array:
+                name = self._parts(array.group(1))
+                table = name + (f"#{arrays.get(name, 0)}",)
+                arrays[name] = arrays.get(name, 0) + 1
+                col = line.index("[") + 1
+                self.keys.setdefault(table, Span(filename, number, col, number, col + len(line.strip())))
+                continue
             header = self._HEADER.match(line)
             if header:
                 table = self._parts(header.group(1))
@@ -177,21 +192,29 @@ def parse_spec(text: str, filename: str = "<spec>") -> SweepSpec:
         if key not in TOP_KEYS:
             raise loc.error(f"unknown key {key!r}; expected one of: {', '.join(TOP_KEYS)}", loc.key(key))
     for table in ("generator", "constants", "options", "limits"):
-        if table in doc and not isinstance(doc[table], dict):
-            raise loc.error(f"{table!r} must be a table ([{table}])", loc.value(table))
+        if table in doc and not isinstance(doc[table], dict) and not (table == "options" and _is_groups(doc[table])):
+            also = " or tables [[options]]" if table == "options" else ""
+            raise loc.error(f"{table!r} must be a table ([{table}]){also}", loc.value(table))
     sources = _scenario_files(doc, loc) + _generated(doc.get("generator"), loc)
     if not sources:
         raise loc.error("the spec names no scenario: give 'scenario = \"FILE.sg\"' or a [generator] table", None)
     constants = _constants(doc.get("constants", {}), loc)
-    options = _options(doc.get("options", {}), loc)
+    groups = _option_groups(doc.get("options", {}), loc)
     limits = _limits(doc.get("limits", {}), loc)
     cases: list[Case] = []
+    checked: set[tuple[str, ...]] = set()
     for source, text_ in sources:
         for values in _product(constants):
             case_constants = dict(values)
-            _check_loads(source, text_, case_constants, loc)
-            for opts in _product(options):
-                cases.append(Case(source=source, text=text_, constants=case_constants, options=dict(opts)))
+            scenario = _check_loads(source, text_, case_constants, loc)
+            for where, options in groups:
+                for opts in _product(options):
+                    case = Case(source=source, text=text_, constants=case_constants, options=dict(opts))
+                    argv = tuple(case.solve_argv())
+                    if argv not in checked:  # the same options on another map: checked once
+                        _check_options(case, scenario, where, loc)
+                        checked.add(argv)
+                    cases.append(case)
     keys = [c.key for c in cases]
     if len(set(keys)) != len(keys):
         raise loc.error("the spec names the same case twice (a repeated file, seed or value)", None)
@@ -279,14 +302,33 @@ def _constants(table: dict[str, Any], loc: _Locator) -> dict[str, list[int]]:
     return out
 
 
-def _options(table: dict[str, Any], loc: _Locator) -> dict[str, list[Any]]:
+def _is_groups(value: Any) -> bool:
+    """Return whether ``value`` is what ``[[options]]`` tables parse to (a list of tables)."""
+    return isinstance(value, list) and all(isinstance(v, dict) for v in value)
+
+
+def _option_groups(value: dict[str, Any] | list[dict[str, Any]], loc: _Locator,
+                   ) -> list[tuple[tuple[str, ...], dict[str, list[Any]]]]:
+    """Return the option groups of the spec: ``[options]`` is one, each ``[[options]]`` one more.
+
+    Each group is (its table's path for `_Locator`, its option lists); the cases of a group are
+    the product of its lists, and the groups follow one another in the file's order.
+    """
+    if isinstance(value, dict):
+        return [(("options",), _options(value, loc, ("options",)))]
+    if not value:
+        raise loc.error("options: empty list of [[options]] tables", loc.value("options"))
+    return [((("options", f"#{i}")), _options(group, loc, ("options", f"#{i}"))) for i, group in enumerate(value)]
+
+
+def _options(table: dict[str, Any], loc: _Locator, at: tuple[str, ...] = ("options",)) -> dict[str, list[Any]]:
     from symgame.engines import ENGINE_NAMES
 
     allowed: dict[str, tuple[type, ...] | tuple[str, ...]] = {
         "engine": ENGINE_NAMES + ("auto",), "refine": tuple(r.value for r in Refinement)}
     out: dict[str, list[Any]] = {}
     for name, value in table.items():
-        where = ("options", name)
+        where = at + (name,)
         if name not in OPTION_KEYS:
             raise loc.error(f"options: unknown option {name!r}; expected one of: {', '.join(OPTION_KEYS)}",
                             loc.key(*where))
@@ -336,10 +378,26 @@ def parse_memory(value: Any) -> int | None:
     return int(float(m.group(1)) * _UNITS[m.group(2).lower()])
 
 
-def _check_loads(source: str, text: str, constants: dict[str, int], loc: _Locator) -> None:
-    """Load the scenario with ``constants`` now, so that a bad constant stops the sweep before it starts."""
+def _check_options(case: Case, scenario: Any, where: tuple[str, ...], loc: _Locator) -> None:
+    """Check ``case``'s options as ``symgame solve`` does before it computes, so that a combination it
+    refuses (``regions`` without the regions refinement, ``cap`` without multi-step) stops the sweep
+    before it starts instead of failing every case; the error is shown at the options' table."""
+    from symgame.cli import _options as solve_options, build_parser
+    from symgame.solver import UnsupportedError
+
+    args = build_parser().parse_args(["solve", case.source, *case.solve_argv()])
     try:
-        lang.load_string(text, source, constants)
+        solve_options(args, scenario)
+    except (UnsupportedError, ValueError) as err:
+        what = ", ".join(f"{k}={v}" for k, v in case.options.items())
+        raise loc.error(f"options {what}: {err}", loc.key(*where)) from None
+
+
+def _check_loads(source: str, text: str, constants: dict[str, int], loc: _Locator) -> Any:
+    """Load the scenario with ``constants`` now, so that a bad constant stops the sweep before it starts;
+    return the loaded scenario."""
+    try:
+        return lang.load_string(text, source, constants)
     except lang.LanguageError as err:
         # an override error reads "-c NAME=VALUE: ..." and names its constant; any other error is the
         # combination's (e.g. a grid too small for the goal), shown at the [constants] table
