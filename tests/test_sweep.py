@@ -238,6 +238,16 @@ def _rows(out: Path) -> list[tuple]:
         return db.execute("SELECT key, status, reason FROM cases").fetchall()
 
 
+def _stored(out: Path) -> int:
+    """Return how many cases the sweep writing ``out`` has stored so far (0 before its table exists)."""
+    if not (out / RESULTS_FILE).exists():
+        return 0
+    try:
+        return len(_rows(out))
+    except sqlite3.OperationalError:  # the file is there, its table not yet
+        return 0
+
+
 @pytest.mark.slow
 def test_killed_worker_loses_and_duplicates_nothing(tmp_path, client):
     spec = _write(tmp_path, 'scenario = "examples/sc1_grid.sg"\n[constants]\nW = [6, 7, 8, 9]\nH = [6, 7]\n')
@@ -262,17 +272,44 @@ def test_killed_worker_loses_and_duplicates_nothing(tmp_path, client):
     assert killed[0] not in set(client.run(os.getpid).values())  # the nanny started a new worker
 
 
+def _sc1_file(tmp_path: Path, width: int, height: int) -> str:
+    """Write SC1 with grid ``width`` x ``height`` as its declared constants; return the file name."""
+    text = (ROOT / "examples" / "sc1_grid.sg").read_text()
+    text = re.sub(r"const W = \d+;", f"const W = {width};", text)
+    text = re.sub(r"const H = \d+;", f"const H = {height};", text)
+    path = tmp_path / f"sc1_{width}x{height}.sg"
+    path.write_text(text)
+    return str(path)
+
+
 @pytest.mark.slow
 def test_case_over_its_memory_limit_fails_and_the_sweep_goes_on(tmp_path, client):
-    # SC1 30 x 30 needs about 400 MB (README), 4 x 4 about 90 MB
-    spec = _write(tmp_path, 'scenario = "examples/sc1_grid.sg"\n[constants]\nW = [30, 4]\nH = [30, 4]\n'
-                            '[limits]\nmemory = "300 MB"\nseconds = 600\n')
+    # Measured (2026-12-18, /proc/self/status of a solve): SC1 4 x 4 peaks at 75 MB resident with a 190 MB
+    # data segment (what the limit counts), SC1 30 x 30 at 1.8 GB resident: a 600 MB limit is 3x away from
+    # both. The small case is started on the same worker after the big one failed, and its peak must be
+    # its own (the worker's or the failed case's peak is not the case's: see case.own_peak_memory).
+    small, big = _sc1_file(tmp_path, 4, 4), _sc1_file(tmp_path, 30, 30)
+    spec = _write(tmp_path, f'scenario = ["{big}", "{small}"]\n[limits]\nmemory = "600 MB"\nseconds = 600\n')
     table = run(spec, client, out=tmp_path / "out")
-    by_size = {(r["constants"]["W"], r["constants"]["H"]): r for r in table}
-    assert by_size[4, 4]["status"] == "ok" and by_size[4, 4]["peak_memory"] < 300e6, by_size[4, 4]
-    big = by_size[30, 30]
-    assert big["status"] == "failed" and "memory limit exceeded" in big["reason"], big
-    assert len(_rows(tmp_path / "out")) == 4
+    by_file = {r["source"]: r for r in table}
+    assert by_file[small]["status"] == "ok" and by_file[small]["peak_memory"] < 200e6, by_file[small]
+    failed = by_file[big]
+    assert failed["status"] == "failed" and "memory limit exceeded" in failed["reason"], failed
+    assert len(_rows(tmp_path / "out")) == 2
+
+
+@pytest.mark.slow
+def test_peak_memory_is_the_cases_own_not_its_parents(tmp_path):
+    # the parent (here the test, in a sweep the Dask worker) holds 400 MB; the 3 x 3 case needs under 150 MB
+    import numpy as np
+
+    from symgame.sweep.case import run_case
+
+    held = np.ones(400 * 10**6 // 8)
+    case = parse_spec('scenario = "examples/tiny_3x3.sg"\n').cases[0]
+    outcome = run_case({"source": case.source, "text": case.text, "argv": case.solve_argv()}, 300, 2 * 10**9)
+    assert held.sum() > 0 and outcome["status"] == "ok", outcome
+    assert 10e6 < outcome["peak_memory"] < 150e6, outcome["peak_memory"]
 
 
 @pytest.mark.slow
@@ -286,6 +323,96 @@ def test_case_over_its_time_limit_fails(tmp_path, client):
 
 
 @pytest.mark.slow
+def test_resume_skips_failed_cases_and_retry_failed_computes_them_again(tmp_path, client):
+    spec_path = _write(tmp_path, 'scenario = "examples/tiny_3x3.sg"\n[options]\nrefine = ["none", "one-step"]\n')
+    spec = parse_spec(spec_path.read_text(), str(spec_path))
+    out = tmp_path / "out"
+    store = ResultStore(out)  # as if the first case's worker had died: a failed row from an earlier run
+    store.add(spec.cases[0], 0, {"status": "failed", "reason": "KilledWorker: test", "seconds": 1.0})
+    store.close()
+    seen = []
+    table = run(spec, client, out=out, resume=True, report=False, on_case=lambda row, done, total: seen.append(row))
+    assert [r["key"] for r in seen] == [spec.cases[1].key]  # the failed case was skipped
+    assert [r["status"] for r in table] == ["failed", "ok"] and table[0]["reason"] == "KilledWorker: test"
+    seen.clear()
+    table = run(spec, client, out=out, retry_failed=True, report=False,
+                on_case=lambda row, done, total: seen.append(row))
+    assert [r["key"] for r in seen] == [spec.cases[0].key]  # only the failed case was computed again
+    assert [r["status"] for r in table] == ["ok", "ok"]
+    assert _strip_times(table[0]["result"]) == _strip_times(_solve_json_of(spec.cases[0]))
+    assert len(_rows(out)) == 2
+    store = ResultStore(out)
+    (old,) = store.retried()
+    store.close()
+    assert old["key"] == spec.cases[0].key and old["reason"] == "KilledWorker: test"
+    again = subprocess.run([sys.executable, "-m", "symgame.cli", "sweep", str(spec_path), "--out", str(out),
+                            "--retry-failed", "--json", "--scheduler", client.scheduler.address],
+                           capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout) == table and "[1/" not in again.stderr  # nothing failed, nothing to do
+
+
+def _solve_json_of(case) -> dict:
+    """Return what ``symgame solve --json`` prints for ``case`` (in a subprocess)."""
+    proc = subprocess.run([sys.executable, "-m", "symgame.cli", "solve", case.source, *case.solve_argv()],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.slow
+def test_killed_scheduler_loses_only_the_cases_in_flight_and_resume_completes(tmp_path):
+    # a scheduler and two workers of their own (a LocalCluster's scheduler lives in the driver process)
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    host, port = address[len("tcp://"):].split(":")
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", host,
+                                  "--port", port, "--no-dashboard"], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL, start_new_session=True)
+    workers = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "2",
+                                "--nthreads", "1", "--memory-limit", "0", "--no-dashboard"], cwd=ROOT,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "symgame.cli", "sweep", "examples/sweep_sc1.toml", "--json", "-q"]
+    try:
+        sweep = subprocess.Popen(argv + ["--scheduler", address, "--out", str(out)], cwd=ROOT,
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and _stored(out) < 3:
+            time.sleep(0.2)
+        before = {r[0]: r for r in _rows(out)}
+        scheduler.kill()  # SIGKILL: no goodbye to the client or the workers
+        scheduler.wait()
+        _, err = sweep.communicate(timeout=300)
+    finally:
+        for proc in (scheduler, workers):
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    assert sweep.returncode == 2, err
+    assert "lost the Dask cluster" in err and "continue with --resume" in err and "Traceback" not in err
+    stored = {r[0]: r for r in _rows(out)}
+    assert 3 <= len(stored) < 12  # at most the two cases in flight finished after `before` was read
+    assert set(before) <= set(stored) and len(stored) - len(before) <= 2
+    assert all(status == "ok" for _, status, _ in stored.values())  # the lost cases were not stored as failed
+    with sqlite3.connect(out / RESULTS_FILE) as db:
+        finished = dict(db.execute("SELECT key, finished FROM cases").fetchall())
+    resumed = subprocess.run(argv + ["--workers", "2", "--out", str(out), "--resume"], capture_output=True,
+                             text=True, cwd=ROOT, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    table = json.loads(resumed.stdout)
+    assert len(table) == 12 == len(_rows(out)) and all(r["status"] == "ok" for r in table)
+    assert {r["key"]: r["finished"] for r in table if r["key"] in finished} == finished  # not computed again
+
+
+@pytest.mark.slow
 def test_sigint_then_resume_gives_the_uninterrupted_table(tmp_path):
     argv = [sys.executable, "-m", "symgame.cli", "sweep", "examples/sweep_sc1.toml", "--workers", "2", "--json", "-q"]
     whole = subprocess.run(argv + ["--out", str(tmp_path / "whole")], capture_output=True, text=True, cwd=ROOT,
@@ -295,7 +422,7 @@ def test_sigint_then_resume_gives_the_uninterrupted_table(tmp_path):
     proc = subprocess.Popen(argv + ["--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and not ((out / RESULTS_FILE).exists() and len(_rows(out)) >= 3):
+    while time.monotonic() < deadline and _stored(out) < 3:
         time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)

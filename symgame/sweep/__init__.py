@@ -15,6 +15,7 @@ Needs the ``sweep`` extra (``pip install 'symgame[sweep]'``: dask[distributed], 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import sys
 from collections.abc import Callable
@@ -65,7 +66,7 @@ def table_row(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def run(spec: SweepSpec | str | os.PathLike[str], client: Any = None, *, out: str | os.PathLike[str] = "sweep-out",
-        resume: bool = False, scheduler: str | None = None, workers: int | None = None,
+        resume: bool = False, retry_failed: bool = False, scheduler: str | None = None, workers: int | None = None,
         report: bool = True, on_case: Callable[[dict[str, Any], int, int], None] | None = None,
         ) -> list[dict[str, Any]]:
     """Run the sweep ``spec`` (a `SweepSpec` or the path of a TOML spec) and return its table.
@@ -76,8 +77,12 @@ def run(spec: SweepSpec | str | os.PathLike[str], client: Any = None, *, out: st
     ``client`` is a ``dask.distributed.Client`` to use as it is; without one, ``scheduler``
     (an address such as ``tcp://host:8786``) is connected to, else a `LocalCluster` with
     ``workers`` single-threaded worker processes (default: the number of cores) is started
-    and closed afterwards. Cases already in ``out``'s store are not computed again when
-    ``resume`` is true; without it a directory that holds results is refused (`SweepError`).
+    and closed afterwards. Cases already in ``out``'s store, ok or failed, are not computed
+    again when ``resume`` is true; without it a directory that holds results is refused
+    (`SweepError`). ``retry_failed`` (which implies ``resume``) computes the stored failed
+    cases again: a failure from a limit is then repeated (raise the limit first), one from a
+    lost worker may succeed; each retry replaces its failed row (kept in the ``retried``
+    table, see `symgame.sweep.store`).
     ``report`` writes ``summary.md`` and the PNG plots into ``out``. ``on_case(row, done,
     total)`` is called after each stored case.
     """
@@ -86,14 +91,17 @@ def run(spec: SweepSpec | str | os.PathLike[str], client: Any = None, *, out: st
     store = ResultStore(out)
     try:
         stored = store.keys()
-        if stored and not resume:
+        if stored and not (resume or retry_failed):
             raise SweepError(f"{store.path} already holds {len(stored)} cases; use --resume (resume=True) to "
                              f"continue that sweep, or another output directory")
+        if retry_failed:
+            stored -= store.keys("failed")
         distributed = require("dask.distributed")
         positions = {c.key: i for i, c in enumerate(spec.cases)}
         todo = [c for c in spec.cases if c.key not in stored]
         if todo:
-            _compute(todo, positions, spec.limits, store, distributed, client, scheduler, workers, on_case)
+            _compute(todo, positions, spec.limits, store, distributed, client, scheduler, workers, on_case,
+                     retry_failed)
         keys = set(positions)
         table = [table_row(r) for r in store.rows() if r["key"] in keys]
     finally:
@@ -107,11 +115,12 @@ def run(spec: SweepSpec | str | os.PathLike[str], client: Any = None, *, out: st
 
 def _compute(todo: list[Case], positions: dict[str, int], limits: Limits, store: ResultStore, distributed: Any,
              client: Any, scheduler: str | None, workers: int | None,
-             on_case: Callable[[dict[str, Any], int, int], None] | None) -> None:
-    """Submit ``todo`` and store each outcome as it arrives."""
+             on_case: Callable[[dict[str, Any], int, int], None] | None, retry_failed: bool = False) -> None:
+    """Submit ``todo`` and store each outcome as it arrives (replacing failed rows if ``retry_failed``)."""
     from symgame.sweep.case import run_case
 
     own: list[Any] = []  # what this call started and must close
+    lost = False
     try:
         if client is None:
             if scheduler is not None:
@@ -140,16 +149,26 @@ def _compute(todo: list[Case], positions: dict[str, int], limits: Limits, store:
             except (CancelledError, OSError, TimeoutError) as err:
                 # the cluster is gone (scheduler killed, connection lost): the case was not computed, so it is
                 # not stored as failed; --resume computes it later
+                lost = True
                 raise SweepError(f"lost the Dask cluster ({type(err).__name__}: {err}); {done - 1} cases were "
                                  f"stored by this run; continue with --resume") from None
             except Exception as err:  # e.g. KilledWorker: the workers running it died too often
                 outcome = {"status": "failed", "reason": f"{type(err).__name__}: {err}"}
-            row = store.add(case, positions[case.key], outcome)
+            row = store.add(case, positions[case.key], outcome, replace_failed=retry_failed)
             if on_case is not None:
                 on_case(table_row(row), done, len(todo))
     finally:
-        for thing in own:
-            try:
-                thing.close()
-            except Exception:  # closing after an interrupt may fail; the results are already stored
-                print(f"symgame sweep: could not close {type(thing).__name__} cleanly", file=sys.stderr)
+        # closing a client that lost its scheduler cancels its reconnection attempt, which Dask logs with a
+        # traceback; the SweepError above already says what happened
+        quiet = logging.getLogger("distributed.client")
+        level = quiet.level
+        if lost:
+            quiet.setLevel(logging.CRITICAL)
+        try:
+            for thing in own:
+                try:
+                    thing.close()
+                except Exception:  # closing after an interrupt may fail; the results are already stored
+                    print(f"symgame sweep: could not close {type(thing).__name__} cleanly", file=sys.stderr)
+        finally:
+            quiet.setLevel(level)

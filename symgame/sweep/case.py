@@ -108,6 +108,27 @@ def _crash_reason(returncode: int, err_path: str) -> str:
     return f"crashed: exit status {returncode} ({last})"
 
 
+def own_peak_memory() -> int:
+    """Return this process's peak resident memory in bytes, counted since its ``exec``.
+
+    Not ``getrusage().ru_maxrss``: Linux carries the high-water mark of the process image that
+    ``exec`` replaced into it, and `subprocess` starts the child with ``vfork`` from the Dask
+    worker, so ``ru_maxrss`` would be at least the worker's own peak (a 70 MB case started by a
+    worker that once held 400 MB reported 474 MB). ``VmHWM`` in ``/proc/self/status`` belongs to
+    the address space ``exec`` created. Elsewhere ``ru_maxrss`` is the best there is (bytes on
+    macOS, KiB on other systems).
+    """
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024  # kB
+    except OSError:
+        pass
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak if sys.platform == "darwin" else peak * 1024
+
+
 def _exit_with_parent() -> None:
     """End this process when its parent (the Dask worker) dies, so no orphan computes on."""
     parent = os.getppid()
@@ -144,7 +165,7 @@ def _child(out_path: str, memory: int) -> int:
         outcome.update(status="failed", reason=f"bad input: {err.header()}")
     except Exception as err:  # a case's failure is data of the sweep, not the end of it
         outcome.update(status="failed", reason=f"{type(err).__name__}: {err}")
-    outcome["peak_memory"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # KiB on Linux
+    outcome["peak_memory"] = own_peak_memory()
     with open(out_path, "w") as fh:
         json.dump(outcome, fh)
     return 0

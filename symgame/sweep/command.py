@@ -36,7 +36,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the LocalCluster (default: the number of cores)")
     p.add_argument("--out", default="sweep-out", metavar="DIR", help="output directory (default: sweep-out)")
-    p.add_argument("--resume", action="store_true", help="skip the cases already stored in DIR")
+    p.add_argument("--resume", action="store_true", help="skip the cases already stored in DIR (ok or failed)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="with --resume (implied): compute the cases stored as failed again, replacing their rows")
     p.add_argument("--json", action="store_true", help="print the final table as a JSON list of objects")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress line per case on stderr")
 
@@ -65,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr, flush=True)
 
     try:
-        table = run(spec, out=args.out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
+        table = run(spec, out=args.out, resume=args.resume, retry_failed=args.retry_failed, scheduler=args.scheduler, workers=args.workers,
                     on_case=progress)
     except SweepError as err:
         raise UnsupportedError(str(err)) from None

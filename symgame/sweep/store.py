@@ -6,6 +6,10 @@ one row in one transaction, atomically and durably, and a crash leaves the file 
 last commit. A Parquet file is written whole: appending a row means a new file per case or a
 rewrite. The table's primary key is the case key, so a row can never be stored twice, and
 only the sweep's driver writes (the workers return their outcomes), so there is one writer.
+
+A stored "ok" row is never changed. A "failed" row is replaced only when a resumed sweep is
+asked to retry the failures (``--retry-failed``); the failed attempt it replaces is kept in
+the append-only table ``retried`` first, in the same transaction.
 """
 
 from __future__ import annotations
@@ -42,6 +46,15 @@ CREATE TABLE IF NOT EXISTS cases (
 )
 """
 
+_RETRIED_SCHEMA = """
+CREATE TABLE IF NOT EXISTS retried (
+    key TEXT NOT NULL,             -- the case retried (cases.key)
+    reason TEXT, seconds REAL, peak_memory INTEGER, worker TEXT, version TEXT,
+    finished TEXT NOT NULL,        -- when the failed attempt had finished
+    retried TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+)
+"""
+
 _COLUMNS = ("key", "position", "source", "scenario_hash", "constants", "options", "status", "reason", "engine",
             "refinement", "game_value", "lifted_value", "mdp_value", "naive_value", "game_states",
             "game_transitions", "lifted_states", "mdp_states", "seconds", "peak_memory", "worker", "version",
@@ -58,24 +71,30 @@ class ResultStore:
         self._db.execute("PRAGMA journal_mode=WAL")  # a reader (the report) never blocks the writer
         self._db.execute("PRAGMA synchronous=FULL")  # a committed row survives a power cut
         self._db.execute(_SCHEMA)
+        self._db.execute(_RETRIED_SCHEMA)
         self._db.commit()
 
     def close(self) -> None:
         """Close the database file."""
         self._db.close()
 
-    def keys(self) -> set[str]:
-        """Return the keys of the stored cases."""
-        return {k for (k,) in self._db.execute("SELECT key FROM cases")}
+    def keys(self, status: str | None = None) -> set[str]:
+        """Return the keys of the stored cases (only those with ``status`` if given)."""
+        if status is None:
+            return {k for (k,) in self._db.execute("SELECT key FROM cases")}
+        return {k for (k,) in self._db.execute("SELECT key FROM cases WHERE status = ?", (status,))}
 
     def count(self) -> int:
         """Return the number of stored cases."""
         return self._db.execute("SELECT COUNT(*) FROM cases").fetchone()[0]
 
-    def add(self, case: Any, position: int, outcome: dict[str, Any]) -> dict[str, Any]:
+    def add(self, case: Any, position: int, outcome: dict[str, Any], *, replace_failed: bool = False,
+            ) -> dict[str, Any]:
         """Store ``outcome`` of ``case`` (a `spec.Case`) in one committed transaction; return the row.
 
-        A key already stored is left as it is (``INSERT OR IGNORE``): rows are never replaced.
+        A key already stored is left as it is (``INSERT OR IGNORE``), except that with
+        ``replace_failed`` a stored *failed* row is moved to ``retried`` and replaced by this
+        outcome (a retry); an "ok" row is never replaced.
         """
         result = outcome.get("result") if outcome.get("status") == "ok" else None
 
@@ -98,9 +117,20 @@ class ResultStore:
             "result": None if result is None else json.dumps(result),
         }
         with self._db:  # one transaction: committed on leaving the block
+            if replace_failed:
+                self._db.execute("INSERT INTO retried (key, reason, seconds, peak_memory, worker, version, finished) "
+                                 "SELECT key, reason, seconds, peak_memory, worker, version, finished FROM cases "
+                                 "WHERE key = ? AND status = 'failed'", (case.key,))
+                self._db.execute("DELETE FROM cases WHERE key = ? AND status = 'failed'", (case.key,))
             self._db.execute(f"INSERT OR IGNORE INTO cases ({', '.join(_COLUMNS)}) "
                              f"VALUES ({', '.join('?' for _ in _COLUMNS)})", [row[c] for c in _COLUMNS])
         return row
+
+    def retried(self) -> list[dict[str, Any]]:
+        """Return the failed attempts that retries replaced, oldest first."""
+        cur = self._db.execute("SELECT * FROM retried ORDER BY rowid")
+        names = [d[0] for d in cur.description]
+        return [dict(zip(names, r)) for r in cur.fetchall()]
 
     def rows(self) -> list[dict[str, Any]]:
         """Return every stored row in the spec's order, as the sweep's table (see `symgame.sweep.table_row`)."""
