@@ -98,6 +98,15 @@ BAD_SPECS = [
     ('scenario = "examples/sc1_grid.sg"\n[options]\nengine = ["explicit", "quantum"]\n', '["explicit"',
      "bad value 'quantum'"),
     ('scenario = "examples/sc1_grid.sg\n', "\n", "invalid TOML"),
+    # a combination symgame solve refuses, shown at its options table, not at run time in every case
+    ('scenario = "examples/sc1_grid.sg"\n[options]\nrefine = ["one-step", "regions"]\nregions = "3x3"\n',
+     "[options]", "options refine=one-step, regions=3x3: --regions generates the regions"),
+    ('scenario = "examples/sc1_grid.sg"\n[[options]]\nrefine = "regions"\nregions = "3x3"\n\n[[options]]\n'
+     'refine = "none"\ncap = 3\n', "[[options]]\nrefine = \"none\"", "options refine=none, cap=3: --cap is"),
+    ('scenario = "examples/sc1_grid.sg"\n[[options]]\nrefine = "none"\n[[options]]\nengine = "quantum"\n',
+     '"quantum"', "options.engine: bad value 'quantum'"),
+    ('scenario = "examples/sc1_grid.sg"\n[[options]]\nrefine = "none"\n[[options]]\nrefine = "none"\n',
+     "scenario", "the same case twice"),
 ]
 
 
@@ -113,6 +122,16 @@ def test_malformed_spec_is_exit_2_with_its_position_before_anything_starts(tmp_p
     assert err.startswith(f"{path}:{line}:{col}: "), err
     assert words in err and "Traceback" not in err
     assert not out.exists()  # no store: no case started
+
+
+def test_option_groups_follow_one_another_for_each_scenario():
+    spec = parse_spec('[generator]\nname = "sc3"\nseed = [4, 2]\n[[options]]\nrefine = ["one-step", "components"]\n'
+                      '[[options]]\nrefine = "regions"\nregions = ["5x5", "9x9"]\n')
+    got = [(c.source, c.options) for c in spec.cases]
+    groups = [{"refine": "one-step"}, {"refine": "components"}, {"refine": "regions", "regions": "5x5"},
+              {"refine": "regions", "regions": "9x9"}]
+    assert got == [(f"sc3 seed {seed}", g) for seed in (4, 2) for g in groups]
+    assert spec.cases[2].solve_argv() == ["--refine", "regions", "--regions", "5x5", "--json", "-q"]
 
 
 def test_spec_error_positions_follow_table_headers_and_dotted_keys():
