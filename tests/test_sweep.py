@@ -332,6 +332,37 @@ def test_peak_memory_is_the_cases_own_not_its_parents(tmp_path):
 
 
 @pytest.mark.slow
+def test_case_that_crashes_is_failed_with_its_signal():
+    # the case's own process dies (here a SIGSEGV sent from the test): a failed outcome, not a dead worker
+    import threading
+
+    import psutil
+
+    from symgame.sweep.case import run_case
+
+    case = parse_spec('scenario = "examples/sc1_grid.sg"\n[constants]\nW = 25\nH = 25\n').cases[0]
+    sent = []
+
+    def crash() -> None:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not sent:
+            for child in psutil.Process().children():
+                if "symgame.sweep.case" in " ".join(child.cmdline()):
+                    time.sleep(1.0)  # let it start computing
+                    child.send_signal(signal.SIGSEGV)
+                    sent.append(child.pid)
+                    break
+            time.sleep(0.05)
+
+    thread = threading.Thread(target=crash)
+    thread.start()
+    outcome = run_case({"source": case.source, "text": case.text, "argv": case.solve_argv()}, 600, 4 * 2**30)
+    thread.join()
+    assert sent and outcome["status"] == "failed", outcome
+    assert outcome["reason"].startswith("crashed: killed by signal SIGSEGV"), outcome["reason"]
+
+
+@pytest.mark.slow
 def test_case_over_its_time_limit_fails(tmp_path, client):
     spec = _write(tmp_path, 'scenario = "examples/sc1_grid.sg"\n[constants]\nW = 25\nH = 25\n'
                             '[limits]\nseconds = 2\n')
