@@ -303,12 +303,16 @@ def _sc1_file(tmp_path: Path, width: int, height: int) -> str:
 
 @pytest.mark.slow
 def test_case_over_its_memory_limit_fails_and_the_sweep_goes_on(tmp_path, client):
-    # Measured (2026-12-18, /proc/self/status of a solve): SC1 4 x 4 peaks at 75 MB resident with a 190 MB
-    # data segment (what the limit counts), SC1 30 x 30 at 1.8 GB resident: a 600 MB limit is 3x away from
-    # both. The small case is started on the same worker after the big one failed, and its peak must be
-    # its own (the worker's or the failed case's peak is not the case's: see case.own_peak_memory).
+    # Why the earlier version (30 x 30 and three small grids, 300 MB, seconds = 300, later 600) was flaky under
+    # load: `seconds` is wall clock, and on the shared machine a case got a few per cent of a core (the SC3
+    # study's first case, 9 s of work on an idle core, was still running after 900 s), so a case could reach
+    # its time limit before its memory limit and be failed for time. Here the time limit is out of the way,
+    # and the memory limit sits 2x away from both cases (measured 2026-12-18 in /proc/self/status: SC1 4 x 4
+    # peaks at 75 MB resident with a 190 MB data segment, what RLIMIT_DATA counts; SC1 30 x 30 at 1.8 GB
+    # resident), so the big one fails a few seconds of CPU into its build. The small case runs after the big
+    # one failed, and its peak must be its own (see case.own_peak_memory).
     small, big = _sc1_file(tmp_path, 4, 4), _sc1_file(tmp_path, 30, 30)
-    spec = _write(tmp_path, f'scenario = ["{big}", "{small}"]\n[limits]\nmemory = "600 MB"\nseconds = 600\n')
+    spec = _write(tmp_path, f'scenario = ["{big}", "{small}"]\n[limits]\nmemory = "400 MB"\nseconds = 36000\n')
     table = run(spec, client, out=tmp_path / "out")
     by_file = {r["source"]: r for r in table}
     assert by_file[small]["status"] == "ok" and by_file[small]["peak_memory"] < 200e6, by_file[small]
