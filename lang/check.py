@@ -51,6 +51,7 @@ from symgame.model import (
     Scenario,
     Specification,
     ViewShape,
+    WorldGraph,
 )
 
 DEFAULT_VIEW_RANGE = 3
@@ -145,6 +146,22 @@ class _State:
     refine_span: S.Span | None = None
     cap: int | None = None
     spec: Specification = field(default_factory=Specification)
+    graph: _Graph | None = None
+    robot_stmt: S.RobotStmt | None = None
+    view_span: S.Span | None = None
+    fov_span: S.Span | None = None
+
+
+@dataclass
+class _Graph:
+    """A graph block as the first pass evaluates it (docs/semantics.md section 10.4)."""
+
+    span: S.Span
+    coords: dict[int, tuple[int, int]] = field(default_factory=dict)
+    links: set[tuple[int, int]] = field(default_factory=set)
+    labels: list[str] = field(default_factory=list)
+    steps: dict[tuple[int, int], tuple[int, S.Span]] = field(default_factory=dict)
+    sees: dict[int, tuple[set[int], S.Span]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -185,6 +202,14 @@ class _Checker:
             st.name.text: st for st in file.statements if isinstance(st, S.ConstStmt)
         }
         self.overrides = self._parse_overrides(overrides)
+        # node names are known from the start, so that a cell may name a node declared later
+        self.nodes: dict[str, int] | None = None
+        for st in file.statements:
+            if isinstance(st, S.GraphStmt) and self.nodes is None:
+                self.nodes = {}
+                for item in st.items:
+                    if isinstance(item, S.GraphNode) and item.name.text not in self.nodes:
+                        self.nodes[item.name.text] = len(self.nodes)
 
     # ----- overrides -------------------------------------------------------------------
 
@@ -302,14 +327,30 @@ class _Checker:
             self._check_names(expr.left)
             self._check_names(expr.right)
 
-    def _cell(self, cell: S.CellExpr) -> Cell:
+    def _cell(self, cell: S.CellExpr | S.NodeCell) -> Cell:
+        if isinstance(cell, S.NodeCell):
+            return (self._node(cell.name, cell.span), 0)
+        if self.nodes is not None:
+            raise PlacementError("this scenario is a graph world: name a node instead of a cell (x, y)", cell.span)
         return (self.integer(cell.x), self.integer(cell.y))
+
+    def _node(self, name: str, span: S.Span) -> int:
+        """Return the number of the node called ``name`` (docs/semantics.md section 10.4)."""
+        if self.nodes is None:
+            raise UnknownNameError(f"'{name}' is not a cell: this scenario has a grid, write a cell (x, y) "
+                                   "(node names exist only in a 'graph' world)", span)
+        if name not in self.nodes:
+            known = ", ".join(list(self.nodes)[:20]) + (", ..." if len(self.nodes) > 20 else "")
+            raise UnknownNameError(f"unknown node '{name}'; the nodes are: {known}", span)
+        return self.nodes[name]
 
     def _items(self, cells: S.CellSet) -> list[_Item]:
         """Evaluate the items of a cell set (corners only: the grid is not known yet)."""
         items: list[_Item] = []
         for item in cells.items:
-            if isinstance(item, S.CellExpr):
+            if isinstance(item, S.RectExpr) and self.nodes is not None:
+                raise PlacementError("'rect' needs a grid; in a graph world list the nodes", item.span)
+            if isinstance(item, (S.CellExpr, S.NodeCell)):
                 x, y = self._cell(item)
                 items.append(_Item(x, y, x, y, item.span, item.span, item.span))
                 continue
@@ -437,7 +478,8 @@ class _Checker:
         else:
             self._declare(st.name.text, "the robot", st.name.span)
             name = st.name.text
-        self.state.robot = (name, self._cell(st.start), st.start.span, st.heading)
+        self.state.robot_stmt = st
+        self.state.robot = (name, self._cell(st.start), st.start.span, st.heading or Heading.E)
         self.state.robot_movement = st.movement
         if st.slip is not None:
             if not 0 <= st.slip.value < 1:
@@ -513,6 +555,7 @@ class _Checker:
                 f"view range must be a non-negative integer, got {value}", st.range.span
             )
         self.state.view = value
+        self.state.view_span = st.span
         if st.shape is not None:
             self.state.view_shape = st.shape
         if st.fov is not None:
@@ -523,6 +566,45 @@ class _Checker:
                     f"field of view must be one of {allowed} degrees, got {angle}", st.fov.span
                 )
             self.state.fov = angle
+            self.state.fov_span = st.fov.span
+
+    def _stmt_GraphStmt(self, st: S.GraphStmt) -> None:
+        self._once("graph", st.span)
+        graph = _Graph(st.span)
+        label_of: dict[str, int] = {}
+        for item in st.items:
+            if isinstance(item, S.GraphNode):
+                self._declare(item.name.text, "a node", item.name.span)
+                graph.coords[self._node(item.name.text, item.name.span)] = (self.integer(item.x), self.integer(item.y))
+            elif isinstance(item, S.GraphEdge):
+                ids = [self._node(n.text, n.span) for n in item.nodes]
+                for k, (a, b) in enumerate(zip(ids, ids[1:])):
+                    if a == b:
+                        raise InvalidValueError(f"edge from node '{item.nodes[k].text}' to itself; a mover edge "
+                                                "joins two different nodes (a mover never stays by an edge)",
+                                                item.nodes[k + 1].span)
+                    graph.links.add((min(a, b), max(a, b)))
+            elif isinstance(item, S.GraphAction):
+                label = item.label.text
+                if label not in label_of:
+                    label_of[label] = len(graph.labels)
+                    graph.labels.append(label)
+                k = label_of[label]
+                for src, dst in item.arrows:
+                    a, b = self._node(src.text, src.span), self._node(dst.text, dst.span)
+                    first = graph.steps.get((a, k))
+                    if first is not None:
+                        raise DuplicateNameError(
+                            f"label '{label}' appears twice at node '{src.text}' (first at {_where(first[1])}); "
+                            "a label names at most one of R's edges out of a node", src.span)
+                    graph.steps[(a, k)] = (b, src.span)
+            else:
+                a = self._node(item.node.text, item.node.span)
+                if a in graph.sees:
+                    raise StructureError(f"a second 'sees' list for node '{item.node.text}' (the first is at "
+                                         f"{_where(graph.sees[a][1])}); give one list per node", item.span)
+                graph.sees[a] = ({self._node(n.text, n.span) for n in item.seen}, item.span)
+        self.state.graph = graph
 
     def _stmt_CameraStmt(self, st: S.CameraStmt) -> None:
         self.state.cameras.append(_Placed(self._items(st.cells), st.span))
@@ -610,6 +692,10 @@ class _Checker:
 
     def _place(self) -> Scenario:
         st = self.state
+        if st.graph is not None:
+            return self._place_graph()
+        if st.robot_stmt is not None and st.robot_stmt.heading is None:
+            raise PlacementError("the robot needs a heading on a grid: add 'facing N|E|S|W'", st.robot_stmt.span)
         if st.grid is None:
             raise self._missing("missing 'grid' statement, e.g. 'grid 10 x 10;'")
         if st.robot is None:
@@ -702,6 +788,87 @@ class _Checker:
             name=st.name,
             constants=tuple(st.constants.items()),
         )
+
+    def _place_graph(self) -> Scenario:
+        """Return the scenario of a graph world (docs/semantics.md section 10.4)."""
+        st = self.state
+        graph = st.graph
+        assert graph is not None and self.nodes is not None
+        if st.grid is not None:
+            raise StructureError(f"a scenario has a 'grid' or a 'graph', not both (the grid is at "
+                                 f"{_where(st.once['grid'])})", graph.span)
+        if st.obstacles or st.maps:
+            span = (st.obstacles[0].span if st.obstacles else st.maps[0].span)
+            raise StructureError("a graph world has no obstacles or maps: leave the blocked places out of the graph",
+                                 span)
+        if not self.nodes:
+            raise StructureError("the graph has no node: declare them with 'node NAME at (x, y);'", graph.span)
+        if st.robot is None:
+            raise self._missing("missing 'robot' statement, e.g. 'robot at hall;'")
+        if not st.goals:
+            raise self._missing("no goal: add a 'goal' statement, e.g. 'goal exit;'")
+        if not st.movers:
+            raise self._missing("missing 'mover' statement, e.g. 'mover VC at hall;'")
+        rs = st.robot_stmt
+        assert rs is not None
+        if rs.heading is not None:
+            raise PlacementError("on a graph R has no heading: its actions are its edge labels; drop 'facing'", rs.span)
+        if rs.movement_given:
+            raise PlacementError("on a graph R moves along its labelled edges; drop 'moves'", rs.span)
+        if st.fov != 360:
+            raise InvalidValueError("a graph world has no field of view (R has no heading); drop 'fov'", st.fov_span)
+        if graph.sees and st.view_span is not None:
+            raise StructureError("this graph gives explicit 'sees' lists, so a 'view' range would not be used; "
+                                 "drop the 'view' statement or the 'sees' lists", st.view_span)
+        n = len(self.nodes)
+        names = tuple(self.nodes)
+        robot_name, start, start_span, heading = st.robot
+        succ: dict[int, list[int]] = {}
+        for (a, _), (b, _) in graph.steps.items():
+            succ.setdefault(a, []).append(b)
+        reach, todo = {start[0]}, [start[0]]
+        while todo:
+            a = todo.pop()
+            if a not in succ:
+                raise PlacementError(f"the robot can reach node '{names[a]}', which has no edge of the robot "
+                                     f"out of it: it would have no action there (add an 'action' edge out of it)",
+                                     start_span)
+            for b in succ[a]:
+                if b not in reach:
+                    reach.add(b)
+                    todo.append(b)
+        goal_parts = [(item, cells) for placed in st.goals for item, cells in ((i, i.cells()) for i in placed.items)]
+        for item, cells in goal_parts:
+            for c in cells:
+                if c[0] not in reach:
+                    raise PlacementError(f"goal node '{names[c[0]]}' cannot be reached by the robot from its start "
+                                         f"'{names[start[0]]}' along its edges", item.span)
+        goals = frozenset().union(*(cells for _, cells in goal_parts))
+        movers = []
+        for name, cell, span, model in st.movers:
+            if cell == start:
+                raise PlacementError(f"mover '{name}' starts at node '{names[cell[0]]}', the robot's start: "
+                                     "the scenario would begin with a collision", span)
+            movers.append(Mover(name, cell, stay=model.stay, rule=model.rule, weight=model.weight,
+                                target=model.target))
+        cameras = frozenset(c for placed in st.cameras for item in placed.items for c in item.cells())
+        st.grid = (n, 1)  # node i is cell (i, 0): the region checks work on this strip
+        regions = self._regions(frozenset())
+        self._check_refinement(regions, frozenset())
+        sees = None
+        if graph.sees:
+            sees = tuple(frozenset(graph.sees.get(i, (set(), None))[0] | {i}) for i in range(n))
+        world_graph = WorldGraph(
+            names=names, coords=tuple(graph.coords[i] for i in range(n)), links=tuple(sorted(graph.links)),
+            labels=tuple(graph.labels),
+            steps=tuple((a, k, b) for (a, k), (b, _) in sorted(graph.steps.items())), sees=sees)
+        return Scenario(
+            width=n, height=1, obstacles=frozenset(),
+            robot=Robot(start=start, heading=heading, goals=goals, name=robot_name,
+                        movement=Movement.GRAPH, slip=st.robot_slip),
+            movers=tuple(movers), view_range=st.view, view_shape=st.view_shape, fov=360,
+            cameras=cameras, regions=regions, refinement=st.refinement, history_cap=st.cap, spec=st.spec,
+            name=st.name, constants=tuple(st.constants.items()), graph=world_graph)
 
     def _obstacles(self) -> frozenset[Cell]:
         """Return the union of the obstacle statements and of the maps' '#' cells."""

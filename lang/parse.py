@@ -24,7 +24,7 @@ from lang.limits import MAX_DECIMAL_CHARACTERS, MAX_LITERAL_DIGITS, MAX_NESTING_
 from symgame.model import Comparison, Heading, Movement, Refinement, ViewShape
 
 STATEMENT_KEYWORDS: tuple[str, ...] = (
-    "camera", "const", "goal", "grid", "map", "mover", "obstacle",
+    "camera", "const", "goal", "graph", "grid", "map", "mover", "obstacle",
     "refine", "region", "robot", "scenario", "spec", "view",
 )
 """The words that start a statement."""
@@ -302,12 +302,36 @@ class _ToSyntax(Transformer[Token, list[S.Statement]]):
         return S.MapStmt(origin, rows, self._span(meta))
 
     def robot_stmt(
-        self, meta: Any, name: Token | None, start: S.CellExpr, heading: Token,
+        self, meta: Any, name: Token | None, start: S.CellExpr, heading: Heading | None,
         movement: Movement | None, slip: S.ProbLit | None,
     ) -> S.RobotStmt:
         robot_name = None if name is None else self._name(name)
-        return S.RobotStmt(robot_name, start, Heading[str(heading)], self._span(meta),
-                           movement or Movement.HEADING, slip)
+        return S.RobotStmt(robot_name, start, heading, self._span(meta),
+                           movement or Movement.HEADING, slip, movement is not None)
+
+    def robot_facing(self, meta: Any, heading: Token) -> Heading:
+        return Heading[str(heading)]
+
+    def node_cell(self, meta: Any, name: Token) -> S.NodeCell:
+        return S.NodeCell(str(name), self._tspan(name))
+
+    def graph_stmt(self, meta: Any, *items: Any) -> S.GraphStmt:
+        return S.GraphStmt(tuple(i for i in items if i is not None and not isinstance(i, Token)), self._span(meta))
+
+    def graph_node(self, meta: Any, name: Token, x: S.Expr, y: S.Expr) -> S.GraphNode:
+        return S.GraphNode(self._name(name), x, y, self._span(meta))
+
+    def graph_edge(self, meta: Any, *names: Token) -> S.GraphEdge:
+        return S.GraphEdge(tuple(self._name(n) for n in names), self._span(meta))
+
+    def graph_action(self, meta: Any, label: Token, *arrows: tuple[S.Name, S.Name]) -> S.GraphAction:
+        return S.GraphAction(self._name(label), tuple(arrows), self._span(meta))
+
+    def graph_arrow(self, meta: Any, src: Token, dst: Token) -> tuple[S.Name, S.Name]:
+        return (self._name(src), self._name(dst))
+
+    def graph_sees(self, meta: Any, node: Token, *seen: Token) -> S.GraphSees:
+        return S.GraphSees(self._name(node), tuple(self._name(n) for n in seen), self._span(meta))
 
     def moves_heading(self, meta: Any) -> Movement:
         return Movement.HEADING

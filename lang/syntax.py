@@ -111,7 +111,15 @@ class RectExpr:
     span: Span
 
 
-CellItem = Union[CellExpr, RectExpr]
+@dataclass(frozen=True)
+class NodeCell:
+    """A node of a world graph named where a cell is expected (docs/semantics.md section 10.4)."""
+
+    name: str
+    span: Span
+
+
+CellItem = Union[CellExpr, RectExpr, NodeCell]
 """One part of a cell set; braced groups are flattened by the parser."""
 
 
@@ -182,11 +190,12 @@ class RobotStmt:
     """``robot [NAME] at (x, y) facing N|E|S|W [moves heading|compass] [slip q];``"""
 
     name: Name | None
-    start: CellExpr
-    heading: Heading
+    start: "CellExpr | NodeCell"
+    heading: Heading | None
     span: Span
     movement: Movement = Movement.HEADING
     slip: "ProbLit | None" = None
+    movement_given: bool = False
 
 
 @dataclass(frozen=True)
@@ -271,7 +280,55 @@ class SpecStmt:
     span: Span
 
 
+@dataclass(frozen=True)
+class GraphNode:
+    """``node NAME at (x, y);`` inside a graph block (coordinates for pictures and ranges)."""
+
+    name: Name
+    x: Expr
+    y: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class GraphEdge:
+    """``edge a - b - c;``: undirected mover edges between consecutive nodes."""
+
+    nodes: tuple[Name, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class GraphAction:
+    """``action LABEL: a -> b, c -> d;``: R's directed edges labelled ``LABEL``."""
+
+    label: Name
+    arrows: tuple[tuple[Name, Name], ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class GraphSees:
+    """``sees a: b, c;``: node ``a`` sees nodes ``b`` and ``c`` (explicit visibility)."""
+
+    node: Name
+    seen: tuple[Name, ...]
+    span: Span
+
+
+GraphItem = Union[GraphNode, GraphEdge, GraphAction, GraphSees]
+
+
+@dataclass(frozen=True)
+class GraphStmt:
+    """``graph { node ...; edge ...; action ...; sees ...; }`` (docs/semantics.md section 10.4)."""
+
+    items: tuple[GraphItem, ...]
+    span: Span
+
+
 Statement = Union[
+    GraphStmt,
     ScenarioStmt,
     ConstStmt,
     GridStmt,

@@ -116,6 +116,8 @@ class Movement(enum.Enum):
     COMPASS = "compass"
     """``N``, ``E``, ``S``, ``W``: each moves one cell that way; R's state has no heading
     (unless a field of view below 360 makes it look the way it last moved)."""
+    GRAPH = "graph"
+    """On a graph world (section 10.4): R's actions are the labels of its outgoing edges; no heading."""
 
 
 @dataclass(frozen=True)
@@ -215,6 +217,62 @@ class Region:
 
 
 @dataclass(frozen=True)
+class WorldGraph:
+    """A general world graph (docs/semantics.md section 10.4), nodes numbered in declaration order.
+
+    Node ``i`` stands for the cell ``(i, 0)`` of the scenario (a graph scenario is a
+    ``N x 1`` strip without obstacles as far as cells go), so every cell-valued field of
+    `Scenario` (starts, goals, cameras, regions, ``toward`` targets) names nodes that way.
+    ``coords[i]`` is node ``i``'s picture position (integers; visibility derived from a
+    range reads it too). ``links`` are the movers' undirected edges ``(i, j)`` with
+    ``i < j``; ``steps`` are R's directed labelled edges ``(src, label, dst)`` with
+    ``label`` an index into ``labels`` (each label at most once per source node);
+    ``sees[i]`` is the set of nodes visible from node ``i`` (itself included) when
+    visibility is explicit, ``None`` when it is derived from ``coords`` and the view range.
+    """
+
+    names: tuple[str, ...]
+    coords: tuple[tuple[int, int], ...]
+    links: tuple[tuple[int, int], ...]
+    labels: tuple[str, ...]
+    steps: tuple[tuple[int, int, int], ...]
+    sees: tuple[frozenset[int], ...] | None = None
+
+    def __post_init__(self) -> None:
+        n = len(self.names)
+        if n == 0 or len(self.coords) != n:
+            raise ValueError(f"a world graph needs nodes with one coordinate pair each, got {n} names "
+                             f"and {len(self.coords)} coordinates")
+        if len(set(self.names)) != n:
+            raise ValueError("world graph node names must be unique")
+        for i, j in self.links:
+            if not (0 <= i < j < n):
+                raise ValueError(f"link {(i, j)!r} must join two distinct nodes i < j of 0..{n - 1}")
+        seen = set()
+        for src, label, dst in self.steps:
+            if not (0 <= src < n and 0 <= dst < n and 0 <= label < len(self.labels)):
+                raise ValueError(f"R's edge {(src, label, dst)!r} names an unknown node or label")
+            if (src, label) in seen:
+                raise ValueError(f"label {self.labels[label]!r} appears twice at node {self.names[src]!r}")
+            seen.add((src, label))
+        if self.sees is not None and len(self.sees) != n:
+            raise ValueError("explicit visibility needs one set of seen nodes per node")
+
+    @property
+    def n_nodes(self) -> int:
+        """Return the number of nodes."""
+        return len(self.names)
+
+    def cell(self, name: str) -> Cell:
+        """Return the cell ``(i, 0)`` that stands for the node called ``name``."""
+        return (self.names.index(name), 0)
+
+    def name_of(self, cell: Cell) -> str:
+        """Return the name of the node that cell ``cell = (i, 0)`` stands for."""
+        return self.names[cell[0]]
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A complete, checked scenario: everything an engine needs, nothing of the syntax.
 
@@ -243,6 +301,10 @@ class Scenario:
     """The shape of R's view window (docs/semantics.md section 10.3)."""
     fov: int = 360
     """R's field of view in degrees, one of `FIELDS_OF_VIEW`; below 360 it depends on R's heading."""
+    graph: WorldGraph | None = None
+    """A general world graph instead of a grid (docs/semantics.md section 10.4); then
+    ``width`` is its number of nodes, ``height`` is 1, there are no obstacles and node ``i``
+    is the cell ``(i, 0)``."""
 
     def __post_init__(self) -> None:
         # The checker establishes every invariant; a Scenario built by hand gets the cheap
@@ -257,6 +319,13 @@ class Scenario:
             raise ValueError(f"view_range must be a non-negative integer, got {self.view_range!r}")
         if self.fov not in FIELDS_OF_VIEW:
             raise ValueError(f"fov must be one of {FIELDS_OF_VIEW} degrees, got {self.fov!r}")
+        if self.graph is not None:
+            if (self.width, self.height) != (self.graph.n_nodes, 1) or self.obstacles:
+                raise ValueError("a graph scenario is an N x 1 strip of its N nodes without obstacles")
+            if self.fov != 360 or self.robot.movement is not Movement.GRAPH:
+                raise ValueError("on a graph R moves along its labelled edges (movement 'graph') and has no field of view")
+        elif self.robot.movement is Movement.GRAPH:
+            raise ValueError("R's movement 'graph' needs a world graph")
 
     def is_free(self, cell: Cell) -> bool:
         """Return whether ``cell`` is on the grid and not a static obstacle."""

@@ -303,7 +303,7 @@ def _support_sizes(world: World, tables: CellTables, rcell: np.ndarray, cell: np
                 + (np.bincount(row[~vis], minlength=cell.size) > 0)).astype(np.int64)
     nbr = world.mover.moves[cell]
     has = nbr >= 0
-    vis = has & tables.visible(np.repeat(rcell[:, None], 4, axis=1), np.where(has, nbr, 0))
+    vis = has & tables.visible(np.repeat(rcell[:, None], nbr.shape[1], axis=1), np.where(has, nbr, 0))
     hidden = has & ~vis
     return vis.sum(axis=1) + ((hidden.sum(axis=1) > 0) | (has.sum(axis=1) == 0))
 

@@ -28,6 +28,7 @@ from symgame.world.graphs import (
     mover_graph,
     robot_graph,
 )
+from symgame.world.graph_world import graph_index, graph_robot, graph_visibility
 from symgame.world.grid import GridIndex, WorldError, grid_index
 from symgame.errors import UnsupportedError
 from symgame.world.visibility import (
@@ -84,6 +85,11 @@ class World:
         return int(self.visible.shape[0])
 
     @property
+    def is_graph(self) -> bool:
+        """Return whether the world is a general world graph (docs/semantics.md section 10.4)."""
+        return self.scenario.graph is not None
+
+    @property
     def heading_view(self) -> bool:
         """Return whether visibility depends on R's heading (``fov < 360``), so turns change it."""
         return self.scenario.fov != 360
@@ -92,14 +98,15 @@ class World:
         """Return ``(src, dst)``: the view rows before and after each of R's steps (-1: disabled).
 
         The steps that can change what R sees, indexed by *edge*: with ``fov 360`` R's moving
-        steps, as the edge ids ``e = cell * 4 + direction`` of `RobotGraph.edge` (turns and
+        steps, as the edge ids ``e = cell * 4 + direction`` of `RobotGraph.edge` (``cell * L +
+        label`` on a graph world, docs/semantics.md section 10.4; turns and
         slips keep R's cell and its view); with a smaller field of view every action, as
         ``e = position * A + a`` (``A`` actions, turns included; a slip keeps the pose).
         `step_edge` maps (position, action) to its edge.
         """
         robot = self.robot
         if not self.heading_view:
-            return np.arange(robot.n_edges, dtype=np.int64) // 4, robot.ahead.astype(np.int64)
+            return np.arange(robot.n_edges, dtype=np.int64) // robot.edge_width, robot.ahead.astype(np.int64)
         succ = robot.succ
         src = np.repeat(self.view_of, succ.shape[1])
         nxt = succ.reshape(-1)
@@ -143,7 +150,19 @@ class World:
 
 
 def build_world(scenario: Scenario) -> World:
-    """Return the grid index, world graphs and visibility relation of ``scenario``."""
+    """Return the grid index, world graphs and visibility relation of ``scenario``.
+
+    A scenario with a world graph (docs/semantics.md section 10.4) gets the same tables from
+    `symgame.world.graph_world`: its nodes are the free cells.
+    """
+    if scenario.graph is not None:
+        grid = graph_index(scenario)
+        robot = graph_robot(scenario, grid)
+        mover = mover_graph(scenario, grid)
+        tables = move_tables(scenario, grid, mover)
+        return World(scenario=scenario, grid=grid, robot=robot, mover=mover,
+                     visible=graph_visibility(scenario), view_of=view_rows(scenario, robot.cell),
+                     moves=tables, history_moves=history_moves(mover, tables))
     grid = grid_index(scenario)
     robot = robot_graph(scenario, grid)
     if scenario.fov != 360 and not robot.has_heading:

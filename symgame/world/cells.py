@@ -101,7 +101,7 @@ def cell_tables(world: World) -> CellTables:
     stay_hidden = ok & (union < F)
 
     # Boundary of the invisible area: hidden cells b with a visible 4-neighbour.
-    adj_rows = np.repeat(np.arange(F, dtype=np.int64), 4)
+    adj_rows = np.repeat(np.arange(F, dtype=np.int64), world.mover.moves.shape[1])
     adj_cols = world.mover.moves.reshape(-1)  # a hidden VC reaches the view by one of its moves
     has = adj_cols >= 0
     adjacency = sp.csr_array((np.ones(int(has.sum())), (adj_rows[has], adj_cols[has])), shape=(F, F))

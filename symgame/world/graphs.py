@@ -99,6 +99,9 @@ class RobotGraph:
     initial: int
     n_edges: int
     slip_exact: Fraction = Fraction(0)
+    edge_width: int = 4
+    """Edge ids are ``cell * edge_width + k``: 4 (directions) on a grid, the number of labels
+    on a graph world (docs/semantics.md section 10.4)."""
 
     @property
     def n_positions(self) -> int:
@@ -126,7 +129,8 @@ class RobotGraph:
 
         For R on the grid ``n_edges = 4F`` and ``ahead.reshape(F, 4)[c, d]`` is the cell one
         step from ``c`` along direction ``d`` when some action of R takes that step; every
-        user of R's steps reads this table instead of the grid's neighbours.
+        user of R's steps reads this table instead of the grid's neighbours. On a graph
+        world ``n_edges = F * edge_width`` and ``k`` is the label of R's edge.
         """
         cached = self.__dict__.get("_ahead")
         if cached is not None:
@@ -149,10 +153,10 @@ class RobotGraph:
         return HEADING_NAMES[h] if h >= 0 else NO_HEADING
 
     def forward_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(e, p, q)``: R's steps, edge id ``e = p * 4 + d`` from cell ``p`` to cell ``q``."""
+        """Return ``(e, p, q)``: R's steps, edge id ``e = p * edge_width + d`` from cell ``p`` to cell ``q``."""
         ahead = self.ahead
         e = np.flatnonzero(ahead >= 0)
-        return e, e // 4, ahead[e]
+        return e, e // self.edge_width, ahead[e]
 
     def outcomes(self, p: np.ndarray, a: np.ndarray | int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(row, position, prob)``: the successor positions of action(s) ``a`` at positions ``p``.
@@ -232,16 +236,16 @@ def robot_graph(scenario: Scenario, grid: GridIndex, *, compass_heading: bool = 
 class MoverGraph:
     """A VC's world graph as a row-stochastic ``(F, F)`` transition matrix over free cells.
 
-    ``degree[i]`` is the number of free 4-neighbours of cell ``i``; ``initial[k]`` is the
-    start cell index of the ``k``-th mover of the scenario.
+    ``degree[i]`` is the number of free 4-neighbours of cell ``i`` (of neighbours, on a
+    graph world); ``initial[k]`` is the start cell index of the ``k``-th mover of the scenario.
     """
 
     transition: sp.csr_array
     degree: np.ndarray
     initial: tuple[int, ...]
     moves: np.ndarray
-    """``(F, 4)`` int64: the cells a VC at cell ``c`` may move to (-1 padding); a VC whose
-    row is empty stays put (``stuck``)."""
+    """``(F, D)`` int64: the cells a VC at cell ``c`` may move to (-1 padding; ``D = 4`` on a
+    grid, the largest degree on a graph world); a VC whose row is empty stays put (``stuck``)."""
     move_src: np.ndarray
     """Flat move table, one entry per move with positive probability: ``move_src[k] ->
     move_dst[k]`` with ``move_prob[k]``; the moves of ``moves`` row by row, then the stay of
@@ -266,7 +270,7 @@ class MoverGraph:
         matrices built from it keep their entry order, and sums their rounding).
         """
         cells = np.asarray(cells, dtype=np.int64)
-        nbr = self.moves[cells]  # (N, 4)
+        nbr = self.moves[cells]  # (N, D)
         deg = self.degree[cells]
         rows, dirs = np.nonzero(nbr >= 0)
         new = nbr[rows, dirs]
@@ -313,7 +317,7 @@ def mover_graph(scenario: Scenario, grid: GridIndex) -> MoverGraph:
     has = nb >= 0
     degree = has.sum(axis=1).astype(np.int64)
 
-    rows = np.repeat(np.arange(n_free, dtype=np.int64), 4)[has.ravel()]
+    rows = np.repeat(np.arange(n_free, dtype=np.int64), nb.shape[1])[has.ravel()]
     cols = nb[has]
     probs = 1.0 / degree[rows]
     # A VC with no free neighbour stays put (docs/semantics.md section 2).
@@ -407,21 +411,24 @@ def _model_table(mover: Mover, graph: MoverGraph, grid: GridIndex) -> MoveTable:
     """Return the table of a non-uniform model (docs/semantics.md section 10.1), exact integers throughout.
 
     All masses share the denominator ``D = 12 * lcm(den(s), den(p))``: the uniform and the
-    directed mass split over at most 4 cells, and 12 is divisible by 1, 2, 3 and 4.
+    directed mass split over at most 4 cells, and 12 is divisible by 1, 2, 3 and 4. On a
+    graph world with up to ``K > 4`` neighbours the 12 is ``lcm(1, ..., K)``.
     """
     F = graph.degree.shape[0]
     nb = graph.moves
+    K = nb.shape[1]
     has = nb >= 0
     deg = graph.degree
     stay = mover.stay
     weight = mover.weight if mover.rule is not None else 0
     weight = Fraction(weight)
-    D = 12 * math.lcm(stay.denominator, weight.denominator)
+    split = 12 if K <= 4 else math.lcm(*range(1, K + 1))
+    D = split * math.lcm(stay.denominator, weight.denominator)
     S, P = int(stay * D), int(weight * D)
     U = D - S - P
-    base = np.zeros((F, 5), dtype=np.int64)
-    base[:, :4] = np.where(has, U // np.maximum(deg, 1)[:, None], 0)
-    base[:, 4] = S + np.where(deg == 0, U, 0)
+    base = np.zeros((F, K + 1), dtype=np.int64)
+    base[:, :K] = np.where(has, U // np.maximum(deg, 1)[:, None], 0)
+    base[:, K] = S + np.where(deg == 0, U, 0)
     dependent = mover.robot_dependent
     if P == 0:
         total = base
@@ -438,7 +445,7 @@ def _model_table(mover: Mover, graph: MoverGraph, grid: GridIndex) -> MoveTable:
             assert mover.target is not None
             targets = np.array([grid.index(mover.target)], dtype=np.int64)
         d_self = dist[:, targets].T  # (T, F): distance from each cell to target t
-        d_nb = np.where(has[None], dist[np.where(has, nb, 0)][:, :, targets].transpose(2, 0, 1), -1)  # (T, F, 4)
+        d_nb = np.where(has[None], dist[np.where(has, nb, 0)][:, :, targets].transpose(2, 0, 1), -1)  # (T, F, K)
         valid = has[None] & (d_nb >= 0)
         if mover.rule is MoverRule.AVOID:
             best = np.where(valid, d_nb, -1).max(axis=2)
@@ -450,13 +457,13 @@ def _model_table(mover: Mover, graph: MoverGraph, grid: GridIndex) -> MoveTable:
         chosen = valid & (d_nb == best[:, :, None]) & strict[:, :, None]
         k = chosen.sum(axis=2)
         total = np.repeat(base[None], targets.size, axis=0)
-        total[:, :, :4] += np.where(chosen, P // np.maximum(k, 1)[:, :, None], 0)
-        total[:, :, 4] += np.where(k == 0, P, 0)
-        total = total.reshape(-1, 5)
+        total[:, :, :K] += np.where(chosen, P // np.maximum(k, 1)[:, :, None], 0)
+        total[:, :, K] += np.where(k == 0, P, 0)
+        total = total.reshape(-1, K + 1)
     n_rows = total.shape[0]
     rows, cols = np.nonzero(total > 0)
     cell = rows % F
-    dst = np.where(cols < 4, nb[cell, np.minimum(cols, 3)], cell).astype(np.int64)
+    dst = np.where(cols < K, nb[cell, np.minimum(cols, K - 1)], cell).astype(np.int64)
     num = total[rows, cols]
     g = np.gcd(num, D)
     ptr = np.zeros(n_rows + 1, dtype=np.int64)
