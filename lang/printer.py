@@ -41,14 +41,15 @@ def format_probability(value: Fraction) -> str:
     return text
 
 
-def _mover_model(mover: Mover) -> str:
+def _mover_model(mover: Mover, cell=None) -> str:
     """Return the clauses of ``mover``'s movement model (empty for the default model)."""
+    _cell_text = cell or _cell
     parts = []
     if mover.stay != 0:
         parts.append(f" stay {format_probability(mover.stay)}")
     if mover.rule is MoverRule.TOWARD:
         assert mover.target is not None
-        parts.append(f" toward {_cell(mover.target)} {format_probability(mover.weight)}")
+        parts.append(f" toward {_cell_text(mover.target)} {format_probability(mover.weight)}")
     elif mover.rule is not None:
         parts.append(f" {mover.rule.value} {format_probability(mover.weight)}")
     return "".join(parts)
@@ -68,6 +69,8 @@ def format_scenario(scenario: Scenario) -> str:
         out.append(f"scenario {_string(s.name)};")
     for name, value in s.constants:
         out.append(f"const {_identifier(name)} = {value};")
+    if s.graph is not None:
+        return _format_graph(s, out)
     out.append(f"grid {s.width} x {s.height};")
     if s.obstacles:
         chars = np.full((s.height, s.width), ".")
@@ -106,6 +109,54 @@ def format_scenario(scenario: Scenario) -> str:
             f"history_cap={s.history_cap} needs the multi-step refinement, "
             f"got {s.refinement}"
         )
+    if s.refinement is not None:
+        cap = "" if s.history_cap is None else f" cap {s.history_cap}"
+        out.append(f"refine {s.refinement.value}{cap};")
+    out.append(f"spec {_bound(s)} [ !collision U goal ];")
+    return "\n".join(out) + "\n"
+
+
+def _format_graph(s: Scenario, out: list[str]) -> str:
+    """Return the text of a graph scenario (docs/semantics.md section 10.4) after its header lines ``out``."""
+    g = s.graph
+    assert g is not None
+    names = [_identifier(n) for n in g.names]
+
+    def node(cell: Cell) -> str:
+        return names[cell[0]]
+
+    def nodes(cells: Iterable[Cell]) -> str:
+        return ", ".join(names[i] for i in sorted(c[0] for c in cells))
+
+    out.append("graph {")
+    out.extend(f"  node {names[i]} at ({x}, {y});" for i, (x, y) in enumerate(g.coords))
+    out.extend(f"  edge {names[a]} - {names[b]};" for a, b in g.links)
+    for k, label in enumerate(g.labels):
+        arrows = [f"{names[a]} -> {names[b]}" for a, lab, b in g.steps if lab == k]
+        if arrows:
+            out.append(f"  action {_identifier(label)}: {', '.join(arrows)};")
+    if g.sees is not None:
+        for i, seen in enumerate(g.sees):
+            others = sorted(seen - {i})
+            if others:
+                out.append(f"  sees {names[i]}: {', '.join(names[j] for j in others)};")
+    out.append("}")
+    robot = s.robot
+    named = "" if robot.name == "R" else f" {_identifier(robot.name)}"
+    slip = "" if robot.slip == 0 else f" slip {robot.slip}"
+    out.append(f"robot{named} at {node(robot.start)}{slip};")
+    out.append(f"goal {nodes(robot.goals)};")
+    for mover in s.movers:
+        out.append(f"mover {_identifier(mover.name)} at {node(mover.start)}{_mover_model(mover, node)};")
+    if g.sees is None:
+        shape = "" if s.view_shape is ViewShape.SQUARE else f" {s.view_shape.value}"
+        out.append(f"view {s.view_range}{shape};")
+    if s.cameras:
+        out.append(f"camera {nodes(s.cameras)};")
+    for region in s.regions:
+        out.append(f"region {_identifier(region.name)} = {nodes(region.cells)};")
+    if s.history_cap is not None and s.refinement is not Refinement.MULTI_STEP:
+        raise ValueError(f"history_cap={s.history_cap} needs the multi-step refinement, got {s.refinement}")
     if s.refinement is not None:
         cap = "" if s.history_cap is None else f" cap {s.history_cap}"
         out.append(f"refine {s.refinement.value}{cap};")

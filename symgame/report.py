@@ -14,8 +14,12 @@ from symgame.results import ModelResult, SolveResult
 
 
 def scenario_summary(scenario: Scenario, visible_pairs: int) -> dict[str, Any]:
-    """Return the facts `symgame check` prints about a checked scenario."""
-    return {
+    """Return the facts `symgame check` prints about a checked scenario.
+
+    A graph world (docs/semantics.md section 10.4) adds ``graph`` (its node, edge and label
+    counts and how visibility is given) and names its nodes in ``robot`` and ``movers``.
+    """
+    out = {
         "name": scenario.name,
         "grid": {"width": scenario.width, "height": scenario.height},
         "free_cells": scenario.free_cell_count,
@@ -34,6 +38,14 @@ def scenario_summary(scenario: Scenario, visible_pairs: int) -> dict[str, Any]:
         "visible_pairs": visible_pairs,
         "constants": dict(scenario.constants),
     }
+    g = scenario.graph
+    if g is not None:
+        out["graph"] = {"nodes": g.n_nodes, "mover_edges": len(g.links), "robot_edges": len(g.steps),
+                        "labels": list(g.labels), "visibility": "range" if g.sees is None else "explicit"}
+        out["robot"]["node"] = g.name_of(scenario.robot.start)
+        for m, row in zip(scenario.movers, out["movers"]):
+            row["node"] = g.name_of(m.start)
+    return out
 
 
 def _spec_text(scenario: Scenario) -> str:
@@ -68,6 +80,17 @@ def format_summary(summary: dict[str, Any]) -> str:
         ("visible pairs", f"{summary['visible_pairs']} "
          + ("(robot cell, mover cell)" if summary.get("fov", 360) == 360 else "(robot pose, mover cell)")),
     ]
+    graph = summary.get("graph")
+    if graph is not None:  # a graph world names its nodes (docs/semantics.md section 10.4)
+        labels = ", ".join(graph["labels"])
+        view = ("explicit 'sees' lists" if graph["visibility"] == "explicit"
+                else f"range {summary['view_range']} {summary.get('view_shape', 'square')} on coordinates, no occlusion")
+        rows[2] = ("graph", f"{graph['nodes']} nodes, {graph['mover_edges']} mover edges, "
+                            f"{graph['robot_edges']} robot edges (labels {labels})")
+        rows[3] = ("robot", f"R at {r['node']}" + ("" if r.get("slip", "0") == "0" else f", slip {r['slip']}"))
+        rows[4] = ("movers", ", ".join(f"{m['name']} at {m['node']}" for m in summary["movers"]))
+        rows[6] = ("visibility", view)
+        rows[-1] = ("visible pairs", f"{summary['visible_pairs']} (robot node, mover node)")
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k.ljust(width)}  {v}" for k, v in rows)
 

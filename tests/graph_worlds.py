@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from symgame.model import Movement, Region, Robot, Scenario, WorldGraph
+from symgame.model import Heading, Movement, Region, Robot, Scenario, WorldGraph
 from symgame.world import build_world
 
 
@@ -40,8 +40,8 @@ def grid_as_graph(scenario: Scenario) -> Scenario:
     regions = tuple(Region(r.name, frozenset(node(c) for c in r.cells if scenario.is_free(c)))
                     for r in scenario.regions)
     return dataclasses.replace(
-        scenario, width=n, height=1, obstacles=frozenset(), graph=graph,
-        robot=Robot(node(robot.start), robot.heading, frozenset(node(g) for g in robot.goals), robot.name,
+        scenario, width=n, height=1, obstacles=frozenset(), graph=graph, view_range=3,  # unused: `sees` is explicit
+        robot=Robot(node(robot.start), Heading.E, frozenset(node(g) for g in robot.goals), robot.name,
                     Movement.GRAPH, robot.slip),
         movers=movers, cameras=frozenset(node(c) for c in scenario.cameras), regions=regions)
 

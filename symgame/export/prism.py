@@ -101,6 +101,14 @@ def _robot_module(wt: WorldText, guards: dict[str, str] | None = None) -> list[s
     """
     guards = guards or {}
     lines = ["module robot", *wt.robot_decl()]
+    if wt.world.is_graph:  # docs/semantics.md section 10.4: one command per labelled edge
+        for d, label in enumerate(wt.action_labels()):
+            for a, b in wt.graph_steps(d):
+                g = conjoin(guards.get(label, "true"), f"x={a}")
+                lines.append(f"  [{label}] {g} -> {wt.slipped(f'(x{chr(39)}={b})')}; // {wt.scenario.graph.names[a]} -> "
+                             f"{wt.scenario.graph.names[b]}")
+        lines.append("endmodule")
+        return lines
     if not wt.has_heading:
         for d, label in enumerate(wt.action_labels()):
             ok = wt.fwd_expr(d)

@@ -144,6 +144,11 @@ class WorldText:
         ok = np.flatnonzero(self.world.robot.ahead.reshape(-1, 4)[:, heading] >= 0)
         return self.cells(self.cell_mask(ok))
 
+    def graph_steps(self, label: int) -> list[tuple[int, int]]:
+        """Return R's edges ``(src, dst)`` (node numbers) labelled ``label`` on a graph world (section 10.4)."""
+        succ = self.world.robot.succ[:, label]
+        return [(int(a), int(succ[a])) for a in np.flatnonzero(succ >= 0)]
+
     def fwd_update(self, heading: int) -> str:
         """Return the update of R's cell for one forward step along ``heading``."""
         dx, dy = (int(v) for v in HEADING_DELTAS[heading])
@@ -186,7 +191,9 @@ class WorldText:
         command per cell (and per R cell for ``chase``/``avoid``) with exact rationals.
         """
         mx, my = mover_vars(j)
-        if self.world.move_table(j - 1).uniform is None:
+        if self.world.move_table(j - 1).uniform is None or self.world.is_graph:
+            # a movement model, or any mover on a graph world (docs/semantics.md 10.4): one
+            # command per cell with its exact distribution
             out_m: list[tuple[str, str]] = []
             for c in range(self.world.grid.n_free):
                 cx, cy = (int(v) for v in self.world.grid.free_cells[c])
@@ -223,8 +230,14 @@ class WorldText:
         return cells_expr(self.cameras, self.free, xv, yv)
 
     def _window(self, cx: int, cy: int) -> tuple[int, int, int, int]:
-        """Return the view window ``(x0, y0, x1, y1)`` around a cell, clipped to the grid."""
+        """Return the view window ``(x0, y0, x1, y1)`` around a cell, clipped to the grid.
+
+        On a graph world (docs/semantics.md section 10.4) visibility has no window: the whole
+        strip of nodes.
+        """
         s, r = self.scenario, self.scenario.view_range
+        if s.graph is not None:
+            return 0, 0, s.width - 1, 0
         return max(0, cx - r), max(0, cy - r), min(s.width - 1, cx + r), min(s.height - 1, cy + r)
 
     def _window_expr(self, p: int, xv: str, yv: str, *, cameras_matter: bool) -> str:
