@@ -136,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
     if args.cell_px is not None and not 2 <= args.cell_px <= 200:
         raise UnsupportedError(f"--cell-px {args.cell_px}: expected 2 .. 200 pixels")
     scenario = _load(args)
+    if scenario.graph is not None:
+        return _run_graph(args, scenario)
     pose = parse_pose(args.view, scenario) if args.view else None
     world = build_world(scenario)
     values = arrows = None
@@ -162,4 +164,38 @@ def run(args: argparse.Namespace) -> int:
     handles = legend_handles(scenario, view=pose is not None, strategy=arrows is not None, values=values is not None)
     save_figure(img, scenario, args.output, "\n".join(parts), handles, values=scale if values is not None else None)
     print(f"wrote {args.output} ({scenario.width} x {scenario.height} grid, {px} pixels per cell)")
+    return 0
+
+
+def _run_graph(args: argparse.Namespace, scenario: Scenario) -> int:
+    """Run ``symgame render`` on a graph world (docs/semantics.md section 10.4): ``--view NODE``."""
+    from symgame.viz.graph_picture import save_graph_figure
+    from symgame.viz.layers import far_blocks, solve_for_pictures, value_map
+    from symgame.world import build_world
+
+    g = scenario.graph
+    assert g is not None
+    world = build_world(scenario)
+    view = None
+    parts = [scenario.name or Path(args.file).stem]
+    if args.view:
+        if args.view not in g.names:
+            raise UnsupportedError(f"--view {args.view!r}: on a graph world give a node name, one of "
+                                   f"{', '.join(g.names)}")
+        view = g.names.index(args.view)
+        parts.append(f"nodes visible from {args.view}")
+    values = actions = None
+    refinement = Refinement(args.refine) if args.refine else (scenario.refinement or Refinement.ONE_STEP)
+    if args.values or args.strategy:
+        solved = solve_for_pictures(scenario, refinement, args.cap if args.cap is not None else scenario.history_cap)
+        if args.values:
+            values = value_map(solved)[0]
+            parts.append(f"game value per R node (movers far), {refinement.value}; initial {solved.value:.4f}")
+        if args.strategy:
+            blocks = far_blocks(solved)
+            ok = (blocks >= 0) & ~world.robot.goal
+            actions = np.where(ok, solved.actions[np.maximum(blocks, 0)], -1)
+            parts.append(f"R's action per node (movers far), {refinement.value}")
+    save_graph_figure(world, args.output, "\n".join(parts), view=view, values=values, actions=actions)
+    print(f"wrote {args.output} (graph of {g.n_nodes} nodes)")
     return 0
