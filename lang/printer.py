@@ -136,10 +136,10 @@ def _format_graph(s: Scenario, out: list[str]) -> str:
         if arrows:
             out.append(f"  action {_identifier(label)}: {', '.join(arrows)};")
     if g.sees is not None:
-        for i, seen in enumerate(g.sees):
-            others = sorted(seen - {i})
-            if others:
-                out.append(f"  sees {names[i]}: {', '.join(names[j] for j in others)};")
+        lines = [f"  sees {names[i]}: {', '.join(names[j] for j in sorted(seen - {i}))};"
+                 for i, seen in enumerate(g.sees) if seen - {i}]
+        # explicit visibility where every node sees only itself still needs one list
+        out.extend(lines or [f"  sees {names[0]}: {names[0]};"])
     out.append("}")
     robot = s.robot
     named = "" if robot.name == "R" else f" {_identifier(robot.name)}"

@@ -7,6 +7,7 @@
 * `worlds_with_regions`: `worlds` with a random partition into regions (refinement tests);
 * `visibility_scenarios`: grids up to 8 x 8 with any obstacles, for the visibility relation
   (no reachability needed);
+* `graph_worlds`: a solvable general world graph (docs/semantics.md section 10.4);
 * `valid_scenarios`: every field of a checked `Scenario` (names, regions, refinement,
   specification, constants), for the language's round trip.
 
@@ -37,6 +38,7 @@ from symgame.model import (
     Scenario,
     Specification,
     ViewShape,
+    WorldGraph,
 )
 
 Ends = Literal["corner", "random"]
@@ -211,3 +213,68 @@ def valid_scenarios(draw: st.DrawFn) -> Scenario:
                     view_shape=draw(st.sampled_from(ViewShape)), fov=fov,
                     cameras=cameras, regions=regions, refinement=refinement,
                     history_cap=cap, spec=Specification(comparison, threshold), name=name, constants=constants)
+
+
+@st.composite
+def graph_worlds(draw: st.DrawFn, max_nodes: int = 6, movers: int = 2, regions: int = 0) -> Scenario:
+    """Draw a solvable graph-world scenario (docs/semantics.md section 10.4).
+
+    2 .. ``max_nodes`` nodes at small integer coordinates, random mover edges, 1 .. 3 labels
+    with random R edges (self-loops included; every node gets at least one outgoing edge, so
+    R always has an action), start node 0 and a goal reachable from it, up to ``movers``
+    movers with drawn movement models (one on graphs of more than 5 nodes), explicit
+    visibility or a range and shape on the coordinates, up to two cameras, optional regions.
+    """
+    n = draw(st.integers(2, max_nodes))
+    coords = tuple((draw(st.integers(0, 4)), draw(st.integers(0, 4))) for _ in range(n))
+    links = tuple((i, j) for i in range(n) for j in range(i + 1, n) if draw(st.integers(0, 2)) == 0)
+    labels = ("a", "b", "c")[:draw(st.integers(1, 3))]
+    steps: dict[tuple[int, int], int] = {}
+    for i in range(n):
+        for k in range(len(labels)):
+            dst = draw(st.one_of(st.none(), st.integers(0, n - 1)))
+            if dst is not None:
+                steps[(i, k)] = dst
+        if not any((i, k) in steps for k in range(len(labels))):
+            steps[(i, 0)] = (i + 1) % n
+    succ: dict[int, set[int]] = {}
+    for (i, _), j in steps.items():
+        succ.setdefault(i, set()).add(j)
+    seen, todo = {0}, [0]
+    while todo:
+        for j in succ.get(todo.pop(), ()):
+            if j not in seen:
+                seen.add(j)
+                todo.append(j)
+    if seen == {0}:
+        steps[(0, 0)] = 1
+        seen = {0, 1}
+        todo = [1]
+        while todo:
+            for j in succ.get(todo.pop(), ()):
+                if j not in seen:
+                    seen.add(j)
+                    todo.append(j)
+    goal = draw(st.sampled_from(sorted(seen - {0})))
+    used = sorted({k for _, k in steps})  # a label is declared by its edges: keep the used ones, in order
+    labels = tuple(labels[k] for k in used)
+    steps = {(i, used.index(k)): j for (i, k), j in steps.items()}
+    explicit = draw(st.booleans())
+    sees = tuple(frozenset(draw(st.sets(st.integers(0, n - 1)))) | {i} for i in range(n)) if explicit else None
+    graph = WorldGraph(tuple(f"n{i}" for i in range(n)), coords, links, labels,
+                       tuple((i, k, j) for (i, k), j in sorted(steps.items())), sees)
+    cells = [(i, 0) for i in range(n)]
+    n_movers = draw(st.integers(1, movers)) if n <= 5 else 1
+    mover_list = tuple(_mover_model(draw, f"M{m}", draw(st.sampled_from(cells[1:])), cells) for m in range(n_movers))
+    region_list: tuple[Region, ...] = ()
+    if regions:
+        labs = [draw(st.integers(-1, regions - 1)) for _ in cells]
+        region_list = tuple(Region(f"r{k}", frozenset(c for c, lab in zip(cells, labs) if lab == k))
+                            for k in range(regions) if k in labs)
+    return Scenario(width=n, height=1, obstacles=frozenset(),
+                    robot=Robot((0, 0), Heading.E, frozenset({(goal, 0)}), movement=Movement.GRAPH,
+                                slip=draw(st.sampled_from([Fraction(0), Fraction(1, 4)]))),
+                    movers=mover_list, view_range=3 if explicit else draw(st.integers(0, 3)),
+                    view_shape=ViewShape.SQUARE if explicit else draw(st.sampled_from(list(ViewShape))),
+                    cameras=frozenset(draw(st.sets(st.sampled_from(cells), max_size=2))), regions=region_list,
+                    graph=graph)

@@ -79,7 +79,6 @@ def save_graph_figure(world: World, path: str | Path, title: str, *, view: int |
                         ha="center", va="center", fontsize=7, fontweight="bold", zorder=6,
                         bbox={"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.85})
     start = s.robot.start[0]
-    ax.annotate("", xy=tuple(xy[start]), xytext=(0, 0), textcoords="offset points")
     ax.scatter([xy[start, 0] - 0.35], [xy[start, 1] - 0.35], s=120, marker="^", c=[_rgb(fr.ROBOT)], zorder=7)
     for m in s.movers:
         ax.scatter([xy[m.start[0], 0]], [xy[m.start[0], 1]], s=380, facecolors="none",
