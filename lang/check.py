@@ -592,6 +592,10 @@ class _Checker:
                 k = label_of[label]
                 for src, dst in item.arrows:
                     a, b = self._node(src.text, src.span), self._node(dst.text, dst.span)
+                    if a == b:
+                        raise InvalidValueError(
+                            f"the robot's edge '{label}' goes from node '{src.text}' to itself; every action of "
+                            "the robot moves it to another node (a slip is what leaves it in place)", dst.span)
                     first = graph.steps.get((a, k))
                     if first is not None:
                         raise DuplicateNameError(
@@ -826,9 +830,13 @@ class _Checker:
         succ: dict[int, list[int]] = {}
         for (a, _), (b, _) in graph.steps.items():
             succ.setdefault(a, []).append(b)
+        goal_parts = [(item, cells) for placed in st.goals for item, cells in ((i, i.cells()) for i in placed.items)]
+        goal_nodes = {c[0] for _, cells in goal_parts for c in cells}
         reach, todo = {start[0]}, [start[0]]
         while todo:
             a = todo.pop()
+            if a in goal_nodes:
+                continue  # the goal is absorbing: R needs no action there and never leaves it
             if a not in succ:
                 raise PlacementError(f"the robot can reach node '{names[a]}', which has no edge of the robot "
                                      f"out of it: it would have no action there (add an 'action' edge out of it)",
@@ -837,7 +845,6 @@ class _Checker:
                 if b not in reach:
                     reach.add(b)
                     todo.append(b)
-        goal_parts = [(item, cells) for placed in st.goals for item, cells in ((i, i.cells()) for i in placed.items)]
         for item, cells in goal_parts:
             for c in cells:
                 if c[0] not in reach:

@@ -252,6 +252,8 @@ class WorldGraph:
         for src, label, dst in self.steps:
             if not (0 <= src < n and 0 <= dst < n and 0 <= label < len(self.labels)):
                 raise ValueError(f"R's edge {(src, label, dst)!r} names an unknown node or label")
+            if src == dst:
+                raise ValueError(f"R's edge {(src, label, dst)!r} goes from a node to itself; R's actions move it")
             if (src, label) in seen:
                 raise ValueError(f"label {self.labels[label]!r} appears twice at node {self.names[src]!r}")
             seen.add((src, label))

@@ -220,7 +220,7 @@ def graph_worlds(draw: st.DrawFn, max_nodes: int = 6, movers: int = 2, regions: 
     """Draw a solvable graph-world scenario (docs/semantics.md section 10.4).
 
     2 .. ``max_nodes`` nodes at small integer coordinates, random mover edges, 1 .. 3 labels
-    with random R edges (self-loops included; every node gets at least one outgoing edge, so
+    with random R edges between distinct nodes (every node gets at least one outgoing edge, so
     R always has an action), start node 0 and a goal reachable from it, up to ``movers``
     movers with drawn movement models (one on graphs of more than 5 nodes), explicit
     visibility or a range and shape on the coordinates, up to two cameras, optional regions.
@@ -232,9 +232,9 @@ def graph_worlds(draw: st.DrawFn, max_nodes: int = 6, movers: int = 2, regions: 
     steps: dict[tuple[int, int], int] = {}
     for i in range(n):
         for k in range(len(labels)):
-            dst = draw(st.one_of(st.none(), st.integers(0, n - 1)))
+            dst = draw(st.one_of(st.none(), st.integers(0, n - 2)))
             if dst is not None:
-                steps[(i, k)] = dst
+                steps[(i, k)] = dst + (dst >= i)  # any other node
         if not any((i, k) in steps for k in range(len(labels))):
             steps[(i, 0)] = (i + 1) % n
     succ: dict[int, set[int]] = {}

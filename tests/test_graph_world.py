@@ -32,10 +32,17 @@ import lang
 from lang.errors import LanguageError
 from symgame.cli import main
 from symgame.engines import get_engine
+from symgame.export.prism import world_mdp
 from symgame.model import Movement, Mover, MoverRule, Refinement
 from symgame.progress import silent
 from symgame.results import SolveOptions
 from symgame.world import build_world
+
+try:  # Storm is the oracle of the export tests (tests/test_storm_oracle.py)
+    from test_export_prism import storm_model
+    from test_storm_oracle import CHAIN_PROPERTY, MDP_PROPERTY, lifted_text, storm_value
+except ImportError:  # pragma: no cover - without stormpy the Storm tests skip
+    storm_model = None
 
 ROOT = Path(__file__).resolve().parent.parent
 OFFICE = ROOT / "examples" / "office_graph.sg"
@@ -102,7 +109,7 @@ TAIL = "robot at a;\ngoal b;\nmover VC at b;\n"
 ERRORS = [
     # (text, error pattern, line, column)
     (GRAPH.replace("edge a - b;", "edge a - z;") + TAIL, r"unknown node 'z'; the nodes are: a, b", 3, 12),
-    (GRAPH.replace("b -> a;", "b -> a, a -> a;") + TAIL, r"label 'go' appears twice at node 'a' \(first at 4:14\)", 4, 30),
+    (GRAPH.replace("b -> a;", "b -> a, a -> b;") + TAIL, r"label 'go' appears twice at node 'a' \(first at 4:14\)", 4, 30),
     (GRAPH.replace("node b at (1, 0);", "node b at (1, 0); node a at (2, 0);") + TAIL,
      r"duplicate name 'a': already declared as a node", 2, 44),
     (GRAPH + TAIL.replace("mover VC at b", "mover VC at q"), r"unknown node 'q'", 8, 13),
@@ -116,9 +123,14 @@ ERRORS = [
     (GRAPH + "view 2 fov 90;\n" + TAIL, r"no field of view", 6, 12),
     (GRAPH.replace("}", "  sees a: b;\n}") + "view 2;\n" + TAIL, r"explicit 'sees' lists.*'view'", 7, 1),
     (GRAPH.replace("}", "  sees a: b;\n  sees a: b;\n}") + TAIL, r"a second 'sees' list for node 'a'", 6, 3),
-    (GRAPH.replace("go: a -> b", "go: a -> a") + TAIL, r"goal node 'b' cannot be reached", 7, 6),
-    (GRAPH.replace(", b -> a", "") + TAIL, r"can reach node 'b', which has no edge of the robot out of it", 6, 10),
+    (GRAPH.replace("node b at (1, 0);", "node b at (1, 0); node c at (2, 0);") + TAIL.replace("goal b", "goal c"),
+     r"goal node 'c' cannot be reached", 7, 6),
+    (GRAPH.replace("node b at (1, 0);", "node b at (1, 0); node c at (2, 0);").replace(
+        "action go: a -> b, b -> a;", "action go: a -> b;\n  action back: a -> c;") + TAIL.replace("goal b", "goal c"),
+     r"can reach node 'b', which has no edge of the robot out of it", 7, 10),
     (GRAPH.replace("edge a - b;", "edge a - a;") + TAIL, r"edge from node 'a' to itself", 3, 12),
+    (GRAPH.replace("action go: a -> b, b -> a;", "action go: a -> b, b -> a;\n  action wait: a -> a;") + TAIL,
+     r"edge 'wait' goes from node 'a' to itself", 5, 21),
     (GRAPH + TAIL.replace("goal b", "goal rect a to b"), r"'rect' needs a grid", 7, 6),
     (GRAPH + "obstacle a;\n" + TAIL, r"no obstacles or maps", 6, 1),
     ("grid 3 x 3;\nrobot at (0, 0) facing E;\ngoal hall;\nmover VC at (2, 2);\n", r"'hall' is not a cell", 3, 6),
@@ -212,18 +224,23 @@ def test_degree_above_four_has_exact_tables():
 
 @pytest.mark.parametrize("model,value", [
     # R a -> b -> c (goal), the mover starts on c; everything is visible (view 5, no occlusion).
-    # uniform: the mover goes to a or b (1/2 each); b is R's cell: collision; from a R steps to
-    # the goal c at once: 1/2.
+    # R's first step takes it to b; then the mover moves; then R's only action takes it onto c,
+    # where a mover still on c is a collision *on the goal*, which counts as success
+    # (docs/semantics.md section 3). So R fails exactly when the mover steps onto b.
+    # uniform: a or b, 1/2 each: 1/2.
     ("", Fraction(1, 2)),
-    # stay 1/2: stays on c (1/2, then R's step onto c collides), a (1/4, safe), b (1/4, collision): 1/4.
-    (" stay 1/2", Fraction(1, 4)),
-    # chase 1: R is on b; the mover's neighbours a (distance 1 to b) and b (0): it steps onto b: 0.
+    # stay 1/2: c (1/2, success on the goal), a (1/4), b (1/4, collision): 3/4.
+    (" stay 1/2", Fraction(3, 4)),
+    # chase 1: R is on b; the mover's neighbours a (distance 1 to b) and b (0 < d(c, b) = 1):
+    # it steps onto b: 0.
     (" chase 1", Fraction(0)),
-    # avoid 1: d(c, b) = 1, neighbours a (1) and b (0): none strictly farther, so it stays on c,
-    # where R's only action takes it: 0.
-    (" avoid 1", Fraction(0)),
-    # avoid 1/2: 1/2 stays (collision next), 1/4 to a (safe), 1/4 to b (collision): 1/4.
-    (" avoid 1/2", Fraction(1, 4)),
+    # avoid 1: d(c, b) = 1, neighbours a (1) and b (0): none strictly farther, so the mass stays
+    # on c: 1.
+    (" avoid 1", Fraction(1)),
+    # avoid 1/2: 1/2 stays on c, 1/4 to a, 1/4 to b: 3/4.
+    (" avoid 1/2", Fraction(3, 4)),
+    # chase 1/3: 1/3 to b, uniform 2/3 split a / b: fails with 1/3 + 1/3: 1/3.
+    (" chase 1/3", Fraction(1, 3)),
 ])
 def test_triangle_values_by_hand(model, value):
     s = lang.load_string(TRIANGLE.format(model=model))
@@ -321,11 +338,6 @@ def test_symbolic_agrees_on_the_office():
 
 
 def _storm_checks(scenario) -> None:
-    from test_storm_oracle import CHAIN_PROPERTY, MDP_PROPERTY, lifted_text, storm_value
-
-    from symgame.export.prism import world_mdp
-    from test_export_prism import storm_model
-
     result = _solve("explicit", scenario, naive=False)
     assert storm_value(world_mdp(scenario), MDP_PROPERTY, exact=False) == pytest.approx(result.mdp.value, abs=TOL)
     assert storm_value(lifted_text(scenario, result), CHAIN_PROPERTY, exact=False) == pytest.approx(
@@ -340,10 +352,14 @@ def test_storm_agrees_on_the_office():
     _storm_checks(lang.load_file(OFFICE))
 
 
+def test_storm_agrees_on_random_graphs():
+    pytest.importorskip("stormpy")
+    _storm_on_random_graphs()
+
+
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(graph_worlds(movers=1))
-def test_storm_agrees_on_random_graphs(scenario):
-    pytest.importorskip("stormpy")
+def _storm_on_random_graphs(scenario):
     _storm_checks(scenario)
 
 
