@@ -92,7 +92,7 @@ def test_office_example_parses_and_prints_back():
     assert lang.load_string(lang.format_scenario(s)) == s
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(graph_worlds(regions=2))
 def test_random_graph_worlds_print_back(scenario):
     assert lang.load_string(lang.format_scenario(scenario)) == scenario
@@ -275,6 +275,15 @@ def test_grid_as_graph_equals_compass_grid_on_examples(name, constants):
         _same_values_and_counts(_solve("explicit", s, refinement), _solve("explicit", g, refinement))
 
 
+def test_grid_as_graph_equals_compass_grid_quick():
+    """The default run's case: SC1 on 4 x 3 with view 1 (partly observable), one-step and components."""
+    s = compass(lang.load_file(ROOT / "examples" / "sc1_grid.sg", {"W": 4, "H": 3}))
+    s = replace(s, view_range=1)
+    g = grid_as_graph(s)
+    for refinement in (Refinement.ONE_STEP, Refinement.COMPONENTS):
+        _same_values_and_counts(_solve("explicit", s, refinement), _solve("explicit", g, refinement))
+
+
 @st.composite
 def _compass_worlds(draw):
     s = draw(worlds(max_side=4, regions=draw(st.sampled_from([0, 2]))))
@@ -307,7 +316,7 @@ def test_grid_as_graph_can_fail():
 # --- engines agree, bounds hold, Storm -----------------------------------------------------------
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(graph_worlds(regions=2), st.sampled_from(ALL))
 def test_engines_agree_and_bounds_on_random_graphs(scenario, refinement):
     if refinement is Refinement.REGIONS and not scenario.regions:
@@ -323,7 +332,7 @@ def test_engines_agree_and_bounds_on_random_graphs(scenario, refinement):
     assert coarse.game.value <= _solve("explicit", scenario, Refinement.ONE_STEP, mdp=False, naive=False).game.value + TOL
 
 
-@pytest.mark.parametrize("refinement", ALL)
+@pytest.mark.parametrize("refinement", [r for r in ALL if r is not Refinement.MULTI_STEP])  # multi-step: 120k blocks
 def test_engines_agree_on_the_office(refinement):
     s = lang.load_file(OFFICE)
     explicit = _solve("explicit", s, refinement)

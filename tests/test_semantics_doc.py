@@ -51,7 +51,7 @@ def test_the_reference_has_sections_1_to_10():
     sections = _sections()
     assert {str(n) for n in range(1, 11)} <= sections
     # an extension is announced as planned until it is implemented (then listed here)
-    implemented = {"10.1", "10.2", "10.3"}
+    implemented = {"10.1", "10.2", "10.3", "10.4"}
     ten = DOC.read_text().split("## 10.", 1)[1]
     headings = re.findall(r"^### (10\.\d) (.*)$", ten, re.M)
     assert len(headings) == 4
