@@ -86,7 +86,7 @@ mover VC at c{model};
 def test_office_example_parses_and_prints_back():
     s = lang.load_file(OFFICE)
     g = s.graph
-    assert g is not None and g.n_nodes == 11 and len(g.links) == 12 and g.labels == ("east", "west", "south", "north")
+    assert g is not None and g.n_nodes == 11 and len(g.links) == 13 and g.labels == ("east", "west", "south", "north")
     assert s.robot.movement is Movement.GRAPH and s.robot.start == g.cell("office1")
     assert s.movers[1].rule is MoverRule.TOWARD and s.movers[1].target == g.cell("office2")
     assert lang.load_string(lang.format_scenario(s)) == s
@@ -158,7 +158,7 @@ def test_cli_error_exit_2(tmp_path, capsys):
 def test_check_summary_names_the_graph(capsys):
     assert main(["check", str(OFFICE)]) == 0
     out = capsys.readouterr().out
-    assert "11 nodes, 12 mover edges, 24 robot edges (labels east, west, south, north)" in out
+    assert "11 nodes, 13 mover edges, 21 robot edges (labels east, west, south, north)" in out
     assert "R at office1" in out and "visitor at meeting, cleaner at kitchen" in out
     assert "explicit 'sees' lists" in out
 
@@ -172,13 +172,15 @@ def test_world_tables_of_the_office():
     g = s.graph
     i = g.names.index
     assert w.robot.actions == g.labels and not w.robot.has_heading and w.robot.edge_width == 4
-    assert w.robot.succ[i("hall2"), g.labels.index("north")] == i("office2")
-    assert w.robot.succ[i("office2"), g.labels.index("north")] == -1
+    assert w.robot.succ[i("hall0"), g.labels.index("north")] == i("office1")
+    assert w.robot.succ[i("office1"), g.labels.index("east")] == i("hall1")
+    assert w.robot.succ[i("hall2"), g.labels.index("north")] == -1  # R may not enter office 2
+    assert (w.robot.succ[i("office2")] == -1).all()
     assert sorted(w.mover.moves[i("hall4")][w.mover.moves[i("hall4")] >= 0]) == sorted(
         [i("hall3"), i("office3"), i("lobby")])
     vis = w.visible.toarray()
     assert vis[i("office1"), i("hall0")] and not vis[i("office1"), i("hall2")]
-    assert vis[i("office1"), i("hall1")] and vis[i("office1"), i("hall3")]  # the cameras
+    assert vis[i("office1"), i("hall3")] and vis[i("kitchen"), i("hall3")]  # a camera
     assert vis[i("lobby"), i("lobby")]
 
 
