@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
-
 from symgame.model import Heading, Movement, Region, Robot, Scenario, WorldGraph
 from symgame.world import build_world
 
@@ -51,4 +49,4 @@ def compass(scenario: Scenario) -> Scenario:
     return dataclasses.replace(scenario, robot=dataclasses.replace(scenario.robot, movement=Movement.COMPASS))
 
 
-__all__ = ["compass", "grid_as_graph", "np"]
+__all__ = ["compass", "grid_as_graph"]

@@ -366,8 +366,8 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
     if scenario.robot.movement is not Movement.HEADING or scenario.robot.slip != 0:
         # the smg's selector states encode the forward step of a heading robot without slip
         raise ExportError("prism-smg export supports the heading robot without slip only; a compass "
-                          "robot or slip (docs/semantics.md section 10.2) is exported as prism-mdp, "
-                          "prism-pomdp or prism-dtmc")
+                          "robot, a graph world's robot or slip (docs/semantics.md sections 10.2, 10.4) "
+                          "is exported as prism-mdp, prism-pomdp or prism-dtmc")
     world = build_world(scenario)
     world.require_cell_view("the prism-smg export (visibility written over R's cell)")
     g = _GameText(world, refinement is Refinement.ONE_STEP)

@@ -111,6 +111,9 @@ class WorldText:
         """Return the declarations of R's variables with their initial values."""
         s = self.scenario
         (sx, sy), h0 = s.robot.start, int(s.robot.heading)
+        if s.graph is not None:  # docs/semantics.md section 10.4: x is the node, in declaration order
+            return [f"  x : [0..{s.width - 1}] init {sx}; // R's node ({s.graph.name_of(s.robot.start)})",
+                    "  y : [0..0] init 0; // always 0 on a graph world"]
         out = [
             f"  x : [0..{s.width - 1}] init {sx}; // R's column",
             f"  y : [0..{s.height - 1}] init {sy}; // R's row (0 = top)",
