@@ -186,6 +186,9 @@ def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
     p.add_argument("--regions", default=None, metavar="KxK",
                    help="replace the scenario's regions by generated K x K blocks (for --refine regions)")
     add_precision_args(p)
+    p.add_argument("--max-memory", default=None, metavar="SIZE",
+                   help="refuse (exit 2) a solve whose memory estimate is above SIZE, e.g. 8G or 50%% "
+                        "(default: 80%% of the memory available, from the OS and cgroup limits)")
     if not minimal:
         p.add_argument("--no-lift", action="store_true", help="do not build and solve the lifted chain")
         p.add_argument("--no-mdp", action="store_true", help="do not build and solve the fully observable MDP")
@@ -248,14 +251,33 @@ def _options(args: argparse.Namespace, scenario: Scenario) -> SolveOptions:
                         precision=precision)
 
 
+def _max_memory(args: argparse.Namespace) -> tuple[int, bool]:
+    """Return the bytes of ``--max-memory`` (default: 80 % of the available memory) and whether it is the default."""
+    from symgame.sizes import default_max_memory, parse_memory
+
+    text = getattr(args, "max_memory", None)
+    if text is None:
+        return default_max_memory(), True
+    try:
+        return parse_memory(text), False
+    except ValueError as err:
+        raise UnsupportedError(str(err)) from None
+
+
 def _solve(args: argparse.Namespace, scenario: Scenario, options: SolveOptions):
     from symgame.engines import choose_engine
-    from symgame.sizes import check_engine
+    from symgame.sizes import check_engine, check_memory, estimate_memory, format_bytes
 
-    engine, reason = choose_engine(args.engine, scenario)
+    limit, from_default = _max_memory(args)
+    engine, reason = choose_engine(args.engine, scenario, options, limit)
     check_engine(scenario, engine.name)
-    _enter(f"solving with the {engine.name} engine")
+    estimate = estimate_memory(scenario, engine.name, refinement=options.refinement.value,
+                               history_cap=options.history_cap, lift=options.lift, mdp=options.mdp,
+                               naive=options.naive)
     progress = Progress(stream=None if args.quiet else sys.stderr)
+    progress.note(f"estimate: {estimate.describe()}, limit {format_bytes(limit)}")
+    check_memory(estimate, limit, from_default=from_default)
+    _enter(f"solving with the {engine.name} engine")
     result = engine.solve(scenario, options, progress)
     result.engine_reason = reason
     return result

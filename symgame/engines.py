@@ -3,10 +3,10 @@
 Engines implement `symgame.solver.Engine`; this module is the only place that knows them
 all, so the CLI depends on it and not on any engine's internals.
 
-``auto`` picks by the scenario's size (measured in bench/, 2026-12-12); every engine
-builds every refinement. The explicit engine is the fastest end to end at every size it
-fits: SC1 100 x 100 (10,000 free cells) in 101 s and 10.6 GB; at 200 x 200 it passes
-20 GB. So `auto` takes it up to `AUTO_EXPLICIT_MAX_FREE_CELLS` free cells. Above that it
+``auto`` picks by the memory estimate of `symgame.sizes.estimate_memory` (measured in
+bench/, 2026-12-12); every engine builds every refinement. The explicit engine is the
+fastest end to end at every size it fits (SC1 100 x 100 in 101 s; at 200 x 200 it passes
+20 GB), so `auto` takes it whenever its estimate is within ``--max-memory``. Otherwise it
 takes the hybrid engine, whose symbolic construction needs a fraction of the memory and
 which says plainly when a model is too large to convert. The pure symbolic engine is
 chosen only on request: its MTBDD value iteration is slow when values do not compress,
@@ -17,14 +17,10 @@ from __future__ import annotations
 
 from symgame.explicit.engine import ExplicitEngine
 from symgame.model import Scenario
-from symgame.solver import Engine
+from symgame.solver import Engine, SolveOptions
 
 ENGINE_NAMES = ("explicit", "symbolic", "hybrid")
 """Engines selectable with ``--engine`` (besides ``auto``)."""
-
-AUTO_EXPLICIT_MAX_FREE_CELLS = 12_000
-"""``auto`` uses the explicit engine up to this many free cells (about 110 x 110)."""
-
 
 
 def get_engine(name: str) -> Engine:
@@ -42,17 +38,36 @@ def get_engine(name: str) -> Engine:
     raise ValueError(f"unknown engine {name!r}; known engines: {', '.join(ENGINE_NAMES + ('auto',))}")
 
 
-def choose_engine(name: str, scenario: Scenario) -> tuple[Engine, str]:
-    """Return the engine for ``--engine name`` and the reason it was picked."""
+def choose_engine(name: str, scenario: Scenario, options: SolveOptions | None = None,
+                  max_memory: int | None = None) -> tuple[Engine, str]:
+    """Return the engine for ``--engine name`` and the reason it was picked.
+
+    ``auto`` takes the explicit engine when its memory estimate for ``options`` (default:
+    the one-step game and its lifted chain) is within ``max_memory`` (default: 80 % of the
+    memory available), else the hybrid engine when its estimate fits, else the explicit
+    engine, whose size check then refuses the solve with the estimate.
+    """
     if name != "auto":
         return get_engine(name), "chosen with --engine"
-    from symgame.sizes import explicit_fits
+    from symgame.sizes import default_max_memory, estimate_memory, explicit_fits, format_bytes
 
-    free = scenario.free_cell_count
-    if free <= AUTO_EXPLICIT_MAX_FREE_CELLS and not explicit_fits(scenario):
-        return get_engine("hybrid"), (f"auto: {free} free cells but {len(scenario.movers)} movers: too many world "
-                                      f"states for the explicit engine; hybrid builds the game symbolically")
-    if free <= AUTO_EXPLICIT_MAX_FREE_CELLS:
-        return ExplicitEngine(), f"auto: {free} free cells <= {AUTO_EXPLICIT_MAX_FREE_CELLS}, explicit is fastest"
-    return get_engine("hybrid"), (f"auto: {free} free cells > {AUTO_EXPLICIT_MAX_FREE_CELLS}, too many for the "
-                                  f"explicit engine's memory; hybrid builds the game symbolically")
+    options = options or SolveOptions(mdp=False, naive=False)
+    limit = default_max_memory() if max_memory is None else max_memory
+
+    def peak(engine: str) -> int:
+        return estimate_memory(scenario, engine, refinement=options.refinement.value,
+                               history_cap=options.history_cap, lift=options.lift, mdp=options.mdp,
+                               naive=options.naive).peak_bytes
+
+    explicit, hybrid = peak("explicit"), peak("hybrid")
+    if not explicit_fits(scenario):
+        return get_engine("hybrid"), (f"auto: {len(scenario.movers)} movers give too many world states for the "
+                                      f"explicit engine; hybrid builds the game symbolically")
+    if explicit <= limit:
+        return ExplicitEngine(), (f"auto: the explicit engine's estimate ~{format_bytes(explicit)} is within "
+                                  f"{format_bytes(limit)}, and explicit is fastest")
+    if hybrid <= limit:
+        return get_engine("hybrid"), (f"auto: the explicit engine's estimate ~{format_bytes(explicit)} is above "
+                                      f"{format_bytes(limit)}; hybrid builds the game symbolically "
+                                      f"(~{format_bytes(hybrid)})")
+    return ExplicitEngine(), f"auto: no engine's estimate is within {format_bytes(limit)}"

@@ -93,3 +93,251 @@ def check_engine(scenario: Scenario, engine: str) -> SizeEstimate:
 def explicit_fits(scenario: Scenario) -> bool:
     """Return whether the world-state bound is within the explicit engine's limit."""
     return estimate(scenario).world_states <= EXPLICIT_MAX_WORLD_STATES
+
+
+# ---------------------------------------------------------------------------------------
+# Memory: an estimate of the states each model has and of the peak memory of a solve,
+# compared against --max-memory before anything is built.
+
+GIB = 1024**3
+
+BYTES_PER_GAME_STATE = 360
+"""Peak bytes per abstract-game state of the explicit engine while it builds and solves the game.
+
+Measured on SC1 100 x 100 (one-step): 4,107 MB at the peak of 'build game' for 11,956,896
+states (343 bytes), `bench/phases.py`, docs/performance.md.
+"""
+
+BYTES_KEPT_PER_GAME_STATE = 180
+"""Bytes per game state that stay allocated once the game is solved (its solution, the strategy).
+
+Measured on SC1 100 x 100: 2,007 MB resident at the end of 'solve game' (168 bytes per state).
+"""
+
+BYTES_PER_CHAIN_STATE = 150
+"""Extra peak bytes per state of a Markov chain (lifted chain, naive chain) built and solved explicitly.
+
+Measured on SC1 100 x 100: the lifted chain's phases rose from 2.0 GB to a 7.7 GB peak for
+42,114,362 states (136 bytes). Chains and the MDP are counted as if all stayed allocated
+together after the game (an over-estimate: each is built after the previous one is solved).
+"""
+
+BYTES_PER_MDP_STATE = 320
+"""Extra peak bytes per reachable state of the fully observable world MDP (explicit engine).
+
+Measured on SC1 30 x 30: 3,237,239 MDP states added 984 MB of peak memory (304 bytes).
+"""
+
+HYBRID_FACTOR = 1.5
+"""The hybrid engine's peak over the explicit engine's for the same models (SC1 50 x 50: 1,535 / 1,060 MB)."""
+
+BASE_BYTES = 150 * 1024**2
+"""The interpreter, numpy/scipy and the scenario (measured: about 100 MB at 10 x 10)."""
+
+BYTES_PER_VISIBLE_PAIR = 50
+"""The world's visibility relation and cell tables, per bounded visible pair (see `MAX_VISIBLE_PAIRS`)."""
+
+LIFTED_POSE_EXPONENT = 1.7
+"""The lifted chain visits about ``side ** 1.7`` poses of R (SC1: 62 at 10 x 10, 273 at 30 x 30, 2,100 at 100 x 100).
+
+The strategy confines R to the poses it uses; the movers are anywhere. Measured on SC1
+(one-step): 12,352 / 492,389 / 42,114,362 lifted states at 10 / 30 / 100, i.e. that many
+poses times F cells times 2 turns. The estimate takes ``side ** 1.7`` poses, 20 % above the
+100 x 100 figure.
+"""
+
+
+@dataclass(frozen=True)
+class MemoryEstimate:
+    """Estimated states of each model a solve builds and the peak memory of the whole solve.
+
+    The state counts are estimates from the scenario alone (analytic bounds on the blocks
+    per pose of R, calibrated on SC1; see docs/limits.md), not exact counts: they err on
+    the high side for the grids measured, but a model can be smaller or, for refinements with
+    long histories, larger.
+    """
+
+    engine: str
+    game_states: int
+    """Player-1 plus Player-2 states of the abstract game."""
+    lifted_states: int
+    """States of the lifted chain (0 when it is not built)."""
+    mdp_states: int
+    """States of the fully observable world MDP (0 when it is not built)."""
+    naive_states: int
+    """States of the naive baseline's chain (0 when it is not evaluated)."""
+    peak_bytes: int
+    """Estimated peak resident memory of the solve, in bytes."""
+
+    def describe(self) -> str:
+        """Return one line with the estimate, e.g. for the progress output."""
+        parts = [f"game ~{self.game_states:,} states"]
+        if self.lifted_states:
+            parts.append(f"lifted chain ~{self.lifted_states:,}")
+        if self.mdp_states:
+            parts.append(f"MDP ~{self.mdp_states:,}")
+        if self.naive_states:
+            parts.append(f"naive chain ~{self.naive_states:,}")
+        return f"{', '.join(parts)}; peak memory ~{format_bytes(self.peak_bytes)} ({self.engine} engine)"
+
+
+def format_bytes(n: int | float) -> str:
+    """Return ``n`` bytes in MB below 1 GiB, else in GB (binary units, as ``free`` prints them)."""
+    return f"{n / 1024**2:,.0f} MB" if n < GIB else f"{n / GIB:,.1f} GB"
+
+
+def parse_memory(text: str) -> int:
+    """Return the number of bytes in ``text``: ``4G``, ``512M``, ``2.5GB``, ``1e9`` (bytes) or ``50%``.
+
+    A percentage is of the memory available (`available_memory`). ``ValueError`` names the
+    expected forms otherwise.
+    """
+    s = text.strip().upper().removesuffix("B").removesuffix("I")
+    units = {"K": 1024, "M": 1024**2, "G": 1024**3, "T": 1024**4}
+    try:
+        if s.endswith("%"):
+            value = float(s[:-1]) / 100 * available_memory()
+        elif s and s[-1] in units:
+            value = float(s[:-1]) * units[s[-1]]
+        else:
+            value = float(s)
+    except ValueError:
+        value = float("nan")
+    if not (value == value and 0 < value < 2**63):
+        raise ValueError(f"--max-memory {text}: expected a positive size such as 4G, 512M or 50%")
+    return int(value)
+
+
+def _read_int(path: str) -> int | None:
+    """Return the integer in the file at ``path``, or None if it is missing, 'max' or unreadable."""
+    try:
+        with open(path) as f:
+            return int(f.read().split()[0])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def available_memory() -> int:
+    """Return the bytes of memory this process can still use: the OS's and the cgroup's limits.
+
+    The smallest of the kernel's ``MemAvailable`` (/proc/meminfo) and the room left under
+    the cgroup's limit (v2 ``memory.max - memory.current``, v1 ``memory.limit_in_bytes -
+    memory.usage_in_bytes``). Without /proc (not Linux) the physical memory from ``sysconf``.
+    """
+    import os
+
+    candidates: list[int] = []
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    candidates.append(int(line.split()[1]) * 1024)
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    for limit_file, usage_file in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+                                   ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                                    "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        limit, usage = _read_int(limit_file), _read_int(usage_file)
+        if limit is not None and limit < 2**60:
+            candidates.append(max(limit - (usage or 0), 0))
+    if not candidates:
+        try:
+            candidates.append(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+        except (ValueError, OSError, AttributeError):
+            candidates.append(4 * GIB)
+    return min(candidates)
+
+
+DEFAULT_MEMORY_FRACTION = 0.8
+"""``--max-memory`` defaults to this fraction of `available_memory`."""
+
+
+def default_max_memory() -> int:
+    """Return the default ``--max-memory``: 80 % of the memory available to this process."""
+    return int(DEFAULT_MEMORY_FRACTION * available_memory())
+
+
+def far_statuses(scenario: Scenario, refinement: str, history_cap: int | None, view: int) -> int:
+    """Return a bound (an estimate for regions and components) on a far mover's statuses per pose of R.
+
+    ``none``/``one-step``: 1 (plain far). ``multi-step`` (docs/semantics.md 7.3): a last cell
+    ``l`` and a count ``1 <= m < cap``; R moved at most ``m`` times since it saw ``l``, so ``l``
+    lies within ``view + 1 + m`` of R: at most ``sum_m min(F, (2 (view + m) + 3)^2)`` plus
+    plain far. ``regions``: the subsets of the k regions, at most ``2^k`` (capped at F).
+    ``components``: estimated as 8 (a hidden area rarely splits into more than 3 components).
+    """
+    free = scenario.free_cell_count
+    if refinement in ("none", "one-step"):
+        return 1
+    if refinement == "multi-step":
+        diameter = scenario.width + scenario.height  # bounds the diameter of the mover graph
+        cap = min(history_cap or diameter, diameter + 1, free)
+        return 1 + sum(min(free, (2 * (view + m) + 3) ** 2) for m in range(1, cap))
+    if refinement == "regions":
+        return 1 + min(2 ** min(len(scenario.regions) + 1, 62), free)
+    return 8
+
+
+def estimate_memory(scenario: Scenario, engine: str, *, refinement: str = "one-step",
+                    history_cap: int | None = None, lift: bool = True, mdp: bool = True,
+                    naive: bool = True) -> MemoryEstimate:
+    """Return the estimated model sizes and peak memory of solving ``scenario`` with ``engine``.
+
+    Integer arithmetic on the scenario only (no allocation). Per pose of R (4 F poses) and
+    turn, each of the m movers is visible on one of V = min(F, (2r + 1)^2) cells, known on one
+    of the cells R just lost sight of (at most 4 (2r + 1), only at its own turn) or far with
+    one of `far_statuses`; Player-2 states are counted as twice the blocks (SC1: 1.9). The
+    lifted chain has the world states of the poses its strategy visits (`LIFTED_POSE_EXPONENT`),
+    the MDP half the world-state bound (SC1: 0.50 of it at 10 x 10 and 30 x 30). ``engine`` is ``explicit``, ``hybrid`` or ``symbolic``.
+    """
+    est = estimate(scenario)
+    free, m, r = est.free_cells, len(scenario.movers), est.view_range
+    visible = min(free, (2 * r + 1) ** 2)
+    known = min(free, 4 * (2 * r + 1))
+    far = far_statuses(scenario, refinement, history_cap, r)
+    poses = 4 * free
+    statuses = visible + far
+    # R's turn: every mover visible or far; each mover's turn: that mover may also be known
+    blocks = poses * (statuses**m + m * (statuses + known) * statuses ** (m - 1))
+    game = 3 * blocks
+    side = max(scenario.width, scenario.height)
+    lifted_poses = min(poses, int(side**LIFTED_POSE_EXPONENT) + 1)
+    memory = 1 if refinement in ("none", "one-step") else min(far, 8)  # blocks per world state
+    lifted = lifted_poses * free**m * (m + 1) * memory if lift else 0
+    mdp_states = est.world_states // 2 if mdp else 0
+    route = min(poses, 2 * (scenario.width + scenario.height))  # R's poses along its route
+    naive_states = min(est.world_states, route * free**m * (m + 1)) if naive else 0
+    # the game's build is one peak; what its solution keeps is the floor of the later models
+    after_game = (BYTES_KEPT_PER_GAME_STATE * game + BYTES_PER_CHAIN_STATE * (lifted + naive_states)
+                  + BYTES_PER_MDP_STATE * mdp_states)
+    peak = (BASE_BYTES + BYTES_PER_VISIBLE_PAIR * est.visible_pairs
+            + max(BYTES_PER_GAME_STATE * game, after_game))
+    if engine == "hybrid":
+        peak = int(BASE_BYTES + HYBRID_FACTOR * (peak - BASE_BYTES))
+    elif engine == "symbolic":
+        # decision diagrams: no per-state cost that an estimate from the scenario could bound
+        peak = BASE_BYTES + BYTES_PER_VISIBLE_PAIR * est.visible_pairs
+    return MemoryEstimate(engine=engine, game_states=game, lifted_states=lifted, mdp_states=mdp_states,
+                          naive_states=naive_states, peak_bytes=int(peak))
+
+
+def check_memory(estimate_: MemoryEstimate, max_memory: int, *, from_default: bool = True) -> None:
+    """Raise `ModelTooLarge` (exit status 2) if ``estimate_`` needs more than ``max_memory`` bytes.
+
+    The message gives the estimate, the limit and what to change.
+    """
+    if estimate_.peak_bytes <= max_memory:
+        return
+    hints = ["a smaller grid", "a coarser refinement"]
+    if estimate_.mdp_states:
+        hints.insert(0, "--no-mdp")
+    if estimate_.lifted_states:
+        hints.insert(1 if estimate_.mdp_states else 0, "--no-lift")
+    if estimate_.naive_states and estimate_.naive_states > estimate_.lifted_states:
+        hints.insert(0, "--no-naive")
+    source = (f"80 % of the {format_bytes(max_memory / DEFAULT_MEMORY_FRACTION)} available"
+              if from_default else "--max-memory")
+    raise ModelTooLarge(f"the estimate is {estimate_.describe()}, more than the limit of "
+                        f"{format_bytes(max_memory)} ({source}); use {', '.join(hints)}, "
+                        f"or raise --max-memory if the estimate is too pessimistic")
