@@ -288,10 +288,18 @@ def cmd_check(args: argparse.Namespace) -> int:
     from symgame.report import format_summary, scenario_summary
     from symgame.world import build_world
 
-    scenario = _load(args)
+    from symgame.sizes import check_world, format_size_summary, size_summary
+
+    _enter("reading the scenario")
+    scenario = with_regions(lang.load_file(args.file, _parse_constants(args.const)), args)
+    sizes = size_summary(scenario)  # from the scenario alone: said before anything per cell exists
+    if not args.json:
+        print(f"{args.file}: size: {format_size_summary(sizes)}", flush=True)
+    check_world(scenario)
     _enter("building the world")
     world = build_world(scenario)
     summary = scenario_summary(scenario, int(world.visible.nnz))
+    summary["size_estimate"] = sizes
     if args.json:
         print(json.dumps(summary, indent=1))
     else:

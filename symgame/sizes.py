@@ -114,7 +114,7 @@ BYTES_KEPT_PER_GAME_STATE = 180
 Measured on SC1 100 x 100: 2,007 MB resident at the end of 'solve game' (168 bytes per state).
 """
 
-BYTES_PER_CHAIN_STATE = 150
+BYTES_PER_CHAIN_STATE = 140
 """Extra peak bytes per state of a Markov chain (lifted chain, naive chain) built and solved explicitly.
 
 Measured on SC1 100 x 100: the lifted chain's phases rose from 2.0 GB to a 7.7 GB peak for
@@ -122,10 +122,12 @@ Measured on SC1 100 x 100: the lifted chain's phases rose from 2.0 GB to a 7.7 G
 together after the game (an over-estimate: each is built after the previous one is solved).
 """
 
-BYTES_PER_MDP_STATE = 320
+BYTES_PER_MDP_STATE = 450
 """Extra peak bytes per reachable state of the fully observable world MDP (explicit engine).
 
-Measured on SC1 30 x 30: 3,237,239 MDP states added 984 MB of peak memory (304 bytes).
+Measured on SC1 (one-step, no naive chain, peak resident set with and without the lifted
+chain): 30 x 30, 3,237,239 MDP states, 419 MB -> 1,760 MB (414 bytes per state); 20 x 20,
+638,759 states, 215 MB -> 429 MB (335 bytes).
 """
 
 HYBRID_FACTOR = 1.5
@@ -141,9 +143,9 @@ LIFTED_POSE_EXPONENT = 1.7
 """The lifted chain visits about ``side ** 1.7`` poses of R (SC1: 62 at 10 x 10, 273 at 30 x 30, 2,100 at 100 x 100).
 
 The strategy confines R to the poses it uses; the movers are anywhere. Measured on SC1
-(one-step): 12,352 / 492,389 / 42,114,362 lifted states at 10 / 30 / 100, i.e. that many
-poses times F cells times 2 turns. The estimate takes ``side ** 1.7`` poses, 20 % above the
-100 x 100 figure.
+(one-step): 12,352 / 22,367 / 492,389 / 42,114,362 lifted states at 10 / 12 / 30 / 100, i.e.
+that many poses times F cells times 2 turns. The estimate takes ``side ** 1.7 + 4 side``
+poses: 39 % above the 100 x 100 figure, 49 % above the 12 x 12 one.
 """
 
 
@@ -302,7 +304,7 @@ def estimate_memory(scenario: Scenario, engine: str, *, refinement: str = "one-s
     blocks = poses * (statuses**m + m * (statuses + known) * statuses ** (m - 1))
     game = 3 * blocks
     side = max(scenario.width, scenario.height)
-    lifted_poses = min(poses, int(side**LIFTED_POSE_EXPONENT) + 1)
+    lifted_poses = min(poses, int(side**LIFTED_POSE_EXPONENT) + 4 * side)
     memory = 1 if refinement in ("none", "one-step") else min(far, 8)  # blocks per world state
     lifted = lifted_poses * free**m * (m + 1) * memory if lift else 0
     mdp_states = est.world_states // 2 if mdp else 0
@@ -341,3 +343,28 @@ def check_memory(estimate_: MemoryEstimate, max_memory: int, *, from_default: bo
     raise ModelTooLarge(f"the estimate is {estimate_.describe()}, more than the limit of "
                         f"{format_bytes(max_memory)} ({source}); use {', '.join(hints)}, "
                         f"or raise --max-memory if the estimate is too pessimistic")
+
+
+def size_summary(scenario: Scenario) -> dict[str, int | str]:
+    """Return the size facts `symgame check` reports before it builds anything per cell.
+
+    The bounds of `estimate` and the explicit engine's estimates for the scenario's refinement
+    (default one-step): the whole default solve, and the game with its lifted chain only.
+    """
+    est = estimate(scenario)
+    refinement = scenario.refinement.value if scenario.refinement else "one-step"
+    full = estimate_memory(scenario, "explicit", refinement=refinement, history_cap=scenario.history_cap)
+    lifted = estimate_memory(scenario, "explicit", refinement=refinement, history_cap=scenario.history_cap,
+                             mdp=False, naive=False)
+    return {"world_states_bound": est.world_states, "visible_pairs_bound": est.visible_pairs,
+            "refinement": refinement, "game_states": full.game_states, "lifted_states": full.lifted_states,
+            "mdp_states": full.mdp_states, "peak_bytes": full.peak_bytes,
+            "peak_bytes_no_mdp": lifted.peak_bytes}
+
+
+def format_size_summary(summary: dict[str, int | str]) -> str:
+    """Return `size_summary` as one line of text."""
+    return (f"up to {summary['world_states_bound']:,} world states; estimate: {summary['refinement']} game "
+            f"~{summary['game_states']:,} states, lifted chain ~{summary['lifted_states']:,}, MDP "
+            f"~{summary['mdp_states']:,}; explicit solve ~{format_bytes(summary['peak_bytes'])} "
+            f"(~{format_bytes(summary['peak_bytes_no_mdp'])} with --no-mdp --no-naive)")

@@ -216,6 +216,8 @@ def test_sigint_exits_130_with_one_line_and_keeps_the_old_file(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "symgame.cli", "strategy", SC1, "-c", "W=40", "-c", "H=40",
                              "-o", str(out)], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=ROOT)
     assert proc.stderr is not None
+    first = proc.stderr.readline()
+    assert first.startswith("symgame: estimate: "), first  # the size estimate comes before any work
     first = proc.stderr.readline()  # a phase longer than a second announces itself: interrupt it
     proc.send_signal(signal.SIGINT)
     rest = proc.stderr.read()
