@@ -113,3 +113,34 @@ def test_group_rows_is_a_stable_lexicographic_sort(seed):
     distinct = [tuple(int(c[i]) for c in cols) for i in rows]
     expected = np.cumsum([True] + [a != b for a, b in zip(distinct, distinct[1:])]) - 1
     assert gid.tolist() == expected.tolist()
+
+
+def test_probability_table_codes_decode_bit_for_bit():
+    rng = np.random.default_rng(5)
+    table = ex.ProbabilityTable()
+    layers = [rng.choice(np.array([1.0, 1 / 3, 0.25, 1 / 7, 0.1 + 0.2]), size=50) for _ in range(3)]
+    layers.append(np.array([1 / 3, 2 / 3, 1e-300, 0.5]))
+    codes = [table.encode(p) for p in layers]
+    for p, c in zip(layers, codes):
+        assert c.dtype == np.uint16 and table.values[c].tobytes() == p.tobytes()
+    assert np.unique(table.values).size == table.values.size  # each value stored once
+    # codes given earlier stay valid when later layers add values
+    assert table.values[codes[0]].tobytes() == layers[0].tobytes()
+
+
+@pytest.mark.parametrize("max_codes", [1, 2, 65535])
+def test_explore_chain_keeps_probabilities_past_the_code_limit(monkeypatch, max_codes):
+    # a chain whose layers bring new probabilities: with too few codes it falls back to floats
+    def successors(keys):
+        k = keys % 97
+        src = np.r_[np.arange(keys.size), np.arange(keys.size)]
+        p = 1.0 / (2 + k)
+        return ex.Entries(src, np.zeros(src.size, np.int64), np.zeros(src.size, np.int64),
+                          np.r_[(keys + 1) % 300, (keys * 7 + 3) % 300], np.r_[p, 1 - p])
+
+    monkeypatch.setattr(ex.ProbabilityTable, "MAX_CODES", max_codes)
+    chain = ex.explore_chain(np.array([0]), successors, 300)
+    n = chain.keys.size
+    expected = np.concatenate([np.r_[1.0 / (2 + k), 1 - 1.0 / (2 + k)] for k in chain.keys % 97])
+    order = np.argsort(np.repeat(np.arange(n), 2), kind="stable")  # entries of each source, in order
+    assert chain.data.tobytes() == expected[order].tobytes()

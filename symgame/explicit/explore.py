@@ -190,20 +190,64 @@ class ExploredChain:
     layers: int
 
 
+class ProbabilityTable:
+    """The distinct probabilities of a model, each stored once; entries keep a small code.
+
+    A chain of the world has few distinct probabilities (1 for R's moves, ``1/k`` for a
+    mover with k free neighbours, their products for several movers), so an entry needs
+    a ``uint16`` code instead of a ``float64``. `encode` returns None when a model has more
+    than 65,535 distinct values; the caller then keeps the probabilities themselves. The
+    values are the exact doubles given: decoding returns them bit for bit.
+    """
+
+    MAX_CODES = 2**16 - 1
+
+    def __init__(self) -> None:
+        self.values = np.zeros(0)
+        """The distinct values in order of first appearance (``values[code]``)."""
+        self._sorted = np.zeros(0)
+        self._order = np.zeros(0, dtype=np.uint16)
+
+    def encode(self, prob: np.ndarray) -> np.ndarray | None:
+        """Return the code of every value of ``prob`` (adding new values), or None past `MAX_CODES`."""
+        codes = self._lookup(prob)
+        missing = self.values[codes] != prob if self.values.size else np.ones(prob.size, dtype=bool)
+        if np.any(missing):
+            new = np.unique(prob[missing])
+            if self.values.size + new.size > self.MAX_CODES:
+                return None
+            self.values = np.concatenate([self.values, new])
+            self._order = np.argsort(self.values, kind="stable").astype(np.uint16)
+            self._sorted = self.values[self._order]
+            codes = self._lookup(prob)
+        return codes
+
+    def _lookup(self, prob: np.ndarray) -> np.ndarray:
+        if self.values.size == 0:
+            return np.zeros(prob.size, dtype=np.uint16)
+        pos = np.searchsorted(self._sorted, prob)
+        np.minimum(pos, self._sorted.size - 1, out=pos)
+        return self._order[pos]
+
+
 def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
                   max_states: int | None = None) -> ExploredChain:
     """Return `explore` of a model with one choice per state, in compact form.
 
-    Like `explore`, but keeps per BFS layer only each entry's destination and probability
-    (ordered by source) and one action per state: a third of the memory of `Entries`, and
-    no sort of all entries at the end. Raises ``ValueError`` if a state has entries of two
-    actions or a branch other than 0.
+    Like `explore`, but keeps per BFS layer only each entry's destination and the code of
+    its probability (`ProbabilityTable`, ordered by source) and one action per state: an
+    eighth of the memory of `Entries` per entry, and no sort of all entries at the end. The
+    destinations are translated to indices first, freeing their keys layer by layer, and
+    only then are the probabilities decoded, so the full-size arrays never coexist with
+    the per-layer keys. Raises ``ValueError`` if a state has entries of two actions or a
+    branch other than 0.
     """
     initial = np.asarray(initial, dtype=np.int64)
     seen = _KeySet(key_space)
+    table: ProbabilityTable | None = ProbabilityTable()
     key_chunks: list[np.ndarray] = []
     dst_chunks: list[np.ndarray] = []
-    prob_chunks: list[np.ndarray] = []
+    prob_chunks: list[np.ndarray | None] = []
     count_chunks: list[np.ndarray] = []
     action_chunks: list[np.ndarray] = []
     for frontier, e in _layers(initial, successors, seen, max_states):
@@ -216,10 +260,18 @@ def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
             raise ValueError("explore_chain needs exactly one choice (one action, branch 0) per state")
         key_chunks.append(frontier)
         dst_chunks.append(e.dst[order])
-        prob_chunks.append(e.prob[order])
+        prob = e.prob[order]
+        codes = table.encode(prob) if table is not None else None
+        if codes is None and table is not None:  # too many distinct values: decode what was coded
+            prob_chunks = [table.values[c] for c in prob_chunks]
+            table = None
+        prob_chunks.append(prob if codes is None else codes)
         count_chunks.append(counts.astype(np.int32))  # a state has few entries: half the bytes of int64
         action_chunks.append(action[first].astype(np.int8))
+        del e, order, src, action, prob, codes
     keys = np.concatenate(key_chunks) if key_chunks else np.zeros(0, dtype=np.int64)
+    layers = len(key_chunks)
+    del key_chunks
     counts = np.concatenate(count_chunks) if count_chunks else np.zeros(0, dtype=np.int32)
     del count_chunks
     n_entries = int(counts.sum(dtype=np.int64))
@@ -228,19 +280,25 @@ def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
     # translate layer by layer into preallocated arrays, freeing each layer's chunk as
     # soon as it is copied: no second full-size copy of the keys or the probabilities
     indices = np.empty(n_entries, dtype=index_type)
-    data = np.empty(n_entries)
     at = 0
     for k in range(len(dst_chunks)):  # one iteration per BFS layer
         d = dst_chunks[k]
         indices[at:at + d.size] = index(d)
-        data[at:at + d.size] = prob_chunks[k]
         at += d.size
-        dst_chunks[k] = prob_chunks[k] = None
-    indptr = np.zeros(keys.size + 1, dtype=np.int64)
+        dst_chunks[k] = None
+    del index, seen
+    data = np.empty(n_entries)
+    at = 0
+    for k in range(len(prob_chunks)):
+        chunk = prob_chunks[k]
+        data[at:at + chunk.size] = chunk if table is None else table.values[chunk]
+        at += chunk.size
+        prob_chunks[k] = None
+    indptr = np.zeros(keys.size + 1, dtype=index_type)
     np.cumsum(counts, out=indptr[1:])
     action = np.concatenate(action_chunks) if action_chunks else np.zeros(0, dtype=np.int8)
     return ExploredChain(keys=keys, indptr=indptr, indices=indices, data=data, action=action,
-                         layers=len(key_chunks))
+                         layers=layers)
 
 
 class KeyIndex:

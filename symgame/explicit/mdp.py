@@ -167,16 +167,16 @@ def to_sparse_game(ex: Explored, goal: np.ndarray, bad: np.ndarray) -> SparseGam
 def chain_to_sparse_game(ex: ExploredChain, goal: np.ndarray, bad: np.ndarray) -> SparseGame:
     """Return the Markov chain of `explore_chain` states as a one-choice-per-state game."""
     n = ex.keys.size
-    matrix = sp.csr_array((ex.data, ex.indices, ex.indptr.astype(ex.indices.dtype)), shape=(n, n))
+    matrix = sp.csr_array((ex.data, ex.indices, ex.indptr.astype(ex.indices.dtype, copy=False)), shape=(n, n))
     matrix.sum_duplicates()  # sorts each row's columns (and would merge repeated successors)
     return SparseGame(
         player=np.full(n, PLAYER1, dtype=np.int8),
-        row_start=np.arange(n + 1, dtype=np.int64),
+        row_start=np.arange(n + 1, dtype=ex.indices.dtype),  # int32 up to 2^31 states
         matrix=matrix,
         goal=np.asarray(goal, dtype=bool),
         bad=np.asarray(bad, dtype=bool) & ~np.asarray(goal, dtype=bool),
         initial=0,
-        choice_label=ex.action.astype(np.int64),
+        choice_label=ex.action,  # int8: one movement label per state
     )
 
 
