@@ -108,7 +108,8 @@ class BellmanSystem:
         del inside
         matrix = sp.csr_array((data, local, kept), shape=(n_rows, states.size))
         minimiser = np.asarray(game.player)[states] == PLAYER2
-        state_sign = np.where(minimiser, -1.0, 1.0)
+        # +1 / -1 as int8: exact in every product with a float64, an eighth of the bytes
+        state_sign = np.where(minimiser, -1, 1).astype(np.int8)
         return cls(
             states=states,
             matrix=matrix,
