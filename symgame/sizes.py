@@ -122,12 +122,12 @@ Measured on SC1 100 x 100: the lifted chain's phases rose from 2.0 GB to a 7.7 G
 together after the game (an over-estimate: each is built after the previous one is solved).
 """
 
-BYTES_PER_MDP_STATE = 450
+BYTES_PER_MDP_STATE = 500
 """Extra peak bytes per reachable state of the fully observable world MDP (explicit engine).
 
 Measured on SC1 (one-step, no naive chain, peak resident set with and without the lifted
 chain): 30 x 30, 3,237,239 MDP states, 419 MB -> 1,760 MB (414 bytes per state); 20 x 20,
-638,759 states, 215 MB -> 429 MB (335 bytes).
+638,759 states, 215 MB -> 429 MB (335 bytes). 500 leaves a margin over the larger figure.
 """
 
 HYBRID_FACTOR = 1.5
