@@ -264,7 +264,7 @@ def _evaluate(capsys, tmp_path, doc, raw: str | None = None) -> tuple[int, str, 
 @pytest.mark.parametrize("path, value, message", [
     (("action", 0, 1), 7, r"'action\[0\]\[1\] \(movement\)': 7 is outside 0\.\.2"),
     (("initial_memory",), 99999, r"'initial_memory': 99999 is outside 0\.\.\d+"),
-    (("observations", 0, "robot", 2), "Q", r"heading N, E, S or W, got \[\d, \d, 'Q'\]"),
+    (("observations", 0, "robot", 2), "Q", r"heading N, E, S, W or -, got \[\d, \d, 'Q'\]"),
     (("observations", 0, "robot", 0), 50, r"'observations\[0\]\.robot': \(50, \d\) is not a free cell of the 3 x 3"),
     (("observations", 0, "movers"), [[1, 1], [2, 2]], r"2 entries, the scenario has 1 movers"),
     (("observations", 0, "turn"), 5, r"turn': 5 is outside 0\.\.1"),

@@ -17,7 +17,7 @@ import scipy.sparse as sp
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_explicit_engine import small_worlds
+from strategies import worlds
 
 import lang
 from lang.errors import LanguageError
@@ -230,7 +230,7 @@ def test_exports_agree_with_storm(name):
 
 @st.composite
 def model_worlds(draw):
-    s = draw(small_worlds())
+    s = draw(worlds())
     free = [(x, y) for y in range(s.height) for x in range(s.width) if s.is_free((x, y))]
     movers = []
     for m in s.movers:

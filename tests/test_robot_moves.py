@@ -20,7 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_engines_agree import _assert_same
-from test_explicit_engine import small_worlds
+from strategies import worlds
 
 import lang
 from lang.printer import format_scenario
@@ -209,7 +209,7 @@ def test_ring_by_hand():
 @st.composite
 def moving_worlds(draw):
     """Draw a small world (tests/test_explicit_engine.py) with a drawn movement and slip."""
-    s = draw(small_worlds())
+    s = draw(worlds())
     movement = draw(st.sampled_from(list(Movement)))
     slip = draw(st.sampled_from([Fraction(0), Fraction(1, 4), Fraction(1, 3), Fraction(9, 10)]))
     return _with_robot(s, movement=movement, slip=slip)

@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_certified import LOOP_GAME, exact_game_values, inside
 from test_engines_agree import _example
-from test_explicit_engine import small_worlds
+from strategies import worlds
 from test_solving_games import make_game, random_game
 
 from symgame.engines import get_engine
@@ -142,7 +142,7 @@ def test_symbolic_intervals_overlap_explicit_on_examples(name: str, refinement: 
 
 @pytest.mark.slow
 @settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds())
+@given(worlds())
 def test_symbolic_intervals_overlap_explicit_on_random_worlds(scenario) -> None:
     sym, exp = _symbolic_and_explicit(scenario, Refinement.ONE_STEP, 1e-6)
     _check(sym, exp, 1e-6)
@@ -150,7 +150,7 @@ def test_symbolic_intervals_overlap_explicit_on_random_worlds(scenario) -> None:
 
 @pytest.mark.slow
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds(), st.sampled_from([Refinement.NONE, Refinement.ONE_STEP, Refinement.COMPONENTS,
+@given(worlds(), st.sampled_from([Refinement.NONE, Refinement.ONE_STEP, Refinement.COMPONENTS,
                                         Refinement.MULTI_STEP]), st.sampled_from([1e-3, 1e-6]))
 def test_symbolic_intervals_overlap_explicit_on_many_random_worlds(scenario, refinement, precision) -> None:
     sym, exp = _symbolic_and_explicit(scenario, refinement, precision)
