@@ -5,7 +5,8 @@ names, and establishes every invariant that `symgame.model.Scenario` promises to
 engines (docs/semantics.md sections 1-4 and 7): cells on the grid; starts, goals, movers,
 cameras and region cells free; every goal cell reachable by R (R turns in place and steps
 forward, so it reaches exactly the free cells 4-connected to its start); unique names;
-disjoint regions; at least one mover and one goal; ``view_range >= 0``.
+disjoint regions; at least one mover and one goal; ``view_range >= 0``; a field of view
+in 90, 180, 270, 360 (docs/semantics.md section 10.3).
 
 It works in two steps. The first walks the statements in source order, evaluating each
 expression with the constants declared before it and checking what a statement can check
@@ -37,15 +38,19 @@ from lang.errors import (
 from lang.limits import MAX_GRID_CELLS, MAX_LITERAL_DIGITS, MAX_MAGNITUDE
 from lang.parse import keywords
 from symgame.model import (
+    FIELDS_OF_VIEW,
     Cell,
     Comparison,
     Heading,
     Mover,
+    Movement,
+    MoverRule,
     Refinement,
     Region,
     Robot,
     Scenario,
     Specification,
+    ViewShape,
 )
 
 DEFAULT_VIEW_RANGE = 3
@@ -127,15 +132,34 @@ class _State:
     obstacles: list[_Placed] = field(default_factory=list)
     maps: list[_Map] = field(default_factory=list)
     robot: tuple[str, Cell, S.Span, Heading] | None = None
+    robot_movement: Movement = Movement.HEADING
+    robot_slip: Fraction = Fraction(0)
     goals: list[_Placed] = field(default_factory=list)
-    movers: list[tuple[str, Cell, S.Span]] = field(default_factory=list)
+    movers: list[tuple[str, Cell, S.Span, _MoverModel]] = field(default_factory=list)
     view: int = DEFAULT_VIEW_RANGE
+    view_shape: ViewShape = ViewShape.SQUARE
+    fov: int = 360
     cameras: list[_Placed] = field(default_factory=list)
     regions: list[tuple[str, _Placed]] = field(default_factory=list)
     refinement: Refinement | None = None
     refine_span: S.Span | None = None
     cap: int | None = None
     spec: Specification = field(default_factory=Specification)
+
+
+@dataclass(frozen=True)
+class _MoverModel:
+    """A mover's movement model as the first pass evaluates it (its target not yet placed)."""
+
+    stay: Fraction = Fraction(0)
+    rule: MoverRule | None = None
+    weight: Fraction = Fraction(0)
+    target: Cell | None = None
+    target_span: S.Span | None = None
+
+
+def _fmt_fraction(value: Fraction) -> str:
+    return str(value.numerator) if value.denominator == 1 else f"{value.numerator}/{value.denominator}"
 
 
 def _fmt_cell(cell: Cell) -> str:
@@ -414,13 +438,72 @@ class _Checker:
             self._declare(st.name.text, "the robot", st.name.span)
             name = st.name.text
         self.state.robot = (name, self._cell(st.start), st.start.span, st.heading)
+        self.state.robot_movement = st.movement
+        if st.slip is not None:
+            if not 0 <= st.slip.value < 1:
+                raise InvalidValueError(
+                    f"slip {st.slip.text} is outside [0, 1); the probability that a move "
+                    "leaves the robot in place must be at least 0 and below 1",
+                    st.slip.span,
+                )
+            self.state.robot_slip = st.slip.value
 
     def _stmt_GoalStmt(self, st: S.GoalStmt) -> None:
         self.state.goals.append(_Placed(self._items(st.cells), st.span))
 
     def _stmt_MoverStmt(self, st: S.MoverStmt) -> None:
         self._declare(st.name.text, "a mover", st.name.span)
-        self.state.movers.append((st.name.text, self._cell(st.start), st.start.span))
+        self.state.movers.append((st.name.text, self._cell(st.start), st.start.span, self._mover_model(st)))
+
+    def _probability(self, expr: S.Expr, what: str) -> Fraction:
+        """Return the exact probability written as a decimal, an integer or ``a / b`` (section 10.1)."""
+        if isinstance(expr, S.DecimalLit):
+            value = Fraction(expr.text)
+        elif isinstance(expr, S.Neg) and isinstance(expr.operand, S.DecimalLit):
+            value = -Fraction(expr.operand.text)
+        elif isinstance(expr, S.BinOp) and expr.op == "/":
+            hint = " (a probability a/b needs integer a and b)"
+            num, den = self.integer(expr.left, hint), self.integer(expr.right, hint)
+            if den == 0:
+                raise InvalidValueError(f"division by zero in the {what} probability {num}/0", expr.right.span)
+            value = Fraction(num, den)
+        else:
+            value = Fraction(self.integer(expr, " (a probability is a decimal such as 0.25, or a/b)"))
+        if not 0 <= value <= 1:
+            raise InvalidValueError(
+                f"{what} probability {_fmt_fraction(value)} is outside [0, 1]; expected a probability "
+                "between 0 and 1", expr.span)
+        return value
+
+    def _mover_model(self, st: S.MoverStmt) -> _MoverModel:
+        """Return the movement model of the clauses of ``st`` (docs/semantics.md section 10.1)."""
+        stay: Fraction | None = None
+        rule: tuple[MoverRule, Fraction, Cell | None, S.Span | None, S.Span] | None = None
+        for clause in st.clauses:
+            value = self._probability(clause.probability, clause.kind)
+            if clause.kind == "stay":
+                if stay is not None:
+                    raise InvalidValueError(f"mover '{st.name.text}' has two 'stay' clauses; give one", clause.span)
+                stay = value
+                continue
+            if rule is not None:
+                raise InvalidValueError(
+                    f"mover '{st.name.text}' has a second directed rule '{clause.kind}' after "
+                    f"'{rule[0].value}' (at {_where(rule[4])}); a mover has at most one of chase, avoid, toward",
+                    clause.span)
+            target = None if clause.target is None else self._cell(clause.target)
+            rule = (MoverRule(clause.kind), value, target,
+                    None if clause.target is None else clause.target.span, clause.span)
+        stay = Fraction(0) if stay is None else stay
+        if rule is None:
+            return _MoverModel(stay)
+        kind, weight, target, target_span, span = rule
+        if stay + weight > 1:
+            raise InvalidValueError(
+                f"mover '{st.name.text}': stay {_fmt_fraction(stay)} plus {kind.value} {_fmt_fraction(weight)} "
+                f"is {_fmt_fraction(stay + weight)}, above 1; the probabilities of a mover's model sum to at most 1",
+                span)
+        return _MoverModel(stay, kind, weight, target, target_span)
 
     def _stmt_ViewStmt(self, st: S.ViewStmt) -> None:
         self._once("view", st.span)
@@ -430,6 +513,16 @@ class _Checker:
                 f"view range must be a non-negative integer, got {value}", st.range.span
             )
         self.state.view = value
+        if st.shape is not None:
+            self.state.view_shape = st.shape
+        if st.fov is not None:
+            angle = self.integer(st.fov)
+            if angle not in FIELDS_OF_VIEW:
+                allowed = ", ".join(str(a) for a in FIELDS_OF_VIEW)
+                raise InvalidValueError(
+                    f"field of view must be one of {allowed} degrees, got {angle}", st.fov.span
+                )
+            self.state.fov = angle
 
     def _stmt_CameraStmt(self, st: S.CameraStmt) -> None:
         self.state.cameras.append(_Placed(self._items(st.cells), st.span))
@@ -544,6 +637,8 @@ class _Checker:
         self._require_free("goal", goal_parts, obstacles)
         goals = frozenset().union(*(cells for _, cells in goal_parts))
         component = self._component(start, obstacles)
+        if st.robot_movement is Movement.COMPASS:
+            self._check_compass(component, start, start_span)
         for item, cells in goal_parts:
             xs, ys = np.array(sorted(cells)).T
             cut_off = ~component[ys, xs]
@@ -556,7 +651,7 @@ class _Checker:
                 )
 
         movers = []
-        for name, cell, span in st.movers:
+        for name, cell, span, model in st.movers:
             self._on_grid(*cell, span)
             if cell in obstacles:
                 raise PlacementError(
@@ -570,7 +665,17 @@ class _Checker:
                     "the scenario would begin with a collision",
                     span,
                 )
-            movers.append(Mover(name, cell))
+            if model.target is not None:
+                assert model.target_span is not None
+                self._on_grid(*model.target, model.target_span)
+                if model.target in obstacles:
+                    raise PlacementError(
+                        f"mover '{name}' heads toward {_fmt_cell(model.target)}, which is an obstacle; "
+                        "a 'toward' target must be a free cell",
+                        model.target_span,
+                    )
+            movers.append(Mover(name, cell, stay=model.stay, rule=model.rule, weight=model.weight,
+                                target=model.target))
 
         camera_parts = [part for placed in st.cameras for part in self._expand(placed)]
         self._require_free("camera", camera_parts, obstacles)
@@ -583,9 +688,12 @@ class _Checker:
             width=width,
             height=height,
             obstacles=obstacles,
-            robot=Robot(start=start, heading=heading, goals=goals, name=robot_name),
+            robot=Robot(start=start, heading=heading, goals=goals, name=robot_name,
+                        movement=st.robot_movement, slip=st.robot_slip),
             movers=tuple(movers),
             view_range=st.view,
+            view_shape=st.view_shape,
+            fov=st.fov,
             cameras=cameras,
             regions=regions,
             refinement=st.refinement,
@@ -616,6 +724,25 @@ class _Checker:
             ys, xs = np.nonzero(grid)
             cells.update(zip((xs + block.x0).tolist(), (ys + block.y0).tolist()))
         return frozenset(cells)
+
+    def _check_compass(self, component: np.ndarray, start: Cell, span: S.Span) -> None:
+        """Reject a compass robot that can reach a cell without a free 4-neighbour (section 10.2).
+
+        Such a robot would have no enabled action there; only the start cell of a walled-in
+        robot can be one (every other reachable cell has the neighbour R came from).
+        """
+        padded = np.pad(component, 1)
+        neighbours = padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
+        stuck = component & ~neighbours
+        if stuck.any():
+            ys, xs = np.nonzero(stuck)
+            cell = (int(xs[0]), int(ys[0]))
+            raise PlacementError(
+                f"the compass robot can reach {_fmt_cell(cell)}, which has no free 4-neighbour: "
+                f"it would have no move there (start {_fmt_cell(start)}); free a neighbour or "
+                "use 'moves heading'",
+                span,
+            )
 
     def _component(self, start: Cell, obstacles: frozenset[Cell]) -> np.ndarray:
         """Return the ``(height, width)`` mask of the free cells 4-connected to ``start``.

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import re
+from fractions import Fraction
 from importlib import resources
 from typing import Any
 
@@ -20,7 +21,7 @@ from lark.lexer import PatternStr
 from lang import syntax as S
 from lang.errors import LanguageError, ParseError
 from lang.limits import MAX_DECIMAL_CHARACTERS, MAX_LITERAL_DIGITS, MAX_NESTING_DEPTH, MAX_TOKENS
-from symgame.model import Comparison, Heading, Refinement
+from symgame.model import Comparison, Heading, Movement, Refinement, ViewShape
 
 STATEMENT_KEYWORDS: tuple[str, ...] = (
     "camera", "const", "goal", "grid", "map", "mover", "obstacle",
@@ -301,19 +302,70 @@ class _ToSyntax(Transformer[Token, list[S.Statement]]):
         return S.MapStmt(origin, rows, self._span(meta))
 
     def robot_stmt(
-        self, meta: Any, name: Token | None, start: S.CellExpr, heading: Token
+        self, meta: Any, name: Token | None, start: S.CellExpr, heading: Token,
+        movement: Movement | None, slip: S.ProbLit | None,
     ) -> S.RobotStmt:
         robot_name = None if name is None else self._name(name)
-        return S.RobotStmt(robot_name, start, Heading[str(heading)], self._span(meta))
+        return S.RobotStmt(robot_name, start, Heading[str(heading)], self._span(meta),
+                           movement or Movement.HEADING, slip)
+
+    def moves_heading(self, meta: Any) -> Movement:
+        return Movement.HEADING
+
+    def moves_compass(self, meta: Any) -> Movement:
+        return Movement.COMPASS
+
+    def robot_slip(self, meta: Any, prob: S.ProbLit) -> S.ProbLit:
+        return prob
+
+    def prob_ratio(self, meta: Any, num: Token, den: Token) -> S.ProbLit:
+        self._check_literal(num, "integer literal", MAX_LITERAL_DIGITS)
+        self._check_literal(den, "integer literal", MAX_LITERAL_DIGITS)
+        if int(den) == 0:
+            raise ParseError(f"probability {num}/{den} divides by zero", self._span(meta))
+        return S.ProbLit(f"{num}/{den}", Fraction(int(num), int(den)), self._span(meta))
+
+    def prob_decimal(self, meta: Any, token: Token) -> S.ProbLit:
+        self._check_literal(token, "decimal literal", MAX_DECIMAL_CHARACTERS)
+        return S.ProbLit(str(token), Fraction(str(token)), self._tspan(token))
+
+    def prob_int(self, meta: Any, token: Token) -> S.ProbLit:
+        self._check_literal(token, "integer literal", MAX_LITERAL_DIGITS)
+        return S.ProbLit(str(token), Fraction(int(token)), self._tspan(token))
 
     def goal_stmt(self, meta: Any, cells: S.CellSet) -> S.GoalStmt:
         return S.GoalStmt(cells, self._span(meta))
 
-    def mover_stmt(self, meta: Any, name: Token, start: S.CellExpr) -> S.MoverStmt:
-        return S.MoverStmt(self._name(name), start, self._span(meta))
+    def mover_stmt(self, meta: Any, name: Token, start: S.CellExpr, *clauses: S.MoverClause) -> S.MoverStmt:
+        return S.MoverStmt(self._name(name), start, self._span(meta), tuple(clauses))
 
-    def view_stmt(self, meta: Any, value: S.Expr) -> S.ViewStmt:
-        return S.ViewStmt(value, self._span(meta))
+    def clause_stay(self, meta: Any, value: S.Expr) -> S.MoverClause:
+        return S.MoverClause("stay", value, None, self._span(meta))
+
+    def clause_chase(self, meta: Any, value: S.Expr) -> S.MoverClause:
+        return S.MoverClause("chase", value, None, self._span(meta))
+
+    def clause_avoid(self, meta: Any, value: S.Expr) -> S.MoverClause:
+        return S.MoverClause("avoid", value, None, self._span(meta))
+
+    def clause_toward(self, meta: Any, target: S.CellExpr, value: S.Expr) -> S.MoverClause:
+        return S.MoverClause("toward", value, target, self._span(meta))
+
+    def view_stmt(self, meta: Any, value: S.Expr, shape: ViewShape | None,
+                  fov: S.Expr | None) -> S.ViewStmt:
+        return S.ViewStmt(value, self._span(meta), shape, fov)
+
+    def shape_square(self, meta: Any) -> ViewShape:
+        return ViewShape.SQUARE
+
+    def shape_diamond(self, meta: Any) -> ViewShape:
+        return ViewShape.DIAMOND
+
+    def shape_disc(self, meta: Any) -> ViewShape:
+        return ViewShape.DISC
+
+    def fov(self, meta: Any, value: S.Expr) -> S.Expr:
+        return value
 
     def camera_stmt(self, meta: Any, cells: S.CellSet) -> S.CameraStmt:
         return S.CameraStmt(cells, self._span(meta))

@@ -1,6 +1,6 @@
 """Human-readable reports: the scenario summary of `symgame check` and the table of `solve`.
 
-Pure formatting of `symgame.solver.SolveResult` and of a world summary; no computation.
+Pure formatting of `symgame.results.SolveResult` and of a world summary; no computation.
 Every model value is printed with its certified interval (docs/certified.md).
 """
 
@@ -10,7 +10,7 @@ import math
 from typing import Any
 
 from symgame.model import Scenario
-from symgame.solver import ModelResult, SolveResult
+from symgame.results import ModelResult, SolveResult
 
 
 def scenario_summary(scenario: Scenario, visible_pairs: int) -> dict[str, Any]:
@@ -20,10 +20,13 @@ def scenario_summary(scenario: Scenario, visible_pairs: int) -> dict[str, Any]:
         "grid": {"width": scenario.width, "height": scenario.height},
         "free_cells": scenario.free_cell_count,
         "obstacle_cells": len(scenario.obstacles),
-        "robot": {"start": list(scenario.robot.start), "heading": scenario.robot.heading.name},
+        "robot": {"start": list(scenario.robot.start), "heading": scenario.robot.heading.name,
+                  "movement": scenario.robot.movement.value, "slip": str(scenario.robot.slip)},
         "movers": [{"name": m.name, "start": list(m.start)} for m in scenario.movers],
         "goal_cells": len(scenario.robot.goals),
         "view_range": scenario.view_range,
+        "view_shape": scenario.view_shape.value,
+        "fov": scenario.fov,
         "cameras": len(scenario.cameras),
         "regions": [{"name": r.name, "cells": len(r.cells)} for r in scenario.regions],
         "refinement": scenario.refinement.value if scenario.refinement else None,
@@ -50,15 +53,20 @@ def format_summary(summary: dict[str, Any]) -> str:
         ("scenario", summary["name"] or "(unnamed)"),
         ("constants", consts),
         ("grid", f"{g['width']} x {g['height']} ({summary['free_cells']} free cells, {summary['obstacle_cells']} obstacle cells)"),
-        ("robot", f"R at ({r['start'][0]}, {r['start'][1]}) facing {r['heading']}"),
+        ("robot", f"R at ({r['start'][0]}, {r['start'][1]}) facing {r['heading']}"
+                  + ("" if r.get("movement", "heading") == "heading" else f", moves {r['movement']}")
+                  + ("" if r.get("slip", "0") == "0" else f", slip {r['slip']}")),
         ("movers", movers),
         ("goal cells", str(summary["goal_cells"])),
-        ("view range", str(summary["view_range"])),
+        ("view range", str(summary["view_range"])
+         + ("" if summary.get("view_shape", "square") == "square" else f" {summary['view_shape']}")
+         + ("" if summary.get("fov", 360) == 360 else f", field of view {summary['fov']} degrees")),
         ("cameras", str(summary["cameras"])),
         ("regions", regions),
         ("refinement", summary["refinement"] or "(default)"),
         ("specification", summary["specification"]),
-        ("visible pairs", f"{summary['visible_pairs']} (robot cell, mover cell)"),
+        ("visible pairs", f"{summary['visible_pairs']} "
+         + ("(robot cell, mover cell)" if summary.get("fov", 360) == 360 else "(robot pose, mover cell)")),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k.ljust(width)}  {v}" for k, v in rows)

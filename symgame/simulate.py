@@ -95,6 +95,16 @@ class Trace:
     turn: list[int] = field(default_factory=list)
     outcome: int = RUNNING
 
+    @property
+    def reached_goal(self) -> bool:
+        """Return whether the run ended at the goal (`SUCCESS`)."""
+        return self.outcome == SUCCESS
+
+    @property
+    def collided(self) -> bool:
+        """Return whether the run ended in a collision (`COLLISION`)."""
+        return self.outcome == COLLISION
+
 
 @dataclass
 class Simulation:
@@ -190,6 +200,11 @@ def simulate(world: World, tables: CellTables, ctrl: ControllerTables, runs: int
         if np.any(a < 0):
             raise ControllerError("the controller has no action for a memory state met at R's turn")
         nxt = succ[p[alive], a]
+        if world.robot.slip_exact != 0:
+            # a moving action slips with probability q (docs/semantics.md section 10.2); no
+            # draw without slip, so runs without slip stay those of the same seed before
+            slipped = world.robot.moving[a] & (rng.random(alive.size) < world.robot.slip)
+            nxt = np.where(slipped & (nxt >= 0), world.robot.fail[p[alive], a], nxt)
         stuck = nxt < 0
         blocked += int(stuck.sum())
         p[alive] = np.where(stuck, p[alive], nxt)  # a disabled movement leaves R in place
@@ -201,6 +216,14 @@ def simulate(world: World, tables: CellTables, ctrl: ControllerTables, runs: int
         for j in range(n):
             if alive.size == 0:
                 break
+            table = world.move_table(j)
+            if table.uniform is None:  # a movement model (docs/semantics.md section 10.1)
+                cells[alive, j] = _sample_moves(table, cells[alive, j], rcell_of[p[alive]], rng)
+                t = (j + 2) % (n + 1)
+                finish(t)
+                update(alive, t)
+                record(t)
+                continue
             nb = nbr[cells[alive, j]]  # (runs, 4): free neighbours, -1 elsewhere
             ok = nb >= 0
             deg = ok.sum(axis=1)
@@ -353,7 +376,7 @@ def run(args: argparse.Namespace) -> int:
 def _synthesise(args: argparse.Namespace, scenario):
     """Return the explicit strategy, its controller tables, lifted and game value."""
     from symgame.cli import _options, _solve
-    from symgame.solver import SolveOptions
+    from symgame.results import SolveOptions
 
     base = _options(args, scenario)
     options = SolveOptions(refinement=base.refinement, history_cap=base.history_cap, lift=True, mdp=False,
@@ -407,3 +430,15 @@ def format_summary(doc: dict) -> str:
         lines.append(f"wrote {doc['gif']['path']}: run {doc['gif']['run']}, {doc['gif']['frames']} frames")
     return "\n".join(lines)
 
+
+def _sample_moves(table, cells: np.ndarray, rcells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Return one sampled move of a mover model from each of ``cells`` (R on ``rcells``), by its table."""
+    row, new, prob = table.steps(cells, rcells)
+    n = cells.size
+    first = np.searchsorted(row, np.arange(n))
+    cum = np.cumsum(prob)
+    local = cum - (cum[first] - prob[first])[row]
+    u = rng.random(n)
+    count = np.bincount(row, weights=(local <= u[row]), minlength=n).astype(np.int64)
+    size = np.bincount(row, minlength=n)
+    return new[first + np.minimum(count, size - 1)]

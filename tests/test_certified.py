@@ -22,14 +22,14 @@ import pytest
 import scipy.sparse as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_explicit_engine import small_worlds
+from strategies import worlds
 from test_solving_games import make_game, random_game
 
 from symgame.engines import get_engine
 from symgame.explicit.engine import ExplicitEngine
 from symgame.model import Refinement
 from symgame.progress import silent
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 from symgame.solving import PLAYER1, PLAYER2, SparseGame, fix_strategies, solve_chain, solve_game
 from symgame.solving.bellman import BellmanSystem
 from symgame.solving.numeric import certified_game
@@ -236,24 +236,31 @@ def _overlap(a, b, precision: float) -> None:
         assert r.game.lower <= r.lifted.upper + 1e-12 and r.lifted.lower <= r.mdp.upper + 1e-12
 
 
-def _engines_overlap(scenario, refinement: Refinement, precision: float = 1e-6) -> None:
-    opts = SolveOptions(refinement=refinement, precision=precision)
+def _engines_overlap(scenario, refinement: Refinement, precision: float = 1e-6, history_cap: int | None = None) -> None:
+    opts = SolveOptions(refinement=refinement, precision=precision, history_cap=history_cap)
     _overlap(get_engine("explicit").solve(scenario, opts, silent()), get_engine("hybrid").solve(scenario, opts, silent()),
              precision)
 
 
 @settings(max_examples=2, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds())
+@given(worlds())
 def test_engine_intervals_overlap_on_random_worlds(scenario) -> None:
     _engines_overlap(scenario, Refinement.ONE_STEP)
 
 
 @pytest.mark.slow
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_worlds(), st.sampled_from([Refinement.NONE, Refinement.ONE_STEP, Refinement.COMPONENTS,
-                                        Refinement.MULTI_STEP]))
-def test_engine_intervals_overlap_on_many_random_worlds(scenario, refinement) -> None:
-    _engines_overlap(scenario, refinement)
+@given(worlds(), st.sampled_from([Refinement.NONE, Refinement.ONE_STEP, Refinement.COMPONENTS,
+                                  Refinement.MULTI_STEP]), st.integers(1, 3))
+def test_engine_intervals_overlap_on_many_random_worlds(scenario, refinement, cap) -> None:
+    # Uncapped, the multi-step history of two movers (last-seen cell and age of each) makes
+    # games of hundreds of thousands of states even on these small grids: on an empty 3 x 4
+    # grid with view 1, 402,949 game states, 20 s in the explicit engine and 377 s in the
+    # hybrid one (2026-12-18, loaded machine), so the test ran for over half an hour and, as
+    # Hypothesis replays a failing example, outlived pytest-timeout. Two movers get a cap of
+    # 1-3, as in the refinement tests.
+    history_cap = cap if refinement is Refinement.MULTI_STEP and len(scenario.movers) > 1 else None
+    _engines_overlap(scenario, refinement, history_cap=history_cap)
 
 
 # ---------------------------------------------------------------------------------------
@@ -299,7 +306,7 @@ def test_cli_bad_precision_exits_2(args, capsys) -> None:
     assert "Traceback" not in err and ("precision" in err or "tolerance" in err)
 
 
-def test_symbolic_chains_are_certified() -> None:
+def test_symbolic_models_are_certified() -> None:
     from test_export_prism import make
 
     from symgame.explicit.mdp import build_fixed_policy_chain
@@ -307,15 +314,21 @@ def test_symbolic_chains_are_certified() -> None:
     from symgame.world.routes import naive_actions
 
     scenario = make(3, 2, view_range=1)
-    opts = SolveOptions(mdp=False, precision=1e-7)
+    opts = SolveOptions(precision=1e-7)
     sym = get_engine("symbolic").solve(scenario, opts, silent())
     world = build_world(scenario)
     naive = build_fixed_policy_chain(world, naive_actions(world)).game
     exact = exact_chain_values(naive)[naive.initial]
     assert inside(exact, sym.naive.lower, sym.naive.upper) and sym.naive.upper - sym.naive.lower <= 1e-7
     assert sym.lifted.upper - sym.lifted.lower <= 1e-7
-    assert sym.game.upper is None  # MTBDD game iteration: a lower bound only, and said so
-    assert any("not certified" in c for c in sym.checks)
+    # the game and the MDP too, by a lower and an upper ADD (issue 11 item 5)
+    exp = ExplicitEngine().solve(scenario, opts, silent())
+    for name in ("game", "mdp"):
+        s, e = getattr(sym, name), getattr(exp, name)
+        assert s.upper is not None and s.upper - s.lower <= 1e-7, name
+        assert s.lower <= e.upper + 1e-12 and e.lower <= s.upper + 1e-12, name
+    assert sym.game.lower <= sym.lifted.upper + 1e-12 and sym.lifted.lower <= sym.mdp.upper + 1e-12
+    assert not any("not certified" in c for c in sym.checks)
 
 
 def test_bench_table_shows_widths_and_sweeps(capsys) -> None:

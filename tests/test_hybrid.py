@@ -17,20 +17,21 @@ from hypothesis import HealthCheck, given, settings
 
 import lang
 from symgame.world.cells import cell_tables
-from symgame.explicit.engine import ExplicitEngine, observation_strategy
+from symgame.explicit.engine import ExplicitEngine
 from symgame.explicit.explore import index_of_keys
 from symgame.explicit.game import build_abstract_game
 from symgame.explicit.lifting import build_lifted_chain
 from symgame.model import Mover, Refinement, Region, Scenario
 from symgame.progress import silent
-from symgame.solver import ModelTooLarge, SolveOptions, UnsupportedError
+from symgame.results import ModelTooLarge, SolveOptions, UnsupportedError
 from symgame.solving import reach_probabilities, solve_game
 from symgame.symbolic.construct import build_game, build_world_mdp, model_counts, symbolic_world
 from symgame.symbolic.encoding import KNOWN, VISIBLE
 from symgame.symbolic.hybrid import HybridEngine
 from symgame.symbolic.sparse_convert import game_to_sparse
 from symgame.world import build_world
-from test_symbolic_construct import WORLDS, scenario, small_worlds
+from strategies import worlds
+from test_symbolic_construct import WORLDS, scenario
 
 TOL = 1e-6
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -52,7 +53,7 @@ def explicit_lifting_of(hybrid_result, refinement: Refinement):
     tables = cell_tables(world)
     ab = build_abstract_game(world, tables, refinement)
     F = world.grid.n_free
-    p = world.grid.index_of[st.decode("ry"), st.decode("rx")] * 4 + st.decode("rh")
+    p = world.robot.position_of(world.grid.index_of[st.decode("ry"), st.decode("rx")], st.decode("rh"))
     status = []
     for j in range(strat.sw.n_movers):
         k = st.decode(f"k{j}")
@@ -92,15 +93,8 @@ def test_hybrid_equals_explicit(name, refinement):
     assert h.game.details["bdd_nodes"] > 0 and h.game.details["add_nodes"] > 0
 
 
-@pytest.mark.parametrize("size, value", [(3, 0.832264), (4, 0.955596)])
-def test_known_values_of_semantics_md(size, value):
-    h = HybridEngine().solve(WORLDS[f"sc1-{size}x{size}"], SolveOptions(precision=1e-8), silent())
-    for m in (h.game, h.lifted, h.mdp):
-        assert m.value == pytest.approx(value, abs=1e-6)
-
-
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(small_worlds())
+@given(worlds(ends="random", several_movers_up_to=16, mover_on_start=True))
 def test_hybrid_equals_explicit_on_random_worlds(s):
     e, h = both(s, Refinement.ONE_STEP)
     assert_same(e, h, Refinement.ONE_STEP)
@@ -135,23 +129,16 @@ def test_merged_choices_do_not_change_the_game_value():
 def test_observation_strategy_covers_the_same_observations():
     s = WORLDS["5x5-obstacles-camera"]
     e, h = both(s, Refinement.ONE_STEP, lift=False, mdp=False, naive=False)
-    mine = h.strategy.observation_strategy("x")
-    theirs = observation_strategy(e.strategy, "x")
+    mine = h.strategy.observation_table("x")
+    theirs = e.strategy.observation_table("x")
     assert mine.table.keys() == theirs.table.keys()
     assert set(mine.table.values()) <= {"fwd", "left", "right"}
 
 
-def test_state_limit_and_unsupported_options_are_refused():
+def test_a_model_over_the_conversion_limit_is_refused():
+    # the state limit, a history cap of 0 and the history strategy's table: tests/engine_contract.py
     s = WORLDS["sc1-4x4"]
-    with pytest.raises(ModelTooLarge):
-        HybridEngine().solve(s, SolveOptions(max_states=100), silent())
-    with pytest.raises(UnsupportedError, match="history cap 0"):
-        HybridEngine().solve(s, SolveOptions(refinement=Refinement.MULTI_STEP, history_cap=0), silent())
-    # a strategy with memory is not an observation table
-    r = HybridEngine().solve(s, SolveOptions(refinement=Refinement.COMPONENTS, mdp=False, naive=False), silent())
-    with pytest.raises(UnsupportedError, match="keeps a history"):
-        r.strategy.observation_strategy()
-    with pytest.raises(ModelTooLarge):
+    with pytest.raises(ModelTooLarge, match="conversion limit|limit of 1,000"):
         HybridEngine(conversion_limit=1000).solve(s, SolveOptions(), silent())  # the game: 2662 states
 
 

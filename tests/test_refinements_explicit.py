@@ -17,7 +17,7 @@ import scipy.sparse as sp
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from worlds import draw_grid
+from strategies import worlds_with_regions
 
 from loose_history import LooseComponentHistory, LooseRegionHistory
 from oracle_game import build_oracle
@@ -29,7 +29,7 @@ from symgame.world.history import FAR, KNOWN, VISIBLE, REST_REGION, ComponentHis
 from symgame.explicit.lifting import block_actions, build_lifted_chain
 from symgame.explicit.mdp import build_world_mdp
 from symgame.model import Heading, Mover, Refinement, Region, Robot, Scenario
-from symgame.solver import UnsupportedError
+from symgame.results import UnsupportedError
 from symgame.solving import reach_probabilities, solve_game
 from symgame.world import build_world, is_visible
 
@@ -238,23 +238,6 @@ def test_soundness_relations_on_fixed_worlds():
                        (Refinement.COMPONENTS, {})])
 
 
-@st.composite
-def worlds_with_regions(draw):
-    w, h, obstacles, free = draw_grid(draw, st)
-    start, goal = (0, 0), (w - 1, h - 1)
-    n_movers = draw(st.integers(1, 2)) if len(free) <= 9 else 1
-    starts = [c for c in free if c != start]
-    movers = tuple(Mover(f"M{i}", draw(st.sampled_from(starts))) for i in range(n_movers))
-    # a random partition of the free cells into up to 4 regions; label -1 leaves a cell to "rest"
-    labels = [draw(st.integers(-1, 3)) for _ in free]
-    regions = tuple(Region(f"r{k}", frozenset(c for c, lab in zip(free, labels) if lab == k))
-                    for k in range(4) if k in labels)
-    return Scenario(width=w, height=h, obstacles=obstacles,
-                    robot=Robot(start, draw(st.sampled_from(list(Heading))), frozenset({goal})),
-                    movers=movers, view_range=draw(st.integers(0, 2)),
-                    cameras=frozenset(draw(st.lists(st.sampled_from(free), max_size=1))), regions=regions)
-
-
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(worlds_with_regions(), st.integers(1, 3))
 def test_soundness_relations_on_random_worlds(scenario, cap):
@@ -273,9 +256,9 @@ def test_the_tighter_hidden_move_rule_never_lowers_the_value(scenario):
 
 
 def _with_stays(world, stay: float):
-    """Return ``world`` whose mover stays put with probability ``stay`` on every cell (a future mover model)."""
+    """Return ``world`` whose history moves include a stay on every cell (as a ``stay`` mover model gives)."""
     T = world.mover.transition.toarray() * (1 - stay) + stay * np.eye(world.grid.n_free)
-    return dataclasses.replace(world, mover=dataclasses.replace(world.mover, transition=sp.csr_array(T)))
+    return dataclasses.replace(world, history_moves=sp.csr_array(T > 0))
 
 
 @pytest.mark.parametrize("stay", [0.0, 0.25])
@@ -288,7 +271,7 @@ def test_the_hidden_move_rule_reads_the_movers_transition_table(kind, stay):
     w = _with_stays(build_world(s), stay)
     t = cell_tables(w)
     h = RegionHistory(w, t) if kind == "regions" else ComponentHistory(w, t)
-    T = w.mover.transition.toarray() > 0
+    T = w.history_moves.toarray() > 0
     F = t.n_cells
     vis = w.visible.toarray()
     for p in range(F):

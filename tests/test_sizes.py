@@ -16,7 +16,7 @@ from symgame.engines import choose_engine
 from symgame.errors import ModelTooLarge
 from symgame.explicit.engine import ExplicitEngine
 from symgame.progress import silent
-from symgame.solver import SolveOptions
+from symgame.results import SolveOptions
 
 ROOT = Path(__file__).resolve().parent.parent
 SC1 = str(ROOT / "examples" / "sc1_grid.sg")

@@ -21,7 +21,9 @@ from symgame.explicit.lifting import LiftedChain, _radix, block_status
 from symgame.explicit.mdp import MOVE, STAY, absorbing, chain_to_sparse_game, mover_successors
 from symgame.model import Heading
 from symgame.solving.markov import certify_chain
+from symgame.solving.sparse import SparseGame
 from symgame.world import World
+from symgame.world.graphs import NO_HEADING
 
 
 def _observation_radix(world: World) -> MixedRadix:
@@ -32,7 +34,7 @@ def _observation_radix(world: World) -> MixedRadix:
 def observation_keys(world: World, tables: CellTables, p: np.ndarray, t: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """Return the observation key of concrete states: position, turn, each mover's cell or far."""
     F = world.grid.n_free
-    seen = np.where(tables.visible(world.robot.cell[p][:, None], cells), cells, F) if cells.size else cells
+    seen = np.where(tables.visible(world.view_of[p][:, None], cells), cells, F) if cells.size else cells
     return _observation_radix(world).encode(p, t, *seen.T)
 
 
@@ -42,14 +44,14 @@ def _observation_of_key(world: World, key: int) -> Observation:
     xy = world.grid.free_cells
     c = int(world.robot.cell[p])
     movers = tuple("far" if int(m[0]) == world.grid.n_free else (int(xy[m[0], 0]), int(xy[m[0], 1])) for m in cols[2:])
-    return Observation(robot=(int(xy[c, 0]), int(xy[c, 1]), Heading(int(world.robot.heading[p])).name), turn=t,
+    return Observation(robot=(int(xy[c, 0]), int(xy[c, 1]), world.robot.heading_name(p)), turn=t,
                        movers=movers)
 
 
 def _key_of_observation(world: World, o: Observation) -> int:
     x, y, h = o.robot
     cell = world.grid.index((x, y))
-    p = cell * 4 + int(Heading[h])
+    p = int(world.robot.position_of(cell, 0 if h == NO_HEADING else int(Heading[h])))
     F = world.grid.n_free
     movers = [F if m == "far" else world.grid.index(tuple(m)) for m in o.movers]
     return int(_observation_radix(world).encode(np.array([p]), np.array([o.turn]),
@@ -60,16 +62,28 @@ def controller_from_lifted(world: World, tables: CellTables, lifted: LiftedChain
                            abstract) -> ControllerTables:
     """Return the controller whose memory is the block of each lifted state.
 
-    ``block_action`` is the action label per block of ``abstract``. The memory update
-    ``(block, next observation) -> next block`` is read off the lifted chain's
-    transitions; it is a function, which is checked.
+    ``block_action`` is the action label per block of ``abstract``; the tables come from
+    `controller_of_chain`.
     """
     block, obs, turn = lifted_blocks_and_observations(world, tables, abstract, lifted)
-    chain = lifted.chain
+    return controller_of_chain(world, lifted.chain, block, obs, turn, block_action[block])
+
+
+def controller_of_chain(world: World, chain: SparseGame, memory: np.ndarray, obs: np.ndarray, turn: np.ndarray,
+                        action: np.ndarray) -> ControllerTables:
+    """Return the controller of a lifted chain given, per chain state, its memory and observation.
+
+    ``memory`` is any int64 key of the state's block, ``obs`` its observation key
+    (`observation_keys`), ``turn`` whose turn it is and ``action`` R's action there (read
+    at R's turn outside goal and collision). Memories are renumbered densely in key order;
+    the memory update ``(memory, next observation) -> next memory`` is read off the
+    chain's transitions; it is a function, which is checked. Any engine's lifted chain
+    gives its controller this way.
+    """
     rows = np.repeat(np.arange(chain.n_states), np.diff(chain.matrix.indptr))
     dst = chain.matrix.indices.astype(np.int64)
     # memories: the blocks that occur, renumbered densely
-    used, mem = np.unique(block, return_inverse=True)
+    used, mem = np.unique(memory, return_inverse=True)
     ukeys, oid = np.unique(obs, return_inverse=True)
     src_m, dst_o, dst_m = mem[rows], oid[dst], mem[dst]
     order, gid = group_rows(src_m, dst_o, dst_m)
@@ -79,9 +93,9 @@ def controller_from_lifted(world: World, tables: CellTables, lifted: LiftedChain
     pair = trip[:, 0] * ukeys.size + trip[:, 1]
     if np.unique(pair).size != pair.size:
         raise ControllerError("the memory update is not a function of (memory, observation): internal error")
-    decide = (turn == 0) & ~lifted.chain.goal & ~lifted.chain.bad
+    decide = (turn == 0) & ~chain.goal & ~chain.bad
     act_m, first_idx = np.unique(mem[decide], return_index=True)
-    act = block_action[block[decide][first_idx]]
+    act = action[decide][first_idx]
     observations = [_observation_of_key(world, int(k)) for k in ukeys]  # output formatting only
     return ControllerTables(
         observations=observations,
@@ -90,6 +104,7 @@ def controller_from_lifted(world: World, tables: CellTables, lifted: LiftedChain
         memory_size=int(used.size),
         update={(int(a), int(b)): int(c) for a, b, c in trip},
         action={int(m): int(a) for m, a in zip(act_m, act)},
+        movements=tuple(world.robot.actions),
     )
 
 
@@ -163,15 +178,16 @@ def evaluate_controller(world: World, tables: CellTables, ctrl: ControllerTables
         act = action[m[r]]
         if np.any(act < 0):
             raise ControllerError("the controller has no action for a reachable decision")
-        nxt = world.robot.succ[p[r], act]
-        if np.any(nxt < 0):
+        if np.any(world.robot.succ[p[r], act] < 0):
             raise ControllerError("the controller picks a movement that is not enabled")
-        t1 = np.ones(r.size, np.int64)
-        m2 = next_memory(m[r], obs_index(nxt, t1, cells[r]))
-        parts.append(Entries(r, act, np.zeros(r.size, np.int64), space.encode(nxt, t1, *cells[r].T, m2), np.ones(r.size)))
+        o, nxt, prob = world.robot.outcomes(p[r], act)  # a slip is a second outcome
+        ro = r[o]
+        t1 = np.ones(ro.size, np.int64)
+        m2 = next_memory(m[ro], obs_index(nxt, t1, cells[ro]))
+        parts.append(Entries(ro, act[o], np.zeros(ro.size, np.int64), space.encode(nxt, t1, *cells[ro].T, m2), prob))
         for mv in range(n):
             mi = np.flatnonzero(~stop & (t == mv + 1))
-            i, c2, prob = mover_successors(world, cells, mi, mv)
+            i, c2, prob = mover_successors(world, cells, mi, mv, world.robot.cell[p])
             t2 = np.full(i.size, (mv + 2) % (n + 1))
             m2 = next_memory(m[i], obs_index(p[i], t2, c2))
             parts.append(Entries(i, np.full(i.size, MOVE), np.zeros(i.size, np.int64), space.encode(p[i], t2, *c2.T, m2), prob))

@@ -33,11 +33,11 @@ import scipy.sparse as sp
 from symgame.world.cells import CellTables, expand_csr
 from symgame.explicit.explore import Entries, MixedRadix, explore, group_rows, lexsort_rows
 from symgame.world.history import FAR, History, make_history, status_cell, status_info, status_kind
-from symgame.explicit.mdp import MOVE, STAY, mover_steps
+from symgame.explicit.mdp import MOVE, STAY
 from symgame.model import Refinement, Region
-from symgame.solver import UnsupportedError
+from symgame.results import UnsupportedError
 from symgame.solving.sparse import PLAYER1, PLAYER2, SparseGame
-from symgame.world import World
+from symgame.world import RobotGraph, World
 
 SUPPORTED_REFINEMENTS = tuple(Refinement)
 
@@ -107,6 +107,8 @@ class AbstractGame:
     p2_action: np.ndarray = field(repr=False)
     history: History | None = field(default=None, repr=False)
     """The far-status bookkeeping of ``refinement`` (`symgame.world.history`)."""
+    robot: RobotGraph | None = field(default=None, repr=False)
+    """R's move table (positions -> cell and heading); ``None``: the heading layout ``cell * 4 + heading``."""
 
     @property
     def n_blocks(self) -> int:
@@ -118,8 +120,8 @@ def initial_block(world: World, tables: CellTables, space: BlockSpace, history: 
     """Return the key of the initial block: far, least informative, for every mover that starts out of view."""
     p0 = world.robot.initial
     c0 = np.array(world.mover.initial, dtype=np.int64)
-    rcell = np.full(c0.size, world.robot.cell[p0])
-    info = 0 if history is None else history.initial_info(int(world.robot.cell[p0]))
+    rcell = np.full(c0.size, world.view_of[p0])
+    info = 0 if history is None else history.initial_info(int(world.view_of[p0]))
     status = np.where(tables.visible(rcell, c0), c0, space.far + info).reshape(1, -1)
     return space.encode(np.array([p0]), np.array([0]), status)
 
@@ -143,15 +145,19 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
                 keys: np.ndarray, idx: np.ndarray, p: np.ndarray, status: np.ndarray) -> Entries:
     """Return the entries of R's moves from blocks ``idx`` (R's turn, not absorbing)."""
     F, far = space.n_cells, space.far
+    robot = world.robot
     parts: list[Entries] = []
-    for m in range(3):
-        nxt = world.robot.succ[p[idx], m]
+    slips: list[Entries] = []
+    for m in range(robot.n_actions):
+        nxt = robot.succ[p[idx], m]
         ok = nxt >= 0
         rows = idx[ok]
         p2 = nxt[ok]
-        cell_from = world.robot.cell[p[rows]]
-        cell_to = world.robot.cell[p2]
-        edge = cell_from * 4 + world.robot.heading[p[rows]]
+        # view rows (docs/semantics.md section 10.3): R's cells with fov 360, its poses otherwise
+        cell_from = world.view_of[p[rows]]
+        cell_to = world.view_of[p2]
+        edge = world.step_edge(p[rows], m)
+        moving = bool(robot.moving[m])
         cur = status[rows].copy()  # (R, n): statuses being rewritten mover by mover
         base = np.arange(rows.size, dtype=np.int64)  # which of `rows` each expanded row came from
         for j in range(space.n_movers):
@@ -164,9 +170,10 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
             still = vis & tables.visible(cell_to[base], np.where(vis, s, 0))
             lost = F + s if history.one_step else np.full(s.shape, far)
             det = np.where(still, s, lost)
-            if m == 0:
-                # far mover, forward step: it may appear at any newly visible allowed cell, or
-                # stay hidden (if some allowed cell stays hidden) with the updated history
+            if world.changes_view(m):
+                # far mover, a step that changes R's view (fwd; with fov < 360 turns too): it
+                # may appear at any newly visible allowed cell, or stay hidden (if some
+                # allowed cell stays hidden) with the updated history
                 far_rows = np.flatnonzero(hidden)
                 info = s[far_rows] - far
                 fe = edge[base[far_rows]]
@@ -181,7 +188,7 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
                 src_rows = np.concatenate([np.flatnonzero(vis), far_rows[pos], stay])
                 new_code = np.concatenate([det[vis], cells_new, far + stay_info])
             else:
-                # a turn does not change R's cell: a far mover stays far with its history
+                # a turn does not change R's view (fov 360): a far mover stays far with its history
                 src_rows = np.arange(s.size)
                 new_code = np.where(vis, det, s)
             cur = cur[src_rows]
@@ -189,9 +196,27 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
             base = base[src_rows]
         src = rows[base]
         dst = space.encode(p2[base], np.ones(src.size, np.int64), cur)
-        parts.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64), dst, np.ones(src.size)))
+        if moving and robot.slip_exact != 0:
+            # Slip (docs/semantics.md section 10.2): Player 2 has picked the concrete state (a
+            # branch); the move then fails with probability q and R stays on its cell, seeing
+            # what it saw: every mover keeps its status. The slip successor is the same for
+            # every branch of the block, so each branch gets (1 - q, success) and (q, slip).
+            fail = robot.fail[p[src], m]
+            slips.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64),
+                                 space.encode(fail, np.ones(src.size, np.int64), status[src]),
+                                 np.full(src.size, robot.slip)))
+            parts.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64), dst,
+                                 np.full(src.size, 1.0 - robot.slip)))
+        else:
+            parts.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64), dst, np.ones(src.size)))
     e = Entries.concat(parts)
-    return Entries(e.src, e.action, _within_group_index(e.src, e.action), e.dst, e.prob)
+    e = Entries(e.src, e.action, _within_group_index(e.src, e.action), e.dst, e.prob)
+    if not slips:
+        return e
+    # each slip entry belongs to the branch of the success entry it was made beside
+    moving_rows = np.flatnonzero(robot.moving[e.action])
+    s = Entries.concat(slips)
+    return Entries.concat([e, Entries(s.src, s.action, e.branch[moving_rows], s.dst, s.prob)])
 
 
 def _hidden_status(space: BlockSpace, history: History, s: np.ndarray, rcell: np.ndarray) -> np.ndarray:
@@ -218,7 +243,7 @@ def _mover_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
     F, far = space.n_cells, space.far
     n = space.n_movers
     s = status[idx, mover]
-    rcell = world.robot.cell[p[idx]]
+    rcell = world.view_of[p[idx]]
     hidden_code = _hidden_status(space, history, s, rcell)
     # Player-2 choices: (row, branch, concrete cell of the moving mover)
     known_rows = np.flatnonzero(s < far)
@@ -232,7 +257,7 @@ def _mover_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
     ch_row = np.concatenate([known_rows, b_rows])
     ch_branch = np.concatenate([np.zeros(known_rows.size, np.int64), b_branch])
     ch_cell = np.concatenate([s[known_rows] % F, bcells])
-    steps_row, new_cell, prob = mover_steps(world, ch_cell.reshape(-1, 1), 0)
+    steps_row, new_cell, prob = world.move_table(mover).steps(ch_cell, rcell[ch_row])
     row = ch_row[steps_row]
     code = np.where(tables.visible(rcell[row], new_cell), new_cell, hidden_code[row])
     row = np.concatenate([row, interior])
@@ -264,8 +289,18 @@ def _successors(world: World, tables: CellTables, space: BlockSpace, history: Hi
     return successors
 
 
-def _support_sizes(world: World, tables: CellTables, rcell: np.ndarray, cell: np.ndarray) -> np.ndarray:
-    """Return the number of distinct successor statuses of a mover at ``cell`` seen from ``rcell``."""
+def _support_sizes(world: World, tables: CellTables, rcell: np.ndarray, cell: np.ndarray, mover: int) -> np.ndarray:
+    """Return the number of distinct successor statuses of a mover at ``cell`` seen from ``rcell``.
+
+    One per visible cell it may move to, plus one when it may end hidden (its move table's
+    support, docs/semantics.md section 10.1; a stay on a visible cell is a visible successor).
+    """
+    table = world.move_table(mover)
+    if table.uniform is None:
+        row, new, _ = table.steps(cell, rcell)
+        vis = tables.visible(rcell[row], new)
+        return (np.bincount(row[vis], minlength=cell.size)
+                + (np.bincount(row[~vis], minlength=cell.size) > 0)).astype(np.int64)
     nbr = world.mover.moves[cell]
     has = nbr >= 0
     vis = has & tables.visible(np.repeat(rcell[:, None], 4, axis=1), np.where(has, nbr, 0))
@@ -288,7 +323,7 @@ def _paper_counts(world: World, tables: CellTables, space: BlockSpace, history: 
     p, t, status = space.decode(block_keys)
     goal, collision = is_absorbing(world, space, p, status)
     active = ~(goal | collision)
-    rcell = world.robot.cell[p]
+    rcell = world.view_of[p]
     conc = concrete_counts(space, history, rcell, status)
     all_conc = conc.prod(axis=1)
     p1_choices = n_actions
@@ -299,17 +334,21 @@ def _paper_counts(world: World, tables: CellTables, space: BlockSpace, history: 
     r = active & (t == 0)
     choices += float((all_conc[r] * p1_choices[r]).sum())
     transitions += float((all_conc[r] * p1_choices[r]).sum())
+    if world.robot.slip_exact != 0:
+        # a slipping move has two outcomes (moved, slipped) per concrete state
+        n_moving = ((world.robot.succ >= 0) & world.robot.moving[None, :]).sum(axis=1)
+        transitions += float((all_conc[r] * n_moving[p[r]]).sum())
     for mv in range(space.n_movers):
         sel = np.flatnonzero(active & (t == mv + 1))
         s = status[sel, mv]
         rc = rcell[sel]
         supp = np.zeros(sel.size)
         det = s < space.far
-        supp[det] = _support_sizes(world, tables, rc[det], s[det] % space.n_cells)
+        supp[det] = _support_sizes(world, tables, rc[det], s[det] % space.n_cells, mv)
         far_sel = np.flatnonzero(~det)
         # allowed boundary cells have their own support; every other allowed cell stays far
         pos, bcells = _allowed_boundary(tables, history, s[far_sel] - space.far, rc[far_sel])
-        bsupp = _support_sizes(world, tables, rc[far_sel][pos], bcells).astype(np.float64)
+        bsupp = _support_sizes(world, tables, rc[far_sel][pos], bcells, mv).astype(np.float64)
         n_b = np.bincount(pos, minlength=far_sel.size)
         supp[far_sel] = np.bincount(pos, weights=bsupp, minlength=far_sel.size) + (conc[sel[far_sel], mv] - n_b)
         others = all_conc[sel] / conc[sel, mv]
@@ -340,7 +379,7 @@ def build_abstract_game(world: World, tables: CellTables, refinement: Refinement
     of the mover's world graph; ``regions`` (regions) defaults to ``world.scenario.regions``
     (free cells in no region form an implicit region ``rest``). A prebuilt ``history``
     (`symgame.world.history.make_history`) replaces both. Raises
-    `symgame.solver.UnsupportedError` when the blocks do not fit the int64 key encoding.
+    `symgame.results.UnsupportedError` when the blocks do not fit the int64 key encoding.
     """
     if history is None:
         history = make_history(world, tables, refinement, history_cap=history_cap, regions=regions)
@@ -369,7 +408,7 @@ def build_abstract_game(world: World, tables: CellTables, refinement: Refinement
     counts = _paper_counts(world, tables, space, history, ex.keys, game, nb, n_actions)
     return AbstractGame(
         game=game, space=space, block_keys=ex.keys, refinement=refinement, counts=counts, layers=ex.layers,
-        p2_block=p2_block, p2_action=p2_action, history=history,
+        p2_block=p2_block, p2_action=p2_action, history=history, robot=world.robot,
     )
 
 
@@ -392,7 +431,9 @@ def describe_blocks(abstract: AbstractGame, actions: np.ndarray | None = None) -
     p, t, status = space.decode(abstract.block_keys)
     history = abstract.history
     out: dict[str, np.ndarray] = {
-        "position": p, "robot_cell": p // 4, "heading": p % 4, "turn": t,
+        "position": p, "turn": t,
+        "robot_cell": p // 4 if abstract.robot is None else abstract.robot.cell[p],
+        "heading": p % 4 if abstract.robot is None else abstract.robot.heading[p],
         "kind": status_kind(status, F), "mover_cell": status_cell(status, F), "info": status_info(status, F),
     }
     if history is not None:
@@ -410,7 +451,7 @@ def _assemble(e: Entries, nb: int) -> tuple[SparseGame, np.ndarray, np.ndarray, 
 
     Player-2 states that would only relay a single distribution are not materialised:
     a (block, action) with one branch becomes a Player-1 row carrying that distribution;
-    a block with a single action and several branches (a far mover's turn) is itself the
+    a block at a far mover's turn (a single action, several branches) is itself the
     Player-2 state. Only (block, action) pairs with several branches and a choice of
     actions get a Player-2 state of their own. Values are unchanged: max over one
     option, or min over one option, is that option.
@@ -432,7 +473,9 @@ def _assemble(e: Entries, nb: int) -> tuple[SparseGame, np.ndarray, np.ndarray, 
     n_branches = np.bincount(bg_group, minlength=n_groups)
     single = n_branches == 1
     block_is_p2 = np.zeros(nb, dtype=bool)
-    as_block_p2 = ~single & (n_actions[g_block] == 1)
+    # only at a mover's turn: R's single enabled action (a compass robot in a dead end) keeps
+    # its own Player-2 state, so that every block at R's turn stays Player 1's
+    as_block_p2 = ~single & (n_actions[g_block] == 1) & (g_action == MOVE)
     block_is_p2[g_block[as_block_p2]] = True
     own_p2 = ~single & ~as_block_p2
     p2_id = np.full(n_groups, -1, dtype=np.int64)

@@ -94,29 +94,39 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
         if np.any(bidx < 0):
             raise LiftingError(f"{int((bidx < 0).sum())} lifted states map to blocks missing from the game")
         act = actions[bidx]
-        nxt = world.robot.succ[p[r], np.minimum(act, 2)]
-        if np.any((act > 2) | (nxt < 0)):
+        robot = world.robot
+        if np.any((act < 0) | (act >= robot.n_actions)):
             raise LiftingError("the strategy picks a movement that is not enabled")
-        cell_to = world.robot.cell[nxt]
-        # R's forward step: edge p*4+d of the cell tables (turns keep R's cell and every history)
-        edge = world.robot.cell[p[r]] * 4 + world.robot.heading[p[r]]
-        step = act == 0
-        k2 = kinds[r].copy()
+        if np.any(robot.succ[p[r], act] < 0):
+            raise LiftingError("the strategy picks a movement that is not enabled")
+        # every outcome of R's action (docs/semantics.md 10.2: a slip leaves R's pose, and so
+        # what it sees, unchanged)
+        o, nxt, prob = robot.outcomes(p[r], act)
+        ro = r[o]
+        # R's view row after the step (section 10.3) and its step's edge of the cell tables
+        # (-1 for an action that keeps R's view: turns with fov 360, and every slip)
+        cell_to = world.view_of[nxt]
+        edge = np.full(ro.size, -1, dtype=np.int64)
+        for m in range(robot.n_actions):
+            sel = act[o] == m
+            edge[sel] = world.step_edge(p[ro][sel], m)
+        step = (edge >= 0) & (nxt != p[ro])
+        k2 = kinds[ro].copy()
         for j in range(n):
-            k = kinds[r, j]
-            seen = tables.visible(cell_to, cells[r, j])
+            k = kinds[ro, j]
+            seen = tables.visible(cell_to, cells[ro, j])
             far_info = np.maximum(k - FAR, 0)
             moved = step & (k >= FAR)
             far_info[moved] = history.after_robot(far_info[moved], edge[moved])
             lost = KNOWN if history.one_step else FAR
             k2[:, j] = np.where(seen, VISIBLE, np.where(k == VISIBLE, lost, FAR + far_info))
-        dst = encode(nxt, np.ones(r.size, np.int64), cells[r], k2)
-        parts.append(Entries(r, act, np.zeros(r.size, np.int64), dst, np.ones(r.size)))
+        dst = encode(nxt, np.ones(ro.size, np.int64), cells[ro], k2)
+        parts.append(Entries(ro, act[o], np.zeros(ro.size, np.int64), dst, prob))
         for mv in range(n):
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
-            i, c2, prob = mover_successors(world, cells, m_idx, mv)
+            i, c2, prob = mover_successors(world, cells, m_idx, mv, world.robot.cell[p])
             new = c2[:, mv]
-            rcell = world.robot.cell[p[i]]
+            rcell = world.view_of[p[i]]
             k = kinds[i, mv]
             was_far = k >= FAR
             hidden_info = np.empty(i.size, dtype=np.int64)
@@ -130,8 +140,8 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
 
     p0 = world.robot.initial
     c0 = np.array([world.mover.initial], dtype=np.int64).reshape(1, n)
-    info0 = history.initial_info(int(world.robot.cell[p0]))
-    k0 = np.where(tables.visible(np.full(n, world.robot.cell[p0]), c0[0]), VISIBLE, FAR + info0).reshape(1, n)
+    info0 = history.initial_info(int(world.view_of[p0]))
+    k0 = np.where(tables.visible(np.full(n, world.view_of[p0]), c0[0]), VISIBLE, FAR + info0).reshape(1, n)
     init = encode(np.array([p0]), np.array([0]), c0, k0)
     ex = explore_chain(init, successors, radix.size)
     p, _, cells, _ = decode(ex.keys)

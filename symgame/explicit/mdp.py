@@ -5,8 +5,10 @@ turn)``; turns alternate R, mover 1, ..., mover n. Goal and collision states are
 (one self-loop choice). The observation of a state is R's position, the turn, and for each
 mover its cell when visible from R's cell, else "far".
 
-Actions label choice rows: ``0, 1, 2`` are R's movements (``symgame.world.graphs.MOVEMENTS``),
-``MOVE`` a mover's move and ``STAY`` the self-loop of an absorbing state.
+Actions label choice rows: ``0 .. A-1`` are R's actions (``World.robot.actions``: ``fwd``,
+``left``, ``right`` or the compass moves ``N``, ``E``, ``S``, ``W``), ``MOVE`` a mover's move
+and ``STAY`` the self-loop of an absorbing state. A slipping move (docs/semantics.md section
+10.2) is one choice with two outcomes (`symgame.world.graphs.RobotGraph.outcomes`).
 """
 
 from __future__ import annotations
@@ -21,9 +23,9 @@ from symgame.explicit.explore import Entries, Explored, ExploredChain, MixedRadi
 from symgame.solving.sparse import PLAYER1, SparseGame
 from symgame.world import World
 
-MOVE = 3
-"""Action label of a mover's move (the paper's bottom action)."""
-STAY = 4
+MOVE = 4
+"""Action label of a mover's move (the paper's bottom action); above R's at most 4 actions."""
+STAY = 5
 """Action label of the self-loop of an absorbing state."""
 
 
@@ -62,7 +64,7 @@ class WorldMDP:
     def observations(self, world: World, tables: CellTables) -> np.ndarray:
         """Return an observation id per state (equal ids = equal observations, section 4)."""
         p, t, cells = self.space.decode(self.keys)
-        rcell = world.robot.cell[p]
+        rcell = world.view_of[p]  # R's view row (docs/semantics.md section 10.3)
         seen = np.stack([np.where(tables.visible(rcell, cells[:, j]), cells[:, j], self.space.n_cells)
                          for j in range(self.space.n_movers)], axis=1)
         radix = MixedRadix((self.space.n_positions, self.space.n_movers + 1) + (self.space.n_cells + 1,) * self.space.n_movers)
@@ -78,22 +80,24 @@ def absorbing(world: World, p: np.ndarray, cells: np.ndarray) -> tuple[np.ndarra
     return goal, collision
 
 
-def mover_steps(world: World, cells: np.ndarray, mover: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mover_steps(world: World, cells: np.ndarray, mover: int, rcells: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return ``(row, new_cell, prob)``: every move of ``mover`` from each row of ``cells``.
 
-    Uniform over free 4-neighbours; a mover with none stays put (docs/semantics.md section 2).
+    Read from the mover's own move table (docs/semantics.md sections 2 and 10.1);
+    ``rcells`` (R's cell per row) matters only for a ``chase``/``avoid`` mover.
     """
-    return world.mover.steps(cells[:, mover])  # the world's move table
+    return world.move_table(mover).steps(cells[:, mover], rcells)  # the world's move table
 
 
-def mover_successors(world: World, cells: np.ndarray, idx: np.ndarray, mover: int
+def mover_successors(world: World, cells: np.ndarray, idx: np.ndarray, mover: int, rcells: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return ``(src, new_cells, prob)``: the states ``idx`` after ``mover`` moves.
 
     ``src`` indexes ``cells`` (one row per move), ``new_cells`` are all movers' cells after
-    the move (only column ``mover`` changes).
+    the move (only column ``mover`` changes). ``rcells`` is R's cell per row of ``cells``.
     """
-    rows, new, prob = mover_steps(world, cells[idx], mover)
+    rows, new, prob = mover_steps(world, cells[idx], mover, rcells[idx])
     src = idx[rows]
     after = cells[src].copy()
     after[:, mover] = new
@@ -112,17 +116,15 @@ def _mdp_successors(world: World, space: StateSpace, robot_action: np.ndarray | 
         idx = np.flatnonzero(stop)
         parts.append(Entries.self_loops(idx, keys, STAY))  # goal and collision states are absorbing
         r_idx = np.flatnonzero(~stop & (t == 0))
-        for m in range(3):
-            nxt = world.robot.succ[p[r_idx], m]
-            ok = nxt >= 0
-            if robot_action is not None:
-                ok &= robot_action[p[r_idx]] == m
-            i = r_idx[ok]
-            dst = space.encode(nxt[ok], np.ones(i.size, np.int64), cells[i])
-            parts.append(Entries(i, np.full(i.size, m), np.zeros(i.size, np.int64), dst, np.ones(i.size)))
+        for m in range(world.robot.n_actions):
+            sel = r_idx if robot_action is None else r_idx[robot_action[p[r_idx]] == m]
+            rows, nxt, prob = world.robot.outcomes(p[sel], m)
+            i = sel[rows]
+            dst = space.encode(nxt, np.ones(i.size, np.int64), cells[i])
+            parts.append(Entries(i, np.full(i.size, m), np.zeros(i.size, np.int64), dst, prob))
         for mv in range(n):
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
-            i, c2, prob = mover_successors(world, cells, m_idx, mv)
+            i, c2, prob = mover_successors(world, cells, m_idx, mv, world.robot.cell[p])
             dst = space.encode(p[i], np.full(i.size, (mv + 2) % (n + 1)), c2)
             parts.append(Entries(i, np.full(i.size, MOVE), np.zeros(i.size, np.int64), dst, prob))
         return Entries.concat(parts)

@@ -50,10 +50,10 @@ import numpy as np
 from symgame.explicit.controllers import _observation_of_key, _observation_radix
 from symgame.explicit.game import AbstractGame, is_absorbing
 from symgame.model import Refinement, Scenario
-from symgame.solver import InternalError, ModelTooLarge, UnsupportedError
+from symgame.shield_tables import ShieldTables
+from symgame.results import InternalError, ModelTooLarge, UnsupportedError
 from symgame.solving import PLAYER2, SparseGame, solve_game
 from symgame.world import World
-from symgame.world.graphs import MOVEMENTS
 from symgame.world.routes import robot_distances
 
 COMPARE_SLACK = 1e-9
@@ -82,7 +82,7 @@ class ShieldSets:
 
 @dataclass(frozen=True, eq=False)
 class ShieldResult:
-    """Everything a `symgame.shield.ShieldTables` is made of, per block of the game."""
+    """Everything a `symgame.shield_tables.ShieldTables` is made of, per block of the game."""
 
     sets: ShieldSets
     threshold: float
@@ -222,9 +222,7 @@ def compute_shield(abstract: AbstractGame, world: World, threshold: float, toler
 
 
 def shield_tables(abstract: AbstractGame, world: World, result: ShieldResult):
-    """Return the `symgame.shield.ShieldTables` of a computed shield (memory = block)."""
-    from symgame.shield import ShieldTables
-
+    """Return the `symgame.shield_tables.ShieldTables` of a computed shield (memory = block)."""
     game, nb = abstract.game, abstract.n_blocks
     space = abstract.space
     F = space.n_cells
@@ -266,7 +264,7 @@ def shield_tables(abstract: AbstractGame, world: World, result: ShieldResult):
         decision_value=result.q_game[dec], decision_worst=sets.q_worst[dec],
         fallback=np.flatnonzero(sets.fallback[:nb]).astype(np.int64),
         robot_update=robot_update, mover_update=mover_update,
-        movements=MOVEMENTS, width=world.scenario.width, height=world.scenario.height,
+        movements=world.robot.actions, width=world.scenario.width, height=world.scenario.height,
         threshold=result.threshold, internal_threshold=sets.threshold, game_value=result.game_value,
         guaranteed=result.guaranteed, refinement=abstract.refinement.value,
     )
@@ -294,10 +292,10 @@ def _unique_function(rows: np.ndarray) -> np.ndarray:
 def build_shield_tables(path_or_scenario: Any, threshold: float, *, constants: Mapping[str, int | str] | None = None,
                         refinement: str | Refinement | None = None, history_cap: int | None = None,
                         tolerance: float = 1e-8, rule: str = "route", max_states: int | None = None):
-    """Return the `symgame.shield.ShieldTables` of a scenario file or `Scenario` (embedding the scenario).
+    """Return the `symgame.shield_tables.ShieldTables` of a scenario file or `Scenario` (embedding the scenario).
 
-    Raises `symgame.solver.UnsupportedError` for a bad threshold, refinement or rule and
-    `symgame.solver.ModelTooLarge` when the game has more than ``max_states`` blocks.
+    Raises `symgame.results.UnsupportedError` for a bad threshold, refinement or rule and
+    `symgame.results.ModelTooLarge` when the game has more than ``max_states`` blocks.
     """
     import lang
     from symgame.explicit.explore import TooManyStates

@@ -45,7 +45,7 @@ import scipy.sparse as sp
 from symgame.export import ExportError
 from symgame.export.expr import cells_expr, conjoin, disjoin
 from symgame.export.world import WorldText, header, mover_vars
-from symgame.model import Refinement, Scenario
+from symgame.model import Movement, Refinement, Scenario
 from symgame.world.history import FAR, KNOWN, VISIBLE
 from symgame.world import World, build_world
 
@@ -279,6 +279,17 @@ class _GameText:
             return f"({k}'={FAR})&({mx}'=0)&({my}'=0)"
         return f"({k}'=({s}?{VISIBLE}:{FAR}))&({mx}'=({s}?{cx}:0))&({my}'=({s}?{cy}:0))"
 
+    def move_commands(self, j: int, c: int) -> list[tuple[str, str]]:
+        """Return ``(R guard, distribution)`` of mover ``j``'s move from cell ``c``.
+
+        One entry with guard ``"true"``, or one per R cell for a ``chase``/``avoid`` mover
+        (docs/semantics.md section 10.1); probabilities are exact rationals.
+        """
+        if self.world.move_table(j - 1).uniform is not None:
+            return [("true", self.move_from(j, c))]
+        return [(rguard, " + ".join(f"{p}:{self.land(j, n)}" for p, n in dist))
+                for rguard, dist in self.wt.model_moves(j, c)]
+
     def move_from(self, j: int, c: int) -> str:
         """Return mover ``j``'s uniform move from cell ``c`` (docs/semantics.md section 2)."""
         nb = self.world.mover.moves[c]
@@ -352,7 +363,13 @@ class _GameText:
 def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_STEP) -> str:
     """Return the abstract game of ``scenario`` (refinement none or one-step) as a PRISM smg."""
     _check(refinement)
+    if scenario.robot.movement is not Movement.HEADING or scenario.robot.slip != 0:
+        # the smg's selector states encode the forward step of a heading robot without slip
+        raise ExportError("prism-smg export supports the heading robot without slip only; a compass "
+                          "robot or slip (docs/semantics.md section 10.2) is exported as prism-mdp, "
+                          "prism-pomdp or prism-dtmc")
     world = build_world(scenario)
+    world.require_cell_view("the prism-smg export (visibility written over R's cell)")
     g = _GameText(world, refinement is Refinement.ONE_STEP)
     wt, rt = g.wt, g.rt
     n = wt.n_movers
@@ -451,7 +468,8 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
             guard = f"{k}!={FAR} & {mx}={cx} & {my}={cy}"
             if c in rim_cells:
                 guard = f"({guard}) | ({k}={FAR} & {rim_cells[c]})"
-            out.append(f"  [move{j}] {guard} -> {g.move_from(j, c)};")
+            for rguard, dist in g.move_commands(j, c):
+                out.append(f"  [move{j}] {guard if rguard == 'true' else f'({guard}) & {rguard}'} -> {dist};")
         out.append("endmodule")
         mover_lines += out
 

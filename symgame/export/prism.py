@@ -5,8 +5,9 @@ Formats (docs/export.md describes each one and how to check it):
 * ``prism-mdp``: the world MDP of docs/semantics.md section 5 (paper Definition "World MDP");
 * ``prism-pomdp``: the same with the observation function of section 4 as named
   observables (paper Definition "World POMDP");
-* ``prism-dtmc``: the lifted chain of section 8, the world POMDP under the strategy that the
-  explicit engine synthesises, R's move chosen by a lookup on its observation;
+* ``prism-dtmc``: the lifted chain of section 8, the world POMDP under a synthesised
+  strategy (any engine's `symgame.strategy.Strategy`, given by the caller), R's move
+  chosen by a lookup on its observation;
 * ``prism-smg``: the abstract game of section 6 (with the one-step refinement of section 7
   when asked), see `symgame.export.game`.
 
@@ -28,8 +29,8 @@ from symgame.export.expr import conjoin, disjoin, lookup_tree, negate, parenthes
 from symgame.export.game import abstract_game
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Heading, Refinement, Scenario
-from symgame.solver import SolveOptions
-from symgame.strategy import ObservationStrategy
+from symgame.results import SolveOptions
+from symgame.strategy import ObservationStrategy, Strategy
 from symgame.world import build_world
 from symgame.world.graphs import MOVEMENTS
 
@@ -43,27 +44,31 @@ PROPERTY = 'Pmax=? [ !"collision" U "goal" ]'
 """The specification of docs/semantics.md section 3 as a PRISM/Storm property (MDP, POMDP)."""
 
 
-def export(scenario: Scenario, fmt: str, options: SolveOptions) -> str:
+def export(scenario: Scenario, fmt: str, options: SolveOptions, strategy: Strategy | None = None,
+           game_value: float | None = None) -> str:
     """Return ``scenario``'s model in PRISM syntax; ``fmt`` is one of `FORMATS`.
 
-    ``options.refinement`` selects the abstraction for ``prism-smg`` and the strategy for
-    ``prism-dtmc`` (none or one-step); the other formats ignore ``options``.
+    ``options.refinement`` selects the abstraction for ``prism-smg``; ``prism-dtmc`` needs
+    the ``strategy`` of a solve of ``scenario`` (refinement none or one-step) and notes its
+    ``game_value``. The other formats ignore ``options``. No engine runs here.
     """
     if fmt == "prism-mdp":
-        return world_mdp(scenario)
+        return world_mdp(scenario)  # fully observable: the view plays no part
     if fmt == "prism-pomdp":
         return world_mdp(scenario, pomdp=True)
     if fmt == "prism-dtmc":
-        _check_refinement(options.refinement, fmt)
-        strategy, value = synthesise(scenario, options)
-        return lifted_dtmc(scenario, strategy, game_value=value)
+        check_refinement(options.refinement if strategy is None else strategy.refinement, fmt)
+        if strategy is None:
+            raise ExportError("prism-dtmc exports the lifted chain of a strategy: solve the scenario first and "
+                              "pass its strategy")
+        return lifted_dtmc(scenario, strategy, game_value=game_value)
     if fmt == "prism-smg":
-        _check_refinement(options.refinement, fmt)
+        check_refinement(options.refinement, fmt)
         return abstract_game(scenario, options.refinement)
     raise ExportError(f"unknown export format {fmt!r}; allowed: {', '.join(FORMATS)}")
 
 
-def _check_refinement(refinement: Refinement, fmt: str) -> None:
+def check_refinement(refinement: Refinement, fmt: str) -> None:
     """Raise `ExportError` unless ``refinement`` can be exported as ``fmt``."""
     if refinement not in STRATEGY_REFINEMENTS:
         raise ExportError(
@@ -72,24 +77,13 @@ def _check_refinement(refinement: Refinement, fmt: str) -> None:
         )
 
 
-def synthesise(scenario: Scenario, options: SolveOptions) -> tuple[ObservationStrategy, float]:
-    """Return the explicit engine's observation strategy for ``scenario`` and its game value."""
-    from symgame.explicit.engine import ExplicitEngine, observation_strategy
-    from symgame.progress import Progress
-
-    opts = SolveOptions(refinement=options.refinement, lift=False, mdp=False, naive=False,
-                        precision=options.precision)
-    result = ExplicitEngine().solve(scenario, opts, Progress(stream=None))
-    return observation_strategy(result.strategy, scenario.name), float(result.game.value)
-
-
 # --- the world MDP and POMDP -------------------------------------------------------------
 
 
-def _turn_module(n: int) -> list[str]:
+def _turn_module(n: int, labels: tuple[str, ...] = MOVEMENTS) -> list[str]:
     """Return the module holding the turn ``t`` that every move synchronises with."""
     lines = ["module turn", f"  t : [0..{n}] init 0; // whose turn: 0 = R, j = mover j"]
-    for m in MOVEMENTS:
+    for m in labels:
         lines.append(f"  [{m}] t=0 & !done -> (t'={1 % (n + 1)});")
     for j in range(1, n + 1):
         lines.append(f"  [move{j}] t={j} & !done -> (t'={(j + 1) % (n + 1)});")
@@ -100,18 +94,28 @@ def _turn_module(n: int) -> list[str]:
 
 
 def _robot_module(wt: WorldText, guards: dict[str, str] | None = None) -> list[str]:
-    """Return R's module: a forward step per heading and the two turns.
+    """Return R's module: a forward step per heading and the two turns, or the four compass moves.
 
-    ``guards`` adds a condition per movement (the lifted chain's strategy lookup).
+    ``guards`` adds a condition per movement (the lifted chain's strategy lookup). With slip
+    (docs/semantics.md section 10.2) a move keeps R in place with the exact probability ``q``.
     """
     guards = guards or {}
     lines = ["module robot", *wt.robot_decl()]
+    if not wt.has_heading:
+        for d, label in enumerate(wt.action_labels()):
+            ok = wt.fwd_expr(d)
+            if ok == "false":
+                continue
+            g = conjoin(guards.get(label, "true"), ok)
+            lines.append(f"  [{label}] {g} -> {wt.slipped(wt.fwd_update(d))};")
+        lines.append("endmodule")
+        return lines
     for h in range(4):
         ok = wt.fwd_expr(h)
         if ok == "false":
             continue  # no free cell has a free neighbour this way
         g = conjoin(guards.get("fwd", "true"), f"h={h}", ok)
-        lines.append(f"  [fwd] {g} -> {wt.fwd_update(h)}; // {Heading(h).name}")
+        lines.append(f"  [fwd] {g} -> {wt.slipped(wt.fwd_update(h))}; // {Heading(h).name}")
     for m, upd in wt.turn_updates().items():
         lines.append(f"  [{m}] {guards.get(m, 'true')} -> {upd};")
     lines.append("endmodule")
@@ -121,7 +125,8 @@ def _robot_module(wt: WorldText, guards: dict[str, str] | None = None) -> list[s
 def _mover_module(wt: WorldText, j: int) -> list[str]:
     """Return mover ``j``'s module: one command per neighbourhood shape of its cell."""
     name = wt.scenario.movers[j - 1].name
-    lines = [f"module mover{j} // {name}: to each free 4-neighbour with equal probability",
+    how = "to each free 4-neighbour with equal probability" if wt.world.move_table(j - 1).uniform is not None else "its movement model (exact rationals)"
+    lines = [f"module mover{j} // {name}: {how}",
              *wt.mover_decl(j)]
     for guard, dist in wt.mover_moves(j):
         lines.append(f"  [move{j}] {guard} -> {dist};")
@@ -140,7 +145,7 @@ def _common_formulas(wt: WorldText) -> list[str]:
 
 def _modules(wt: WorldText, n: int, robot_guards: dict[str, str] | None = None) -> list[str]:
     """Return the turn, robot and mover modules and the labels, shared by the MDP/POMDP and DTMC files."""
-    lines = _turn_module(n) + [""] + _robot_module(wt, robot_guards)
+    lines = _turn_module(n, wt.action_labels()) + [""] + _robot_module(wt, robot_guards)
     for j in range(1, n + 1):
         lines += [""] + _mover_module(wt, j)
     return lines + [""] + _labels()
@@ -165,13 +170,15 @@ def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
     if pomdp:
         notes += [
             "Observation: R's cell and heading, the turn, and per mover j the number",
-            f"mx_j + {scenario.width}*my_j of its cell when visible from R's cell, else -1 (far).",
+            f"mx_j + {scenario.width}*my_j of its cell when visible from R's "
+            + ("cell" if scenario.fov == 360 else f"position (field of view {scenario.fov} degrees)") + ", else -1 (far).",
         ]
     lines = [kind, "", *header(scenario, f"prism-{kind}", notes), ""]
     if pomdp:
-        lines.append("observables x, y, h, t endobservables")
+        lines.append(f"observables {', '.join(wt.robot_vars)}, t endobservables")
         for j in range(1, n + 1):
-            lines.append(f"formula vis{j} = {wt.vis_expr(j)}; // mover {j} visible from R's cell")
+            where = "cell" if scenario.fov == 360 else "position"
+            lines.append(f"formula vis{j} = {wt.vis_expr(j)}; // mover {j} visible from R's {where}")
         for j in range(1, n + 1):
             mx, my = mover_vars(j)
             lines.append(f'observable "seen{j}" = vis{j} ? {mx}+{scenario.width}*{my} : -1;')
@@ -186,7 +193,7 @@ def world_mdp(scenario: Scenario, *, pomdp: bool = False) -> str:
 
 
 def _values_expr(wt: WorldText, j: int, rcell: int, values: Iterable) -> str:
-    """Return "mover ``j``'s observation is one of ``values``" for R at free cell ``rcell``.
+    """Return "mover ``j``'s observation is one of ``values``" for R at view row ``rcell``.
 
     A value is ``"far"`` (the mover's cell is not visible from ``rcell``) or a cell visible
     from ``rcell``. Visibility is written for this R cell alone (`WorldText.local_vis`), so
@@ -236,20 +243,24 @@ def strategy_lookup(wt: WorldText, strategy: ObservationStrategy) -> str:
     Positions and observations the table does not contain are don't-care: they are
     unreachable under the strategy (the table covers every block of the game at R's turn).
     """
-    per_position: dict[tuple[int, int, int], dict[tuple, str]] = defaultdict(dict)
+    MOVEMENTS = wt.world.robot.actions  # noqa: N806 (the world's action names, in its order)
+    per_position: dict[tuple[int, ...], dict[tuple, str]] = defaultdict(dict)
     for ((x, y, hname), movers), act in strategy.table.items():
         if act not in MOVEMENTS:
             raise ExportError(f"strategy movement {act!r} is not one of {', '.join(MOVEMENTS)}")
         if len(movers) != wt.n_movers:
             raise ExportError(f"strategy observation {movers!r} has {len(movers)} movers, "
                               f"the scenario has {wt.n_movers}")
-        per_position[(x, y, int(Heading[hname]))][tuple(movers)] = act
+        key = (x, y, int(Heading[hname])) if wt.has_heading else (x, y)
+        per_position[key][tuple(movers)] = act
     if not per_position:
-        return str(MOVEMENTS.index("left"))
+        return str(MOVEMENTS.index("left") if "left" in MOVEMENTS else 0)
     grid = wt.world.grid
     leaves: dict[tuple[int, ...], str] = {}
-    for (x, y, h), table in per_position.items():  # output formatting: one leaf per position
-        rcell = grid.index((x, y))
+    for key, table in per_position.items():  # output formatting: one leaf per position
+        robot = wt.world.robot
+        position = robot.position_of(grid.index(key[:2]), key[2] if len(key) > 2 else 0)
+        rcell = int(wt.world.view_of[position])  # R's view row (docs/semantics.md 10.3)
         counts = Counter(table.values())
         default = max(MOVEMENTS, key=lambda m: (counts.get(m, 0), -MOVEMENTS.index(m)))
         leaf = str(MOVEMENTS.index(default))
@@ -257,12 +268,18 @@ def strategy_lookup(wt: WorldText, strategy: ObservationStrategy) -> str:
             mine = {o for o, a in table.items() if a == m}
             if m != default and mine:
                 leaf = f"({parenthesise(_obs_set_expr(wt, rcell, mine))} ? {MOVEMENTS.index(m)} : {leaf})"
-        leaves[(x, y, h)] = leaf
-    return lookup_tree(leaves, ("x", "y", "h"))
+        leaves[key] = leaf
+    return lookup_tree(leaves, wt.robot_vars)
 
 
-def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy, *, game_value: float | None = None) -> str:
-    """Return the world POMDP under ``strategy`` (a lookup on R's observation) as a PRISM dtmc."""
+def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy | Strategy, *,
+                game_value: float | None = None) -> str:
+    """Return the world POMDP under ``strategy`` (a lookup on R's observation) as a PRISM dtmc.
+
+    ``strategy`` is a table or any engine's `Strategy` (whose `observation_table` is used).
+    """
+    if not isinstance(strategy, ObservationStrategy):
+        strategy = strategy.observation_table(scenario.name)
     wt = WorldText(build_world(scenario))
     n = wt.n_movers
     notes = [
@@ -275,8 +292,9 @@ def lifted_dtmc(scenario: Scenario, strategy: ObservationStrategy, *, game_value
     if game_value is not None:
         notes.append(f"Game value (guaranteed lower bound of this strategy): {game_value:.10f}")
     lines = ["dtmc", "", *header(scenario, "prism-dtmc", notes), ""]
-    lines.append(f"formula act = {strategy_lookup(wt, strategy)}; // R's movement: 0 fwd, 1 left, 2 right")
+    names = ", ".join(f"{i} {a}" for i, a in enumerate(wt.world.robot.actions))
+    lines.append(f"formula act = {strategy_lookup(wt, strategy)}; // R's movement: {names}")
     lines += _common_formulas(wt)
     lines.append("")
-    lines += _modules(wt, n, {m: f"act={i}" for i, m in enumerate(MOVEMENTS)})
+    lines += _modules(wt, n, {m: f"act={i}" for i, m in enumerate(wt.action_labels())})
     return "\n".join(lines) + "\n"

@@ -29,6 +29,11 @@ def mover_vars(j: int) -> tuple[str, str]:
     return f"mx{j}", f"my{j}"
 
 
+def exact(num: int, den: int) -> str:
+    """Return the exact PRISM probability ``num/den`` (``1`` when it is one)."""
+    return str(num) if den == 1 else f"{num}/{den}"
+
+
 def fraction(k: int) -> str:
     """Return the exact PRISM probability ``1/k``."""
     return "1" if k == 1 else f"1/{k}"
@@ -76,15 +81,43 @@ class WorldText:
 
     # --- declarations -----------------------------------------------------------------
 
+    @property
+    def has_heading(self) -> bool:
+        """Return whether R's state has a heading variable ``h`` (not a compass robot, section 10.2)."""
+        return self.world.robot.has_heading
+
+    @property
+    def robot_vars(self) -> tuple[str, ...]:
+        """Return R's PRISM variables: ``x``, ``y`` and, with a heading, ``h``."""
+        return ("x", "y", "h") if self.has_heading else ("x", "y")
+
+    def action_labels(self) -> tuple[str, ...]:
+        """Return the PRISM action label of each of R's actions (``world.robot.actions`` order).
+
+        ``fwd``, ``left``, ``right``; a compass robot's ``N``, ``E``, ``S``, ``W`` become
+        ``goN`` .. ``goW`` (one-letter names read like PRISM's own words).
+        """
+        actions = self.world.robot.actions
+        return actions if self.has_heading else tuple(f"go{a}" for a in actions)
+
+    def slipped(self, update: str) -> str:
+        """Return the distribution of a moving action with update ``update``: exact ``1-q : update + q : true``."""
+        q = self.world.robot.slip_exact
+        if q == 0:
+            return update
+        return f"{1 - q}:{update} + {q}:true"  # str(Fraction): exact rationals, e.g. 3/4
+
     def robot_decl(self) -> list[str]:
         """Return the declarations of R's variables with their initial values."""
         s = self.scenario
         (sx, sy), h0 = s.robot.start, int(s.robot.heading)
-        return [
+        out = [
             f"  x : [0..{s.width - 1}] init {sx}; // R's column",
             f"  y : [0..{s.height - 1}] init {sy}; // R's row (0 = top)",
-            f"  h : [0..3] init {h0}; // R's heading: N=0, E=1, S=2, W=3",
         ]
+        if self.has_heading:
+            out.append(f"  h : [0..3] init {h0}; // R's heading: N=0, E=1, S=2, W=3")
+        return out
 
     def mover_decl(self, j: int, init: tuple[int, int] | None = None) -> list[str]:
         """Return the declarations of mover ``j``'s cell (initially its start or ``init``)."""
@@ -107,7 +140,7 @@ class WorldText:
         return self.cells(mask)
 
     def fwd_expr(self, heading: int) -> str:
-        """Return "the cell ahead of R is free" for R facing ``heading``, over ``x``, ``y``."""
+        """Return "the cell ahead of R is free" for R facing ``heading`` (or moving that way), over ``x``, ``y``."""
         ok = np.flatnonzero(self.world.robot.ahead.reshape(-1, 4)[:, heading] >= 0)
         return self.cells(self.cell_mask(ok))
 
@@ -123,14 +156,48 @@ class WorldText:
         """Return the updates of R's ``left`` and ``right`` turns (heading -1 / +1 mod 4)."""
         return {"left": "(h'=(h=0?3:h-1))", "right": "(h'=(h=3?0:h+1))"}
 
+    def model_moves(self, j: int, c: int) -> list[tuple[str, list[tuple[str, int]]]]:
+        """Return ``(R guard, [(probability, new cell), ...])`` of mover ``j`` (from 1) on cell ``c``.
+
+        Exact rationals from the mover's move table (docs/semantics.md section 10.1); the R
+        guard is ``"true"``, or ``x=..&y=..`` per R cell for a ``chase``/``avoid`` mover.
+        """
+        table = self.world.move_table(j - 1)
+        F = self.world.grid.n_free
+        r_cells = np.arange(F) if table.robot_dependent else np.zeros(1, dtype=np.int64)
+        row, new, num, den = table.exact_steps(np.full(r_cells.size, c, dtype=np.int64), r_cells)
+        out = []
+        for k, r in enumerate(r_cells):
+            sel = row == k
+            dist = [(exact(int(a), int(b)), int(n)) for a, b, n in zip(num[sel], den[sel], new[sel])]
+            if table.robot_dependent:
+                rx, ry = (int(v) for v in self.world.grid.free_cells[r])
+                out.append((f"x={rx}&y={ry}", dist))
+            else:
+                out.append(("true", dist))
+        return out
+
     def mover_moves(self, j: int) -> list[tuple[str, str]]:
         """Return ``(guard, distribution)`` per neighbourhood shape of mover ``j``'s cell.
 
         The guard says which free 4-neighbours mover ``j``'s cell has; the distribution
         moves it to each with equal probability, or keeps it put when it has none
-        (docs/semantics.md section 2).
+        (docs/semantics.md section 2). A mover with a movement model (section 10.1) gets one
+        command per cell (and per R cell for ``chase``/``avoid``) with exact rationals.
         """
         mx, my = mover_vars(j)
+        if self.world.move_table(j - 1).uniform is None:
+            out_m: list[tuple[str, str]] = []
+            for c in range(self.world.grid.n_free):
+                cx, cy = (int(v) for v in self.world.grid.free_cells[c])
+                for rguard, dist in self.model_moves(j, c):
+                    guard = f"{mx}={cx}&{my}={cy}" + ("" if rguard == "true" else f"&{rguard}")
+                    branches = []
+                    for prob, n in dist:
+                        nx, ny = (int(v) for v in self.world.grid.free_cells[n])
+                        branches.append(f"{prob}:({mx}'={nx})&({my}'={ny})")
+                    out_m.append((guard, " + ".join(branches)))
+            return out_m
         nb = self.world.mover.moves >= 0  # (F, 4) in heading order N, E, S, W
         shape = nb @ (1 << np.arange(4))
         out: list[tuple[str, str]] = []
@@ -172,10 +239,14 @@ class WorldText:
             self._memo[key] = self._window_text(p, xv, yv, cameras_matter=cameras_matter)
         return self._memo[key]
 
+    def _view_cell(self, p: int) -> int:
+        """Return R's free cell of view row ``p`` (`World.view_of`: the cell itself with ``fov 360``)."""
+        return p // 4 if self.world.heading_view else p
+
     def _window_text(self, p: int, xv: str, yv: str, *, cameras_matter: bool) -> str:
-        """Return `_window_expr` (not memoised)."""
+        """Return `_window_expr` (not memoised); ``p`` is a view row (R's cell with ``fov 360``)."""
         grid = self.world.grid
-        px, py = (int(v) for v in grid.free_cells[p])
+        px, py = (int(v) for v in grid.free_cells[self._view_cell(p)])
         x0, y0, x1, y1 = self._window(px, py)
         rel = self.world.visible
         row = rel.indices[rel.indptr[p]:rel.indptr[p + 1]]
@@ -201,8 +272,8 @@ class WorldText:
 
     def near_cells(self, p: int, want: np.ndarray, care: np.ndarray, xv: str, yv: str) -> str:
         """Return `cells_expr` of ``want``/``care`` (``[y, x]`` masks), examined only in the
-        view window of R's free cell ``p`` when every wanted cell lies in it (faster)."""
-        px, py = (int(v) for v in self.world.grid.free_cells[p])
+        view window of R's view row ``p`` when every wanted cell lies in it (faster)."""
+        px, py = (int(v) for v in self.world.grid.free_cells[self._view_cell(p)])
         x0, y0, x1, y1 = self._window(px, py)
         box = np.zeros_like(want)
         box[y0:y1 + 1, x0:x1 + 1] = True
@@ -231,11 +302,17 @@ class WorldText:
         """Return "mover ``j``'s cell is visible from R's cell" (docs/semantics.md section 4).
 
         A lookup on R's cell (`lookup_tree`) of the visible part of its view window, or a
-        camera cell.
+        camera cell; with a field of view below 360 degrees a lookup on R's position
+        ``x``, ``y``, ``h`` (docs/semantics.md section 10.3).
         """
         mx, my = mover_vars(j)
         grid = self.world.grid
         table = {}
+        if self.world.heading_view:
+            for p in range(self.world.n_views):  # output formatting: one expression per R position
+                px, py = (int(v) for v in grid.free_cells[p // 4])
+                table[(px, py, p % 4)] = self._window_expr(p, mx, my, cameras_matter=False)
+            return disjoin(self.camera_expr(mx, my), lookup_tree(table, ("x", "y", "h")))
         for p in range(grid.n_free):  # output formatting: one expression per R cell
             px, py = (int(v) for v in grid.free_cells[p])
             table[(px, py)] = self._window_expr(p, mx, my, cameras_matter=False)

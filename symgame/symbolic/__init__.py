@@ -6,6 +6,7 @@ order), `encoding` (the only module that knows bit names), `minterms` (numpy arr
 diagrams and back), `relations` (visibility and movements as BDDs), `history` (the
 refinements' history rules as BDDs), `construct` (world MDP, abstract game, lifted and
 naive chains by image computation), `model` (the data holder), `qualitative` and `solve`
-(BDD fixpoints and MTBDD value iteration), `engine` (the symbolic engine),
+(BDD fixpoints and MTBDD value iteration), `engine` (the symbolic builder and the MTBDD
+checker), `strategy` (the strategy BDD as a table, a controller, an evaluation),
 `sparse_convert` and `hybrid` (symbolic construction, sparse numeric solving).
 """

@@ -62,6 +62,16 @@ class SymbolicWorld:
         """Return the number of movers."""
         return self.enc.n_movers
 
+    @property
+    def view(self) -> tuple[str, ...]:
+        """Return R's view variables: its cell, or with ``fov < 360`` its position (docs/semantics.md 10.3)."""
+        return R_POS if self.world.heading_view else R_CELL
+
+    @property
+    def view_n(self) -> tuple[str, ...]:
+        """Return the next copies of `view`."""
+        return R_POS_N if self.world.heading_view else R_CELL_N
+
     def history_for(self, refinement: Refinement | None) -> tuple[Refinement, SymbolicHistory]:
         """Return ``refinement`` (default: the world's) and its history relations.
 
@@ -227,25 +237,30 @@ def _mdp_parts(sw: SymbolicWorld, policy: Any | None) -> tuple[list[tuple[Any, A
         step = enc.exist(["a"], step & policy)
     movers_same = enc.same([v for c in cells for v in c])
     r_part = enc.eq("t", 0) & enc.eq("t'", 1) & ~absorbing & step & movers_same
-    parts: list[tuple[Any, ADD | None]] = [(r_part, None)]
+    parts: list[tuple[Any, ADD | None]] = [(r_part, rel.robot_step_probability(R_POS, R_POS_N))]
     for i in range(n):
         others = enc.same([v for j in range(n) if j != i for v in cells[j]])
-        move = rel.adjacent(cells[i], _cell_n(i))
+        move = rel.mover_support(i, R_CELL, cells[i], _cell_n(i))
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing
                 & enc.same(R_POS) & others & move)
         if policy is None:
             part = part & enc.eq("a", MOVE)
-        parts.append((part, rel.move_probability(cells[i], _cell_n(i))))
+        parts.append((part, rel.mover_probability(i, R_CELL, cells[i], _cell_n(i))))
     stay = absorbing & enc.same(x_vars)
     if policy is None:
         stay = stay & enc.eq("a", STAY)
     parts.append((stay, None))
     robot = world.robot
     start = world.grid.free_cells[robot.cell[robot.initial]]
-    initial = rel.cell_is(R_CELL, start) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
+    initial = rel.cell_is(R_CELL, start) & enc.eq("rh", max(int(robot.heading[robot.initial]), 0)) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
         initial = initial & rel.cell_is(cells[j], world.grid.free_cells[c])
     return parts, initial, goal, collision, absorbing
+
+
+def world_slips(sw: SymbolicWorld) -> bool:
+    """Return whether R's moving actions may slip (docs/semantics.md section 10.2)."""
+    return sw.world.robot.slip_exact != 0
 
 
 def build_world_mdp(sw: SymbolicWorld) -> SymbolicModel:
@@ -269,12 +284,13 @@ def _game_initial(sw: SymbolicWorld, history: SymbolicHistory) -> Any:
     enc, rel, world = sw.enc, sw.rel, sw.world
     robot = world.robot
     rcell = int(robot.cell[robot.initial])
-    u = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
+    view = int(world.view_of[robot.initial])  # R's view row
+    u = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", max(int(robot.heading[robot.initial]), 0)) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
-        if world.visible[rcell, c]:
+        if world.visible[view, c]:
             u = u & enc.eq(_kind(j), VISIBLE) & rel.cell_is(_cell(j), world.grid.free_cells[c]) & history.zero(j)
         else:
-            u = u & enc.eq(_kind(j), FAR) & rel.cell_is(_cell(j), (0, 0)) & history.initial(j, rcell)
+            u = u & enc.eq(_kind(j), FAR) & rel.cell_is(_cell(j), (0, 0)) & history.initial(j, view)
     return u
 
 
@@ -296,6 +312,8 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
     refinement, history = sw.history_for(refinement)
     one_step = refinement is not Refinement.NONE
     enc, rel, n = sw.enc, sw.rel, sw.n_movers
+    V, V_N = sw.view, sw.view_n  # R's view: its cell, or with fov < 360 its position
+    world = sw.world
     x_vars = enc.state_vars(kinds=True)
     c_vars = enc.choice_vars()
     origin = {j: rel.cell_is(_cell_n(j), (0, 0)) for j in range(n)}
@@ -311,7 +329,7 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
     for j in range(n):
         far = enc.eq(_kind(j), FAR)
         # a far mover may be on any hidden cell its history allows
-        ok = rel.hidden(R_CELL, _choice(j)) & history.allowed(j, R_CELL, _choice(j))
+        ok = rel.hidden(V, _choice(j)) & history.allowed(j, V, _choice(j))
         hidden_ok.append(ok)
         choice.append((~far & rel.same_cell(_choice(j), _cell(j))) | (far & ok))
     all_choices = enc.true
@@ -321,14 +339,14 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
     # R's turn: R moves; each mover stays on its concrete cell, its status follows what R sees
     r_part = enc.eq("t", 0) & enc.eq("t'", 1) & ~absorbing & rel.robot_step(R_POS, "a", R_POS_N) & all_choices
     r_reps = enc.eq("t", 0)
-    step_cells = rel.cell_step(R_CELL, R_CELL_N)
+    step_cells = rel.cell_step(V, V_N)
     for j in range(n):
         far = enc.eq(_kind(j), FAR)
-        seen = rel.visible(R_CELL_N, _choice(j))
+        seen = rel.visible(V_N, _choice(j))
         keep = enc.eq(_kind(j), VISIBLE) if one_step else enc.false
         zero_n = history.zero(j, nxt=True)
         # H' of a mover that is far after R's move: updated along R's step, or fresh
-        far_history = (far & history.after_robot(j, R_CELL, R_CELL_N)) | (~far & zero_n)
+        far_history = (far & history.after_robot(j, V, V_N)) | (~far & zero_n)
         succ = ((seen & enc.eq(_kind_n(j), VISIBLE) & rel.same_cell(_cell_n(j), _choice(j)) & zero_n)
                 | (~seen & keep & enc.eq(_kind_n(j), KNOWN) & rel.same_cell(_cell_n(j), _choice(j)) & zero_n)
                 | (~seen & ~keep & enc.eq(_kind_n(j), FAR) & origin[j] & far_history))
@@ -336,7 +354,10 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
         newly_seen = hidden_ok[j] & seen
         stays_hidden = enc.lex_min(hidden_ok[j] & ~seen & step_cells, _choice(j))
         r_reps = r_reps & (~far | newly_seen | stays_hidden)
-    parts: list[tuple[Any, ADD | None]] = [(r_part, None)]
+    if world_slips(sw):
+        # representatives are read off the successful outcome (the slip outcome is the same for all)
+        r_reps = r_reps & rel.robot_step(R_POS, "a", R_POS_N, slips=False)
+    parts: list[tuple[Any, ADD | None]] = [(r_part, rel.robot_step_probability(R_POS, R_POS_N))]
     reps = [r_reps]
 
     # mover i's turn: it moves from its concrete cell; the others keep their status
@@ -345,20 +366,28 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
         tmp = _cell_n(i)  # summed out inside the cell relations below
         far = enc.eq(_kind(i), FAR)
         others = enc.same([v for j in range(n) if j != i for v in _mover_state(enc, history, j)])
-        appear = (enc.eq(_kind_n(i), VISIBLE) & rel.adjacent(_choice(i), _cell_n(i)) & rel.visible(R_CELL, _cell_n(i))
+        # a mover's moves may depend on R's cell (chase/avoid, section 10.1); what R sees of
+        # them depends on its view V (its cell, or with fov < 360 its pose, section 10.3)
+        appear = (enc.eq(_kind_n(i), VISIBLE) & rel.mover_support(i, R_CELL, _choice(i), _cell_n(i))
+                  & rel.visible(V, _cell_n(i))
                   & history.zero(i, nxt=True))
         # H' of a mover hidden after its move: a far one updates its history, a seen one starts one
-        hidden_history = ((far & history.after_mover(i, R_CELL))
-                          | (~far & history.disappear(i, _choice(i), R_CELL, tmp)))
-        vanish = enc.eq(_kind_n(i), FAR) & origin[i] & rel.can_hide(R_CELL, _choice(i), tmp) & hidden_history
+        hidden_history = ((far & history.after_mover(i, V))
+                          | (~far & history.disappear(i, _choice(i), V, tmp)))
+        vanish = (enc.eq(_kind_n(i), FAR) & origin[i] & rel.mover_can_hide(i, R_CELL, _choice(i), tmp, view=V)
+                  & hidden_history)
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing & enc.eq("a", MOVE)
                 & enc.same(R_POS) & others & all_choices & (appear | vanish))
-        inv_deg = rel.inverse_degree(_choice(i))
-        seen_targets = rel.visible_count(R_CELL, _choice(i), tmp)
         vis_kind = enc.to_add(enc.eq(_kind_n(i), VISIBLE))
-        prob = vis_kind.ite(inv_deg, 1.0 - seen_targets * inv_deg)
+        if world.move_table(i).uniform is not None:
+            inv_deg = rel.inverse_degree(_choice(i))
+            seen_targets = rel.visible_count(V, _choice(i), tmp)
+            prob = vis_kind.ite(inv_deg, 1.0 - seen_targets * inv_deg)
+        else:  # a mover model (section 10.1): appear with P(c -> c2), vanish with the hidden mass
+            prob = vis_kind.ite(rel.mover_probability(i, R_CELL, _choice(i), _cell_n(i)),
+                                1.0 - rel.visible_mass(i, R_CELL, _choice(i), tmp, view=V))
         parts.append((part, prob))
-        border = hidden_ok[i] & rel.can_appear(R_CELL, _choice(i), tmp)
+        border = hidden_ok[i] & rel.can_appear(V, _choice(i), tmp)
         inner = enc.lex_min(hidden_ok[i] & ~border, _choice(i))
         rep = enc.eq("t", i + 1) & (~far | border | inner)
         for j in range(n):
@@ -414,6 +443,7 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
     refinement, history = sw.history_for(refinement)
     one_step = refinement is not Refinement.NONE
     enc, rel, n = sw.enc, sw.rel, sw.n_movers
+    V, V_N = sw.view, sw.view_n  # R's view: its cell, or with fov < 360 its position
     world = sw.world
     x_vars = enc.state_vars(kinds=True)
     goal = rel.goal(R_CELL)
@@ -428,10 +458,10 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
     r_any = enc.eq("t", 0) & enc.eq("t'", 1) & ~absorbing & step
     for j in range(n):
         far = enc.eq(_kind(j), FAR)
-        seen = rel.visible(R_CELL_N, _cell(j))
+        seen = rel.visible(V_N, _cell(j))
         keep = enc.eq(_kind(j), VISIBLE) if one_step else enc.false
         zero_n = history.zero(j, nxt=True)
-        far_history = (far & history.after_robot(j, R_CELL, R_CELL_N)) | (~far & zero_n)
+        far_history = (far & history.after_robot(j, V, V_N)) | (~far & zero_n)
         kind = ((seen & enc.eq(_kind_n(j), VISIBLE) & zero_n) | (~seen & keep & enc.eq(_kind_n(j), KNOWN) & zero_n)
                 | (~seen & ~keep & enc.eq(_kind_n(j), FAR) & far_history))
         r_any = r_any & enc.same(_cell(j)) & kind
@@ -440,29 +470,30 @@ def build_lifted_chain(sw: SymbolicWorld, strategy: Any, refinement: Refinement 
     for i in range(n):
         far = enc.eq(_kind(i), FAR)
         others = enc.same([v for j in range(n) if j != i for v in _mover_state(enc, history, j)])
-        seen = rel.visible(R_CELL, _cell_n(i))
-        hidden_history = ((far & history.after_mover(i, R_CELL))
-                          | (~far & history.disappear(i, _cell(i), R_CELL, _choice(i))))
+        seen = rel.visible(V, _cell_n(i))
+        hidden_history = ((far & history.after_mover(i, V))
+                          | (~far & history.disappear(i, _cell(i), V, _choice(i))))
         kind = ((seen & enc.eq(_kind_n(i), VISIBLE) & history.zero(i, nxt=True))
                 | (~seen & enc.eq(_kind_n(i), FAR) & hidden_history))
         part = (enc.eq("t", i + 1) & enc.eq("t'", (i + 2) % (n + 1)) & ~absorbing & enc.same(R_POS)
-                & others & rel.adjacent(_cell(i), _cell_n(i)) & kind)
-        parts.append((part, rel.move_probability(_cell(i), _cell_n(i))))
+                & others & rel.mover_support(i, R_CELL, _cell(i), _cell_n(i)) & kind)
+        parts.append((part, rel.mover_probability(i, R_CELL, _cell(i), _cell_n(i))))
         images.append(Image(part))
 
     robot = world.robot
     rcell = int(robot.cell[robot.initial])
-    initial = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", int(robot.heading[robot.initial])) & enc.eq("t", 0)
+    view = int(world.view_of[robot.initial])  # R's view row
+    initial = rel.cell_is(R_CELL, world.grid.free_cells[rcell]) & enc.eq("rh", max(int(robot.heading[robot.initial]), 0)) & enc.eq("t", 0)
     for j, c in enumerate(world.mover.initial):
         initial = initial & rel.cell_is(_cell(j), world.grid.free_cells[c])
-        if world.visible[rcell, c]:
+        if world.visible[view, c]:
             initial = initial & enc.eq(_kind(j), VISIBLE) & history.zero(j)
         else:
-            initial = initial & enc.eq(_kind(j), FAR) & history.initial(j, rcell)
+            initial = initial & enc.eq(_kind(j), FAR) & history.initial(j, view)
     reach, layers = reachable_states(enc, initial, images, x_vars, x_vars, chained=True)
     # the relation of the chain, restricted to the reachable states before the strategy is applied
     r_part = enc.exist(["a"], (reach & sigma) & r_any)
-    parts.insert(0, (r_part, None))
+    parts.insert(0, (r_part, rel.robot_step_probability(R_POS, R_POS_N)))
     parts.append((absorbing & enc.same(x_vars), None))
     model = _finish(sw, "chain", x_vars, (), (), initial, goal, collision, absorbing, parts,
                     reached=(reach, layers))
@@ -536,12 +567,12 @@ class SymbolicGame:
 def prepare_game(scenario, options, progress, order: str, max_state_bits: int | None = None) -> SymbolicGame:
     """Return the symbolic game of ``scenario`` under ``options`` (phases "world" and "build game").
 
-    Raises `symgame.solver.UnsupportedError` for a refinement or a size the encoding cannot
+    Raises `symgame.results.UnsupportedError` for a refinement or a size the encoding cannot
     take (also when a state needs more than ``max_state_bits`` bits: the hybrid engine
-    packs a state into one int64 key), and `symgame.solver.ModelTooLarge` above
+    packs a state into one int64 key), and `symgame.results.ModelTooLarge` above
     ``options.max_states``.
     """
-    from symgame.solver import ModelTooLarge, UnsupportedError
+    from symgame.results import ModelTooLarge, UnsupportedError
     from symgame.symbolic.encoding import EncodingError
     from symgame.world import build_world
 

@@ -42,7 +42,7 @@ def memory_blocks(strategy) -> np.ndarray:
 
 def beliefs(world: World, tables: CellTables, strategy, rcell: int, cells: np.ndarray, memory: int,
             blocks: np.ndarray | None) -> tuple[np.ndarray, tuple]:
-    """Return ``(belief mask (height, width), known cells)`` of the controller's memory at R cell ``rcell``."""
+    """Return ``(belief mask (height, width), known cells)`` of the controller's memory at R's view row ``rcell``."""
     s = world.scenario
     F = world.grid.n_free
     xy = world.grid.free_cells
@@ -73,11 +73,13 @@ def beliefs(world: World, tables: CellTables, strategy, rcell: int, cells: np.nd
 
 def write_gif(path: str | Path, world: World, tables: CellTables, trace, strategy=None,
               frame_ms: int = 350) -> int:
-    """Write the recorded run ``trace`` as an animated GIF; return the number of frames."""
+    """Write the recorded run ``trace`` as an animated GIF; return the number of frames.
+
+    ``trace`` is a `symgame.simulate.Trace` (read through its fields and ``reached_goal``,
+    ``collided``: this module does not import the simulator, which imports it).
+    """
     Image = require("PIL.Image")
     ImageDraw = require("PIL.ImageDraw")
-    from symgame.simulate import COLLISION, SUCCESS
-
     blocks = memory_blocks(strategy) if strategy is not None else None
     s = world.scenario
     n = len(s.movers)
@@ -97,16 +99,16 @@ def write_gif(path: str | Path, world: World, tables: CellTables, trace, strateg
         p = trace.positions[i]
         rcell = int(world.robot.cell[p])
         cx, cy = (int(v) for v in world.grid.free_cells[rcell])
-        pose = fr.Pose(cx, cy, int(world.robot.heading[p]))
+        pose = fr.Pose(cx, cy, max(int(world.robot.heading[p]), 0))
         cells = trace.cells[i]
-        mask, known = beliefs(world, tables, strategy, rcell, cells, trace.memory[i], blocks)
+        mask, known = beliefs(world, tables, strategy, int(world.view_of[p]), cells, trace.memory[i], blocks)
         mover_xy = tuple((int(world.grid.free_cells[c, 0]), int(world.grid.free_cells[c, 1])) for c in cells)
         img = fr.draw_frame(world, view=pose, robot=pose, movers=mover_xy, mover_starts=False,
                             belief=mask, known=known)
         last = i == total - 1
-        if last and trace.outcome == SUCCESS:
+        if last and trace.reached_goal:
             status = "goal reached"
-        elif last and trace.outcome == COLLISION:
+        elif last and trace.collided:
             status = "collision"
         elif last:
             status = "time-out"

@@ -1,0 +1,328 @@
+"""Mover movement models (docs/semantics.md section 10.1, issue 14 item 1).
+
+`stay 0` and `chase 0` are the uniform model bit for bit; the explicit, symbolic and hybrid
+engines agree on the new examples and on random worlds that draw the new parameters; the
+exported MDP, lifted chain and game agree with Storm; hand-computed values; the language's
+errors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from strategies import worlds
+
+import lang
+from lang.errors import LanguageError
+from lang.printer import format_scenario
+from symgame.engines import get_engine
+from symgame.model import Mover, MoverRule, Refinement, Region, Scenario
+from symgame.progress import silent
+from symgame.results import SolveOptions
+from symgame.world import build_world
+
+ROOT = Path(__file__).resolve().parent.parent
+TOL = 1e-6
+
+
+def _solve(engine: str, scenario: Scenario, refinement: Refinement = Refinement.ONE_STEP, **kw):
+    opts = SolveOptions(refinement=refinement, tolerance=1e-9, **kw)
+    return get_engine(engine).solve(scenario, opts, silent())
+
+
+def _with_model(scenario: Scenario, **model) -> Scenario:
+    return dataclasses.replace(scenario, movers=tuple(dataclasses.replace(m, **model) for m in scenario.movers))
+
+
+def _assert_same(a, b, lifted_counts: bool = False) -> None:
+    for model in ("game", "lifted", "mdp", "naive"):
+        x, y = getattr(a, model), getattr(b, model)
+        if x is None or y is None:
+            assert x is None and y is None, model
+            continue
+        assert x.value == pytest.approx(y.value, abs=TOL), model
+        if model != "lifted" or lifted_counts:
+            assert (x.states, x.choices, x.transitions) == (y.states, y.choices, y.transitions), model
+
+
+# -- language ----------------------------------------------------------------------------------
+
+BASE = "grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); obstacle (2, 1);\n"
+
+
+def test_models_parse_exactly_and_round_trip():
+    s = lang.load_string(BASE + "mover A at (3, 0) stay 0.1 chase 0.6; mover B at (0, 2) toward (3, 2) 1/3;"
+                                "mover C at (1, 2) avoid 1;")
+    a, b, c = s.movers
+    assert (a.stay, a.rule, a.weight) == (Fraction(1, 10), MoverRule.CHASE, Fraction(3, 5))
+    assert (b.rule, b.weight, b.target) == (MoverRule.TOWARD, Fraction(1, 3), (3, 2))
+    assert c.rule is MoverRule.AVOID and c.weight == 1
+    assert lang.load_string(format_scenario(s)) == s
+
+
+@pytest.mark.parametrize("clauses, message", [
+    ("stay 1.5", "outside [0, 1]"),
+    ("chase -1/2", "outside [0, 1]"),
+    ("stay 0.5 chase 0.6", "above 1"),
+    ("chase 0.1 avoid 0.1", "at most one of chase, avoid, toward"),
+    ("toward (9, 0) 0.5", "outside the 4 x 3 grid"),
+    ("toward (2, 1) 0.5", "a 'toward' target must be a free cell"),
+    ("stay 1/0", "division by zero"),
+])
+def test_model_errors_point_at_the_clause(clauses, message):
+    with pytest.raises(LanguageError) as err:
+        lang.load_string(BASE + f"mover A at (3, 0) {clauses};", "m.sg")
+    text = str(err.value)
+    assert message in text and text.startswith("m.sg:2:")
+
+
+# -- world tables --------------------------------------------------------------------------------
+
+
+def test_tables_are_exact_distributions_and_shared():
+    s = lang.load_string(BASE + "mover A at (3, 0) stay 1/3 chase 1/2; mover B at (0, 2) stay 1/3 chase 1/2;"
+                                "mover C at (1, 2) toward (3, 2) 0.5; mover D at (1, 0);")
+    w = build_world(s)
+    assert w.moves[0] is w.moves[1] and w.moves[0].robot_dependent and not w.moves[2].robot_dependent
+    assert w.moves[3].uniform is w.mover
+    F = w.grid.n_free
+    for t in w.moves:
+        cells = np.repeat(np.arange(F), F)
+        rc = np.tile(np.arange(F), F)
+        row, new, num, den = t.exact_steps(cells, rc)
+        total = [Fraction(0)] * cells.size
+        for r, a, b in zip(row, num, den):
+            total[r] += Fraction(int(a), int(b))
+        assert set(total) == {Fraction(1)}
+
+
+@pytest.mark.parametrize("model", [dict(stay=Fraction(0)), dict(rule=MoverRule.CHASE, weight=Fraction(0)),
+                                   dict(rule=MoverRule.AVOID, weight=Fraction(0))])
+def test_zero_models_are_uniform_bit_for_bit(model):
+    s = lang.load_file(ROOT / "examples" / "tiny_3x3.sg")
+    z = _with_model(s, **model)
+    assert (z != s) == ("rule" in model)  # `stay 0` is the default model itself
+    w, wz = build_world(s), build_world(z)
+    for name in ("move_src", "move_dst", "move_prob", "moves", "degree"):
+        assert np.array_equal(getattr(w.mover, name), getattr(wz.mover, name))
+    assert (wz.history_moves != w.history_moves).nnz == 0
+    a, b = _solve("explicit", s), _solve("explicit", z)
+    for m in ("game", "lifted", "mdp", "naive"):
+        x, y = getattr(a, m), getattr(b, m)
+        assert (x.value, x.states, x.choices, x.transitions) == (y.value, y.states, y.choices, y.transitions)
+
+
+# -- hand-computed cases --------------------------------------------------------------------------
+
+
+def test_a_chaser_in_a_1x3_corridor_always_catches_r():
+    # R at (0, 0) facing E, goal (2, 0), chaser (chase 1/2) at (2, 0); the only free cells are
+    # (0, 0), (1, 0), (2, 0). If R steps to (1, 0), the chaser's only neighbour is (1, 0):
+    # both the chase half and the uniform half move onto R. If R turns instead, the chaser
+    # moves to (1, 0) for sure; at its next turn it moves onto R with 1/2 + 1/2 * 1/2 = 3/4
+    # and back to (2, 0) with 1/4, which is the start again (R facing another way, and it
+    # needs a turn per chaser move to wait). So V = (1/4) V: the MDP value is exactly 0.
+    s = lang.load_string("grid 3 x 1; robot at (0, 0) facing E; goal (2, 0); mover C at (2, 0) chase 1/2; view 1;")
+    r = _solve("explicit", s)
+    assert r.mdp.value == pytest.approx(float(Fraction(0)), abs=1e-9)
+
+
+def test_an_avoider_in_a_1x4_corridor_by_hand():
+    # R at (0, 0) facing E, goal (3, 0), mover at (2, 0) with avoid 1/2 (the other half
+    # uniform). The naive strategy goes fwd, fwd, fwd:
+    #  1. R to (1, 0). The mover (distance 1 from R) avoids to (3, 0) (distance 2) with 1/2;
+    #     uniformly it goes to (1, 0) (collision) or (3, 0) with 1/4 each: P(3, 0) = 3/4.
+    #  2. R to (2, 0). The mover at (3, 0) has only (2, 0), which is not farther: the avoid
+    #     half stays, the uniform half moves onto R: survive 1/2.
+    #  3. R to (3, 0): the goal (a goal that is also a collision counts as success).
+    # Naive value = 3/4 * 1/2 = 3/8.
+    s = lang.load_string("grid 4 x 1; robot at (0, 0) facing E; goal (3, 0); mover A at (2, 0) avoid 1/2; view 1;")
+    r = _solve("explicit", s)
+    assert r.naive.value == pytest.approx(float(Fraction(3, 8)), abs=1e-9)
+    assert r.naive.value <= r.mdp.value + 1e-9
+
+
+def test_a_mover_that_stays_on_r_s_goal_by_hand():
+    # 1 x 2 corridor, R at (0, 0) facing E, goal (1, 0) = the mover's start, stay 1: the mover
+    # never moves, R steps onto the goal at once (goal and collision: success). Value 1.
+    s = lang.load_string("grid 2 x 1; robot at (0, 0) facing E; goal (1, 0); mover A at (1, 0) stay 1; view 1;")
+    r = _solve("explicit", s)
+    assert r.mdp.value == pytest.approx(1.0, abs=1e-9) and r.game.value == pytest.approx(1.0, abs=1e-9)
+
+
+# -- engines agree ------------------------------------------------------------------------------
+
+
+SMALL = {  # tiny worlds: the pure MTBDD engine is slow when values do not compress
+    "chase": "grid 3 x 3; robot at (0, 0) facing E; goal (2, 2); mover A at (2, 0) stay 0.25 chase 1/2; view 1;",
+    "toward": "grid 3 x 3; obstacle (1, 1); robot at (0, 0) facing E; goal (2, 2); "
+              "mover B at (0, 2) stay 1/3 toward (2, 2) 0.5; view 1;",
+    "avoid": "grid 3 x 3; robot at (0, 0) facing S; goal (2, 2); mover A at (2, 1) avoid 3/4; view 1;",
+}
+LARGER = {
+    "chase": "grid 4 x 4; obstacle (1, 1); robot at (0, 0) facing E; goal (3, 3); mover A at (3, 0) stay 0.25 chase 1/2; view 1;",
+    "two": "grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); mover A at (3, 0) stay 1/3; "
+           "mover B at (0, 2) toward (3, 2) 0.5; view 1;",
+}
+
+
+@pytest.mark.slow  # 15.6 s for one parameter on the loaded 2-core machine (pure MTBDD engine)
+@pytest.mark.parametrize("name", list(SMALL))
+@pytest.mark.parametrize("refinement", [Refinement.NONE, Refinement.ONE_STEP, Refinement.MULTI_STEP,
+                                        Refinement.REGIONS, Refinement.COMPONENTS])
+def test_engines_agree_on_models(name, refinement):
+    s = lang.load_string(SMALL[name])
+    if refinement is Refinement.REGIONS:
+        s = dataclasses.replace(s, regions=(Region("top", frozenset((x, 0) for x in range(3))),
+                                            Region("rest", frozenset((x, y) for x in range(3) for y in (1, 2)
+                                                                     if s.is_free((x, y))))))
+    e = _solve("explicit", s, refinement)
+    _assert_same(_solve("hybrid", s, refinement), e)
+    _assert_same(_solve("symbolic", s, refinement), e)
+    assert e.game.value <= e.lifted.value + TOL and e.lifted.value <= e.mdp.value + TOL
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(LARGER))
+@pytest.mark.parametrize("refinement", [Refinement.ONE_STEP, Refinement.MULTI_STEP, Refinement.COMPONENTS])
+def test_engines_agree_on_larger_model_worlds(name, refinement):
+    s = lang.load_string(LARGER[name])
+    e = _solve("explicit", s, refinement)
+    _assert_same(_solve("hybrid", s, refinement), e)
+    if name == "chase":
+        _assert_same(_solve("symbolic", s, refinement), e)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sc5_pursuer.sg", "sc4_exit_crowd.sg"])
+def test_hybrid_equals_explicit_on_the_model_examples(name):
+    s = lang.load_file(ROOT / "examples" / name)
+    _assert_same(_solve("hybrid", s, s.refinement or Refinement.ONE_STEP), _solve("explicit", s, s.refinement or Refinement.ONE_STEP))
+
+
+# -- Storm --------------------------------------------------------------------------------------
+
+
+@pytest.mark.slow  # 5.0 s for one parameter on the loaded 2-core machine
+@pytest.mark.parametrize("name", list(SMALL) + ["two"])
+def test_exports_agree_with_storm(name):
+    from test_storm_oracle import CHAIN_PROPERTY, MDP_PROPERTY, explicit, game_value, lifted_text, storm_value
+
+    from symgame.export.prism import export
+
+    s = lang.load_string(SMALL.get(name) or LARGER[name])
+    text = export(s, "prism-mdp", SolveOptions())
+    assert "/" in text.split("module mover1", 1)[1].split("endmodule", 1)[0]  # exact rationals
+    for refinement in (Refinement.NONE, Refinement.ONE_STEP):
+        r = explicit(s, refinement)
+        assert storm_value(text, MDP_PROPERTY, exact=True) == pytest.approx(r.mdp.value, abs=TOL)
+        assert storm_value(lifted_text(s, r), CHAIN_PROPERTY, exact=True) == pytest.approx(r.lifted.value, abs=TOL)
+        assert game_value(export(s, "prism-smg", SolveOptions(refinement=refinement))) == pytest.approx(r.game.value, abs=TOL)
+        assert r.game.value <= r.lifted.value + TOL <= r.mdp.value + 2 * TOL
+
+
+@st.composite
+def model_worlds(draw):
+    s = draw(worlds())
+    free = [(x, y) for y in range(s.height) for x in range(s.width) if s.is_free((x, y))]
+    movers = []
+    for m in s.movers:
+        stay = Fraction(draw(st.integers(0, 4)), 4)
+        rule = draw(st.sampled_from([None, MoverRule.CHASE, MoverRule.AVOID, MoverRule.TOWARD]))
+        weight = Fraction(draw(st.integers(0, 4 - stay.numerator)), 4) if rule else Fraction(0)
+        target = draw(st.sampled_from(free)) if rule is MoverRule.TOWARD else None
+        movers.append(Mover(m.name, m.start, stay=stay, rule=rule, weight=weight, target=target))
+    return dataclasses.replace(s, movers=tuple(movers))
+
+
+@pytest.mark.slow  # several hybrid and explicit solves per example
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(model_worlds(), st.sampled_from([Refinement.ONE_STEP, Refinement.MULTI_STEP, Refinement.COMPONENTS]))
+def test_engines_agree_on_random_models(scenario, refinement):
+    e = _solve("explicit", scenario, refinement)
+    _assert_same(_solve("hybrid", scenario, refinement), e)
+    assert e.game.value <= e.lifted.value + TOL and e.lifted.value <= e.mdp.value + TOL
+    assert e.naive.value <= e.mdp.value + TOL
+
+
+# -- refinements with movers that may stay (docs/semantics.md section 10.1) ---------------------
+
+LONE = ("grid 4 x 3; obstacle (1, 0), (1, 1), (3, 1); robot at (0, 0) facing S; goal (3, 2); "
+        "mover VC at (2, 2) stay 1/2; view 1;")
+
+
+def test_a_staying_movers_component_stays_possible_and_the_other_reading_loses_it():
+    # From some R cell a hidden cell has only visible free neighbours (a lone hidden
+    # component). A mover hidden there that may stay is still there after its turn: the
+    # component must stay possible. The other reading (the uniform moves only, no stay)
+    # drops it, so Player 2 would have nowhere to put a mover that is really there: the
+    # game it builds has a mover-turn block with no concrete state at all, which is not a
+    # game (the solver refuses it); the real mover is in that block's observation.
+    from symgame.solving.qualitative import SolvingError
+    from symgame.world.history import ComponentHistory
+    from symgame.explicit.game import build_abstract_game
+    from symgame.solving import solve_game
+    from symgame.world.cells import cell_tables
+
+    s = lang.load_string(LONE)
+    w = build_world(s)
+    other = dataclasses.replace(w, history_moves=sp.csr_array(w.mover.transition, dtype=bool))
+    t = cell_tables(w)
+    right, wrong = ComponentHistory(w, t), ComponentHistory(other, t)
+    vis = w.visible.toarray()
+    adj = w.mover.adjacency().toarray()
+    found = 0
+    for p in range(t.n_cells):
+        labels = right.components.labels[p]
+        for c in np.flatnonzero(~vis[p]):
+            if vis[p, np.flatnonzero(adj[c])].all():  # every free neighbour of c is visible from p
+                a = int(labels[c])
+                assert int(right.after_mover(np.array([1 << a]), np.array([p]))[0]) >> a & 1
+                assert not int(wrong.after_mover(np.array([1 << a]), np.array([p]))[0]) >> a & 1
+                found += 1
+    assert found
+    r = _solve("explicit", s, Refinement.COMPONENTS)
+    assert r.game.value <= r.lifted.value + TOL <= r.mdp.value + 2 * TOL
+    with pytest.raises((SolvingError, ValueError)):
+        a = build_abstract_game(other, cell_tables(other), Refinement.COMPONENTS)
+        solve_game(a.game, tolerance=1e-10)
+
+
+def test_a_stay_counts_in_the_multi_step_counter():
+    # The counter counts the mover's turns, a stay like a move: after a turn that ends out
+    # of view, (l, m) becomes (l, m + 1), and the stay cell l (distance 0) stays allowed.
+    from symgame.world.history import MultiStepHistory
+    from symgame.world.cells import cell_tables
+
+    s = lang.load_string(LONE)
+    w = build_world(s)
+    h = MultiStepHistory(w, cell_tables(w))
+    F = w.grid.n_free
+    cells = np.arange(F)
+    info = h.disappear(cells, np.zeros(F, dtype=np.int64))
+    for m in range(1, h.cap):
+        last, moves = h.decode(info)
+        assert (moves[last >= 0] == m).all()
+        assert h.admits(info, np.zeros(F, dtype=np.int64), np.where(last >= 0, last, 0))[last >= 0].all()
+        info = h.after_mover(info, np.zeros(F, dtype=np.int64))
+    r = _solve("explicit", s, Refinement.MULTI_STEP)
+    assert r.game.value <= r.lifted.value + TOL <= r.mdp.value + 2 * TOL
+
+
+def test_the_simulator_samples_a_models_table():
+    from symgame.simulate import _sample_moves
+
+    s = lang.load_string("grid 3 x 1; robot at (0, 0) facing E; goal (2, 0); mover C at (1, 0) stay 1/4 chase 1/2; view 1;")
+    w = build_world(s)
+    n = 40_000
+    got = _sample_moves(w.move_table(0), np.full(n, 1), np.full(n, 0), np.random.default_rng(1))
+    # from (1, 0) with R on (0, 0): stay 1/4, chase 1/2 to (0, 0), uniform 1/8 to each side
+    freq = np.bincount(got, minlength=3) / n
+    assert freq == pytest.approx([5 / 8, 1 / 4, 1 / 8], abs=0.01)
