@@ -479,7 +479,7 @@ class _Checker:
             self._declare(st.name.text, "the robot", st.name.span)
             name = st.name.text
         self.state.robot_stmt = st
-        self.state.robot = (name, self._cell(st.start), st.start.span, st.heading or Heading.E)
+        self.state.robot = (name, self._cell(st.start), st.start.span, Heading.E if st.heading is None else st.heading)
         self.state.robot_movement = st.movement
         if st.slip is not None:
             if not 0 <= st.slip.value < 1:

@@ -46,7 +46,7 @@ CASES = [
      r"expected one of ';', 'diamond', 'disc', 'fov' or 'square', got 'robot'", 2, 1),
     ("grid-without-x", "grid 5 4;", ParseError, r"expected 'x', got the number 4", 1, 8),
     ("unknown-statement", "walls (1, 2);" + REST, ParseError,
-     r"expected a statement \(camera, const, goal, grid, map, mover, obstacle, refine, "
+     r"expected a statement \(camera, const, goal, graph, grid, map, mover, obstacle, refine, "
      r"region, robot, scenario, spec, view\), got the name 'walls'", 1, 1),
     ("bad-refinement", "refine two-step;" + REST, ParseError,
      r"expected one of 'components', 'multi-step', 'none', 'one-step' or 'regions', "

@@ -232,6 +232,8 @@ def test_doc_snippets_load_in_context():
             ("goal", "goal (9, 19);"),
             ("mover", "mover M at (5, 5);"),
         ]:
+            if keyword == "grid" and re.search(r"^graph\b", text, re.M):
+                continue  # a graph world (docs/semantics.md section 10.4) has no grid
             if not re.search(rf"^{keyword}\b", text, re.M):
                 context += statement + "\n"
         lang.load_string(context + text)
