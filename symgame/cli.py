@@ -174,11 +174,16 @@ def _precision(args: argparse.Namespace) -> float:
     return value
 
 
-def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
+def add_engine_arg(p: argparse.ArgumentParser) -> None:
+    """Add ``--engine`` (explicit, symbolic, hybrid or auto) to a command that solves."""
     from symgame.engines import ENGINE_NAMES
 
     p.add_argument("--engine", default="auto", choices=ENGINE_NAMES + ("auto",),
                    help="engine to use (default: auto, which says what it picked and why)")
+
+
+def _add_solve_args(p: argparse.ArgumentParser, minimal: bool = False) -> None:
+    add_engine_arg(p)
     p.add_argument("--refine", choices=[r.value for r in Refinement], default=None,
                    help="refinement of the abstraction (default: the scenario's 'refine', else one-step)")
     p.add_argument("--cap", type=int, default=None,

@@ -274,11 +274,11 @@ def consistency(sim: Simulation, lifted: float | None, level: float) -> tuple[bo
 
 def add_parser(sub) -> None:
     """Register ``symgame simulate`` on the CLI's subparsers."""
-    from symgame.cli import _add_scenario_args, add_precision_args
+    from symgame.cli import _add_scenario_args, add_engine_arg, add_precision_args
     from symgame.model import Refinement
 
     p = sub.add_parser("simulate", help="Monte-Carlo runs of the synthesised (or a given) controller in the POMDP",
-                       description="Run the controller synthesised for the scenario (explicit engine), or the one "
+                       description="Run the controller synthesised for the scenario (with --engine), or the one "
                                    "given with --controller, in the real world POMDP: true mover positions drawn "
                                    "from the movement model, the controller sees only its observations. Reports "
                                    "successes, collisions, time-outs, mean steps to the goal and the success rate "
@@ -296,6 +296,7 @@ def add_parser(sub) -> None:
                    help="refinement of the game the controller is synthesised from (default: the scenario's, "
                         "else one-step)")
     p.add_argument("--cap", type=int, default=None, help="multi-step history cap")
+    add_engine_arg(p)
     add_precision_args(p)
     p.add_argument("--json", action="store_true", help="print the results as one JSON object")
     p.add_argument("--gif", default=None, metavar="OUT.gif", help="write an animation of one run (needs the viz extra)")
@@ -330,7 +331,6 @@ def run(args: argparse.Namespace) -> int:
     max_steps = args.max_steps if args.max_steps is not None else max(1000, 20 * scenario.free_cell_count)
     if max_steps < 1:
         raise UnsupportedError(f"--max-steps {max_steps}: expected at least 1")
-    strategy = None
     if args.controller:
         from symgame.controller import Controller
 
@@ -348,9 +348,9 @@ def run(args: argparse.Namespace) -> int:
                 lifted = None  # e.g. it takes disabled movements: no exact value to compare with
         game_value = ctrl.game_value
     else:
-        strategy, ctrl, lifted, game_value = _synthesise(args, scenario)
-        world, tables = strategy.world, strategy.tables
-        source = f"synthesised, {ctrl.refinement} refinement, explicit engine"
+        world, ctrl, lifted, game_value, engine = _synthesise(args, scenario)
+        tables = cell_tables(world)
+        source = f"synthesised, {ctrl.refinement} refinement, {engine} engine"
     sim = simulate(world, tables, ctrl, args.runs, args.seed, max_steps,
                    trace_run=args.frames_of if args.gif else None)
     doc = summary(sim, lifted, args.level)
@@ -358,7 +358,7 @@ def run(args: argparse.Namespace) -> int:
     if args.gif:
         from symgame.viz.animate import write_gif
 
-        frames = write_gif(args.gif, world, tables, sim.trace, strategy)
+        frames = write_gif(args.gif, world, tables, sim.trace)
         doc["gif"] = {"path": args.gif, "run": args.frames_of, "frames": frames}
     if args.json:
         print(json.dumps(doc, indent=1))
@@ -374,20 +374,23 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _synthesise(args: argparse.Namespace, scenario):
-    """Return the explicit strategy, its controller tables, lifted and game value."""
+    """Return the world, the controller tables, lifted value, game value and engine name of a solve.
+
+    Any engine (``--engine``): the controller comes through the `symgame.strategy.Strategy`
+    protocol of the solve's strategy.
+    """
     from symgame.cli import _options, _solve
     from symgame.results import SolveOptions
 
     base = _options(args, scenario)
     options = SolveOptions(refinement=base.refinement, history_cap=base.history_cap, lift=True, mdp=False,
                            naive=False, precision=base.precision)
-    args.engine = "explicit"  # the engine whose strategies become controllers
     result = _solve(args, scenario, options)
     tables = result.strategy.controller()
     tables.refinement = result.refinement.value
     tables.game_value = result.game.value
     tables.lifted_value = result.lifted.value
-    return result.strategy, tables, result.lifted.value, result.game.value
+    return result.strategy.world, tables, result.lifted.value, result.game.value, result.engine
 
 
 def summary(sim: Simulation, lifted: float | None, level: float) -> dict:

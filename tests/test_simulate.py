@@ -147,3 +147,32 @@ def test_bad_simulate_input_is_exit_2(capsys):
     assert "--runs 0" in capsys.readouterr().err
     assert main(["simulate", str(EX / "tiny_3x3.sg"), "--gif", "x.png"]) == 2
     assert main(["simulate", str(EX / "tiny_3x3.sg"), "--controller", str(EX / "tiny_3x3.sg")]) == 2
+
+
+def test_simulate_takes_the_strategy_of_any_engine(capsys):
+    code = main(["simulate", str(EX / "tiny_3x3.sg"), "--runs", "3000", "--seed", "3",
+                 "--engine", "symbolic", "--json", "-q"])
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert "symbolic engine" in doc["controller"]
+    _, _, lifted = _synthesised("tiny_3x3.sg", Refinement.ONE_STEP)
+    assert doc["lifted_value"] == pytest.approx(lifted, abs=1e-5) and doc["consistent"] is True
+
+
+def test_the_animation_belief_holds_the_true_cells():
+    from symgame.viz.animate import belief_supports
+
+    strategy, ctrl, _ = _synthesised("sc1_grid.sg", Refinement.ONE_STEP, W=6, H=6)
+    world = strategy.world
+    tables = cell_tables(world)
+    sim = simulate(world, tables, ctrl, runs=50, seed=1, max_steps=200, trace_run=3)
+    supports = belief_supports(world, tables, sim.trace)
+    assert len(supports) == len(sim.trace.positions) > 10
+    sizes = []
+    for sup, cells, p in zip(supports, sim.trace.cells, sim.trace.positions):
+        assert sup[0, cells[0]]  # the true cell is always possible
+        seen = tables.visible(np.array([world.view_of[p]]), np.array([cells[0]]))[0]
+        assert sup[0].sum() == 1 if seen else not np.any(sup[0] & tables.visible(
+            np.full(world.grid.n_free, world.view_of[p]), np.arange(world.grid.n_free)))
+        sizes.append(int(sup[0].sum()))
+    assert sizes[0] == 1 and max(sizes) > 1  # known at the start, then spreading out of view

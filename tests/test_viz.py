@@ -75,8 +75,8 @@ def test_arrows_point_the_strategy_way():
     scenario = lang.load_file(EX / "sc1_grid.sg", {"W": "5", "H": "5"})
     result = ExplicitEngine().solve(scenario, SolveOptions(lift=False, mdp=False, naive=False), Progress(None))
     table = result.strategy.observation_table().table
-    solved = solve_for_pictures(scenario, Refinement.ONE_STEP)
-    img = fr.draw_frame(solved.world, cell_px=PX, arrows=strategy_arrows(solved), mover_starts=False,
+    strategy = result.strategy
+    img = fr.draw_frame(strategy.world, cell_px=PX, arrows=strategy_arrows(strategy.world, strategy), mover_starts=False,
                         robot=fr.Pose(4, 4, 0))  # R drawn on the goal, out of the arrows' way
     checked = 0
     for (robot, movers), action in table.items():
@@ -161,3 +161,45 @@ def test_missing_viz_extra_is_named(tmp_path):
     assert "pip install 'symgame[viz]'" in r.stderr and "Traceback" not in r.stderr
     r = _run("check", "examples/tiny_3x3.sg", env_path=str(tmp_path))
     assert r.returncode == 0  # the other commands do not need the extra
+
+
+def _strategy(engine, path: str, refinement: Refinement, **consts: int):
+    from symgame.engines import get_engine
+
+    scenario = lang.load_file(EX / path, {k: str(v) for k, v in consts.items()})
+    options = SolveOptions(refinement=refinement, lift=not refinement.memoryless, mdp=False, naive=False)
+    return get_engine(engine).solve(scenario, options, Progress(None)).strategy
+
+
+def test_arrows_of_every_engine_come_through_the_strategy_protocol():
+    from symgame.viz.layers import far_actions
+
+    explicit = _strategy("explicit", "sc1_grid.sg", Refinement.ONE_STEP, W=6, H=3)
+    want = far_actions(explicit.world, explicit)
+    assert np.count_nonzero(want >= 0) >= 20
+    hybrid = _strategy("hybrid", "sc1_grid.sg", Refinement.ONE_STEP, W=6, H=3)  # the same sparse checker
+    assert np.array_equal(far_actions(hybrid.world, hybrid), want)
+
+
+def test_arrows_of_the_symbolic_engine():
+    from symgame.viz.layers import far_actions
+
+    explicit = _strategy("explicit", "sc1_grid.sg", Refinement.ONE_STEP, W=6, H=3)
+    want = far_actions(explicit.world, explicit)
+    symbolic = _strategy("symbolic", "sc1_grid.sg", Refinement.ONE_STEP, W=6, H=3)
+    got = far_actions(symbolic.world, symbolic)
+    assert np.array_equal(got >= 0, want >= 0)  # the same far observations are reached and decided
+
+
+def test_history_arrows_are_the_moves_of_the_far_blocks():
+    from symgame.viz.layers import SolvedGame, far_actions, far_blocks
+
+    strategy = _strategy("explicit", "sc5_corridor_components.sg", Refinement.COMPONENTS, L=8)
+    got = far_actions(strategy.world, strategy)
+    blocks = far_blocks(SolvedGame(strategy.world, strategy.tables, strategy.abstract, np.zeros(0)))
+    old = np.where(blocks >= 0, strategy.actions[np.maximum(blocks, 0)], -1)
+    decided = got >= 0
+    assert np.count_nonzero(decided) >= 8
+    # where every memory at "no mover seen" agrees, the least informed far block (a memory there) agrees too
+    reached = decided & (blocks >= 0)
+    assert np.count_nonzero(reached) >= 8 and np.array_equal(got[reached], old[reached])

@@ -2,12 +2,12 @@
 
 Each frame (`symgame.viz.frame.draw_frame`) shows the true world: R's pose, the cells R
 sees from there (docs/semantics.md section 4), the movers where they really are (filled
-discs) and, in blue, what the controller's memory believes: for a synthesised controller
-the memory is a block of the abstract game (sections 6 and 7), so a ring marks a mover's
-known cell (visible, or known but just lost from view) and dots mark every cell the block
-allows a far mover to be in. For a controller read from a file the memory cannot be
-decoded into a block; its frames show the observation only (dots on every cell hidden
-from R while a mover is far).
+discs) and, in blue, the support of R's belief: the cells each mover may be in given
+every observation of the run so far (`belief_supports`, from the world's move tables). A
+ring marks a mover whose cell R knows (visible, or known but just lost from view), dots
+every cell a mover R does not know may be in. The belief depends on the observations
+only, so the frames are the same for every controller, synthesised by any engine or read
+from a file; a controller's memory keeps at most this much.
 """
 
 from __future__ import annotations
@@ -20,59 +20,65 @@ from symgame.viz import frame as fr
 from symgame.viz import require
 from symgame.world import World
 from symgame.world.cells import CellTables
-from symgame.world.history import make_history
 
 MAX_FRAMES = 600
 """Longer runs are cut (a time-out of thousands of moves makes no useful animation)."""
 
 
-def memory_blocks(strategy) -> np.ndarray:
-    """Return the block index of every memory state of ``strategy``'s controller.
+def belief_supports(world: World, tables: CellTables, trace) -> list[np.ndarray]:
+    """Return, per frame of ``trace``, the cells each mover may be in given R's observations so far.
 
-    The controller's memories are the blocks its lifted chain meets, numbered in sorted
-    block order (`symgame.explicit.controllers.controller_from_lifted`).
+    ``(movers, F)`` bool per frame: the support of the belief of docs/semantics.md section 4,
+    computed forward from the movers' start cells by the world's move tables (a mover's
+    cells spread by its move table at its turn, R's cell as the table needs it) and cut by
+    each observation (the mover's cell where R sees it, else the cells R does not see). It
+    depends on the observations only, so it is the same for every controller of any engine.
     """
-    from symgame.explicit.controllers import lifted_blocks_and_observations
-    from symgame.explicit.lifting import build_lifted_chain
+    n, F = len(world.scenario.movers), world.grid.n_free
+    all_cells = np.arange(F, dtype=np.int64)
+    support = np.zeros((n, F), dtype=bool)
+    support[np.arange(n), np.array(world.mover.initial, dtype=np.int64)] = True
+    out = []
+    for i, p in enumerate(trace.positions):
+        t, rcell = trace.turn[i], int(world.robot.cell[p])
+        for j in range(n):
+            if i > 0 and t == (j + 2) % (n + 1):  # mover j has just moved
+                src = np.flatnonzero(support[j])
+                _, new, _ = world.move_table(j).steps(src, np.full(src.size, rcell))
+                support[j] = False
+                support[j, new] = True
+        seen = tables.visible(np.full(F, int(world.view_of[p])), all_cells)
+        cells = np.asarray(trace.cells[i], dtype=np.int64)
+        for j in range(n):
+            if seen[cells[j]]:
+                support[j] = False
+                support[j, cells[j]] = True
+            else:
+                support[j] &= ~seen
+        out.append(support.copy())
+    return out
 
-    lifted = strategy.lifted or build_lifted_chain(strategy.world, strategy.tables, strategy.abstract, strategy.actions)
-    block, _, _ = lifted_blocks_and_observations(strategy.world, strategy.tables, strategy.abstract, lifted)
-    return np.unique(block)
 
+def beliefs(world: World, support: np.ndarray) -> tuple[np.ndarray, tuple]:
+    """Return ``(belief mask (height, width), known cells)`` of one frame's `belief_supports` row.
 
-def beliefs(world: World, tables: CellTables, strategy, rcell: int, cells: np.ndarray, memory: int,
-            blocks: np.ndarray | None) -> tuple[np.ndarray, tuple]:
-    """Return ``(belief mask (height, width), known cells)`` of the controller's memory at R's view row ``rcell``."""
+    A mover whose support is one cell is known there (a ring); the other movers' supports
+    are the dots.
+    """
     s = world.scenario
-    F = world.grid.n_free
     xy = world.grid.free_cells
     mask = np.zeros((s.height, s.width), dtype=bool)
     known: list[tuple[int, int]] = []
-    all_cells = np.arange(F, dtype=np.int64)
-    hidden = ~tables.visible(np.full(F, rcell), all_cells)
-    if blocks is None:
-        for c in cells:  # one entry per mover
-            if tables.visible(np.array([rcell]), np.array([c]))[0]:
-                known.append((int(xy[c, 0]), int(xy[c, 1])))
-            else:
-                mask[xy[hidden, 1], xy[hidden, 0]] = True
-        return mask, tuple(known)
-    space = strategy.abstract.space
-    history = strategy.abstract.history or make_history(world, tables, strategy.abstract.refinement)
-    _, _, status = space.decode(strategy.abstract.block_keys[blocks[memory]: blocks[memory] + 1])
-    for st in status[0]:
-        st = int(st)
-        if st < 2 * F:  # visible at st, or known but invisible at st - F
-            c = st % F
-            known.append((int(xy[c, 0]), int(xy[c, 1])))
+    for row in support:  # one row per mover
+        cells = np.flatnonzero(row)
+        if cells.size == 1:
+            known.append((int(xy[cells[0], 0]), int(xy[cells[0], 1])))
         else:
-            allowed = hidden & history.admits(np.full(F, st - space.far), np.full(F, rcell), all_cells)
-            mask[xy[allowed, 1], xy[allowed, 0]] = True
+            mask[xy[cells, 1], xy[cells, 0]] = True
     return mask, tuple(known)
 
 
-def write_gif(path: str | Path, world: World, tables: CellTables, trace, strategy=None,
-              frame_ms: int = 350) -> int:
+def write_gif(path: str | Path, world: World, tables: CellTables, trace, frame_ms: int = 350) -> int:
     """Write the recorded run ``trace`` as an animated GIF; return the number of frames.
 
     ``trace`` is a `symgame.simulate.Trace` (read through its fields and ``reached_goal``,
@@ -80,7 +86,7 @@ def write_gif(path: str | Path, world: World, tables: CellTables, trace, strateg
     """
     Image = require("PIL.Image")
     ImageDraw = require("PIL.ImageDraw")
-    blocks = memory_blocks(strategy) if strategy is not None else None
+    supports = belief_supports(world, tables, trace)
     s = world.scenario
     n = len(s.movers)
     names = [m.name for m in s.movers]
@@ -101,7 +107,7 @@ def write_gif(path: str | Path, world: World, tables: CellTables, trace, strateg
         cx, cy = (int(v) for v in world.grid.free_cells[rcell])
         pose = fr.Pose(cx, cy, max(int(world.robot.heading[p]), 0))
         cells = trace.cells[i]
-        mask, known = beliefs(world, tables, strategy, int(world.view_of[p]), cells, trace.memory[i], blocks)
+        mask, known = beliefs(world, supports[i])
         mover_xy = tuple((int(world.grid.free_cells[c, 0]), int(world.grid.free_cells[c, 1])) for c in cells)
         img = fr.draw_frame(world, view=pose, robot=pose, movers=mover_xy, mover_starts=False,
                             belief=mask, known=known)
@@ -119,7 +125,7 @@ def write_gif(path: str | Path, world: World, tables: CellTables, trace, strateg
         else:
             status = f"after {names[(t - 2) % (n + 1)]} moved"
         # no apostrophes: the default bitmap font draws them as a faint dot
-        lines = (f"move {moves} of R: {status}", "disc: mover   blue: belief of the memory   yellow: seen by R")
+        lines = (f"move {moves} of R: {status}", "disc: mover   blue: where R may think it is   yellow: seen by R")
         full = Image.new("RGB", (img.shape[1], img.shape[0] + 30), (255, 255, 255))
         full.paste(Image.fromarray(img), (0, 0))
         draw = ImageDraw.Draw(full)

@@ -3,8 +3,9 @@
 The pixels come from `symgame.viz.frame.draw_frame` (docs/semantics.md sections 1-4, the
 visible cells from the world layer's visibility relation); this module adds what a reader
 needs around them with matplotlib: a title saying what is shown, a legend, axis ticks in
-cell coordinates and, for ``--values``, a colour bar. The values and arrows come from the
-solved explicit game (`symgame.viz.layers`, sections 6 and 7).
+cell coordinates and, for ``--values``, a colour bar. The values come from the solved
+explicit game, the arrows from the strategy of any engine (``--engine``) through the
+`symgame.strategy.Strategy` protocol (`symgame.viz.layers`, sections 6 to 8).
 """
 
 from __future__ import annotations
@@ -22,13 +23,14 @@ from symgame.viz import require
 
 def add_parser(sub) -> None:
     """Register ``symgame render`` on the CLI's subparsers."""
-    from symgame.cli import _add_scenario_args
+    from symgame.cli import _add_scenario_args, add_engine_arg, add_precision_args
 
     p = sub.add_parser("render", help="draw the scenario, a view, the game's values or the strategy (PNG/SVG)",
                        description="Draw the grid, static obstacles, goal, cameras, regions, R with its heading and "
                                    "the movers' start cells. --view shades the cells visible from a pose; --values "
                                    "draws the game's lower value per R cell (best heading, every mover far away); "
-                                   "--strategy draws R's move per cell and heading in the 'no mover seen' block. "
+                                   "--strategy draws R's move per cell and heading at the observation 'no mover seen', "
+                                   "from the strategy of the engine chosen with --engine. "
                                    "Needs the viz extra: pip install 'symgame[viz]'.")
     _add_scenario_args(p)
     p.add_argument("-o", "--output", required=True, help="output picture, .png or .svg")
@@ -39,6 +41,9 @@ def add_parser(sub) -> None:
     p.add_argument("--refine", choices=[r.value for r in Refinement], default=None,
                    help="refinement of the game for --values/--strategy (default: the scenario's, else one-step)")
     p.add_argument("--cap", type=int, default=None, help="multi-step history cap")
+    add_engine_arg(p)
+    add_precision_args(p)
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument("--cell-px", type=int, default=None, help="pixels per cell (default: about 800 pixels in all)")
 
 
@@ -123,8 +128,9 @@ def save_figure(img: np.ndarray, scenario: Scenario, path: str | Path, title: st
 
 def run(args: argparse.Namespace) -> int:
     """Run ``symgame render``."""
-    from symgame.cli import _load
+    from symgame.cli import _load, _options, _solve
     from symgame.files import check_output
+    from symgame.results import SolveOptions
     from symgame.viz.layers import solve_for_pictures, strategy_arrows, value_map
     from symgame.world import build_world
 
@@ -142,16 +148,20 @@ def run(args: argparse.Namespace) -> int:
     name = scenario.name or Path(args.file).stem
     parts = [name]
     refinement = Refinement(args.refine) if args.refine else (scenario.refinement or Refinement.ONE_STEP)
-    if args.values or args.strategy:
+    if args.values:
         solved = solve_for_pictures(scenario, refinement, args.cap if args.cap is not None else scenario.history_cap)
-        if args.values:
-            values = value_map(solved)
-            parts.append(f"game value per R cell (best heading, movers far), {refinement.value}; "
-                         f"initial {solved.value:.4f}")
-        if args.strategy:
-            arrows = strategy_arrows(solved)
-            memo = "" if refinement.memoryless else " in the 'no mover seen' memory"
-            parts.append(f"R's move per cell and heading{memo}, {refinement.value}")
+        values = value_map(solved)
+        parts.append(f"game value per R cell (best heading, movers far), {refinement.value}; "
+                     f"initial {solved.value:.4f}")
+    if args.strategy:
+        base = _options(args, scenario)
+        result = _solve(args, scenario, SolveOptions(refinement=base.refinement, history_cap=base.history_cap,
+                                                     lift=not base.refinement.memoryless, mdp=False, naive=False,
+                                                     precision=base.precision))
+        arrows = strategy_arrows(result.strategy.world, result.strategy)
+        memo = "" if refinement.memoryless else " where the memory does not matter"
+        parts.append(f"R's move per cell and heading with no mover seen{memo}, {refinement.value}, "
+                     f"{result.engine} engine")
     if pose is not None:
         parts.append(f"cells visible from ({pose.x}, {pose.y}) facing {Heading(pose.heading).name}, "
                      f"range {scenario.view_range}, line of sight")
