@@ -39,9 +39,6 @@ from symgame.results import UnsupportedError
 from symgame.solving.sparse import PLAYER1, PLAYER2, SparseGame
 from symgame.world import RobotGraph, World
 
-SUPPORTED_REFINEMENTS = tuple(Refinement)
-
-
 @dataclass(frozen=True, eq=False)
 class BlockSpace:
     """The block encoding ``(position, turn, status_1, ..., status_n)``, statuses in ``0 .. 2F + n_info - 1``."""
@@ -421,9 +418,9 @@ def describe_blocks(abstract: AbstractGame, actions: np.ndarray | None = None) -
     -1 if not far) and the history's own fields, also ``(n_blocks, n)``: multi-step
     ``last_cell`` and ``moves`` (``-1`` and the cap for plain far); regions ``regions``
     (bitmask, bit ``b`` = ``abstract.history.names[b]``); components ``components``
-    (bitmask over the components of R's cell, see
-    `symgame.world.history.ComponentHistory.component_cells`). With ``actions`` (an
-    action label per block, `symgame.explicit.lifting.block_actions`) also ``action``.
+    (bitmask over the components of R's cell, `symgame.world.cells.ComponentTables.labels`).
+    With ``actions`` (an action label per block, `symgame.explicit.lifting.block_actions`)
+    also ``action``.
     Cells are free-cell indices of ``world.grid``.
     """
     space = abstract.space

@@ -84,11 +84,6 @@ class GameSolution:
         """Return the lower bounds (the same array as ``values``)."""
         return self.values
 
-    @property
-    def n_undecided(self) -> int:
-        """Return the number of states whose value needed numeric iteration."""
-        return int((self.positive & ~self.almost_sure).sum())
-
     def interval(self, state: int) -> tuple[float, float]:
         """Return ``(lower, upper)`` of ``state``."""
         upper = self.values if self.upper is None else self.upper

@@ -151,7 +151,6 @@ def draw_frame(world: World, *, cell_px: int | None = None, view: Pose | None = 
         mi, mj = np.nonzero(mask)
         tiles[ys[:, None], xs[:, None], mi[None, :], mj[None, :]] = colour
 
-    full = np.ones((px, px), dtype=bool)
     obstacle = world.grid.obstacle_mask
     base = np.empty((H, W, 3), dtype=np.uint8)
     base[:] = FREE

@@ -46,8 +46,6 @@ class CellTables:
     """CSR pointer over R's steps (`World.view_steps`; with ``fov 360`` the forward edges
     ``e = p * 4 + d``): newly visible cells of the step."""
     edge_cells: np.ndarray
-    edge_stay_hidden: np.ndarray
-    """bool per edge: some cell is invisible from both ends of the step."""
     boundary_ptr: np.ndarray
     """CSR pointer over view rows: the boundary cells of the invisible area."""
     boundary_cells: np.ndarray
@@ -97,8 +95,6 @@ def cell_tables(world: World) -> CellTables:
     new = sp.csr_array(new)
     new.eliminate_zeros()
     new.sort_indices()
-    union = np.diff(vq.indptr) + np.diff(vp.indptr) - np.diff(sp.csr_array(both).indptr)
-    stay_hidden = ok & (union < F)
 
     # Boundary of the invisible area: hidden cells b with a visible 4-neighbour.
     adj_rows = np.repeat(np.arange(F, dtype=np.int64), 4)
@@ -115,7 +111,6 @@ def cell_tables(world: World) -> CellTables:
         n_visible=n_visible,
         edge_ptr=new.indptr.astype(np.int64),
         edge_cells=new.indices.astype(np.int64),
-        edge_stay_hidden=stay_hidden,
         boundary_ptr=bnd.indptr.astype(np.int64),
         boundary_cells=bnd.indices.astype(np.int64),
         visible_ptr=np.searchsorted(visible_keys, np.arange(V + 1, dtype=np.int64) * F).astype(np.int64),

@@ -254,11 +254,6 @@ class MoverGraph:
         """Return the bool ``(F,)``: the cells without a free move (the VC stays put there)."""
         return self.degree == 0
 
-    @property
-    def stay_prob(self) -> np.ndarray:
-        """Return the ``(F,)`` probability of each single move from cell ``c`` (1 when stuck)."""
-        return 1.0 / np.maximum(self.degree, 1)
-
     def steps(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(row, new_cell, prob)``: every move of a VC from each entry of ``cells``.
 

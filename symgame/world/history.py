@@ -68,11 +68,6 @@ def status_info(status: np.ndarray, n_cells: int) -> np.ndarray:
     return np.where(s >= 2 * n_cells, s - 2 * n_cells, -1)
 
 
-def far_status(info: np.ndarray, n_cells: int) -> np.ndarray:
-    """Return the status code of a far mover with history ``info``."""
-    return 2 * n_cells + np.asarray(info, dtype=np.int64)
-
-
 def _moves(world: World, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(row, cell)``: the cells a mover on each of ``cells`` can move to.
 
@@ -446,11 +441,6 @@ class ComponentHistory(_MaskHistory):
         lab = self.components.labels[rcell[row], c2].astype(np.int64)
         hidden = lab >= 0
         return _or_bits(row[hidden], lab[hidden], cells.size)
-
-    def component_cells(self, rcell: int, bit: int) -> list[Cell]:
-        """Return the cells of component ``bit`` of R cell ``rcell``'s invisible area."""
-        sel = np.flatnonzero(self.components.labels[rcell] == bit)
-        return [tuple(int(v) for v in xy) for xy in self.world.grid.free_cells[sel]]
 
 
 def make_history(world: World, tables: CellTables, refinement: Refinement, history_cap: int | None = None,
