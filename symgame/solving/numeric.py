@@ -31,6 +31,7 @@ from symgame.solving.bellman import (
     layer_bounds,
     sort_within_blocks,
 )
+from symgame.solving.certify import certify_rounds, stopping_rule
 from symgame.solving.interval import ROUNDING_PER_SWEEP, closed_rows, interval_iteration
 from symgame.solving.qualitative import (
     ChoiceGraph,
@@ -225,13 +226,9 @@ class CertifiedGame:
     @property
     def stopping_rule(self) -> str:
         """Return in words how the interval was obtained."""
-        tail = "" if self.rounds == 1 else f" after {self.rounds} rounds of tighter precision"
-        if self.evaluation is None:
-            how = "the strategy read off the lower iterate provably guarantees it (safe progress choices)"
-        else:
-            how = (f"lower bound = the extracted strategy's certified value (Player 1 fixed: "
-                   f"{self.evaluation.iterations} lower, {self.evaluation.upper_iterations} upper sweeps)")
-        return f"{self.solution.stopping_rule}; {how}{tail}"
+        ev = self.evaluation
+        sweeps = None if ev is None else (ev.iterations, ev.upper_iterations)
+        return stopping_rule(self.solution.stopping_rule, "lower iterate", sweeps, self.rounds)
 
 
 def certified_game(
@@ -250,24 +247,20 @@ def certified_game(
     upper``); if the interval is then wider than ``precision``, the game is solved again
     ten times tighter, up to ``max_rounds``.
     """
-    eps = precision
-    rounds = 0
-    while True:
-        rounds += 1
-        sol = solve_game(game, precision=eps, method=method, at_initial=True, max_iterations=max_iterations)
-        upper = float(sol.upper[game.initial])
+    def bounds(sol: GameSolution) -> tuple[float, float]:
+        return float(sol.values[game.initial]), float(sol.upper[game.initial])
+
+    def guarantee(sol: GameSolution, eps: float) -> np.ndarray | None:
         # `rounding`: the float64 error of evaluating P lower once (the iterate itself was
         # already widened downwards by the rounding allowance of its sweeps)
-        sigma = guaranteeing_strategy(game, sol.values, sol.positive, sol.almost_sure, eps,
-                                      rounding=ROUNDING_PER_SWEEP)
-        if sigma is not None:
-            return CertifiedGame(solution=sol, player1=sigma, evaluation=None, lower=float(sol.values[game.initial]),
-                                 upper=upper, rounds=rounds)
-        fixed = fix_strategies(game, player1=sol.player1_strategy)
-        ev = solve_game(fixed, precision=precision / 2, method=method, at_initial=True,
-                        max_iterations=max_iterations)
-        lower = float(ev.values[game.initial])
-        if upper - lower <= precision or rounds >= max_rounds:
-            return CertifiedGame(solution=sol, player1=sol.player1_strategy, evaluation=ev, lower=lower,
-                                 upper=upper, rounds=rounds)
-        eps /= 10
+        return guaranteeing_strategy(game, sol.values, sol.positive, sol.almost_sure, eps, rounding=ROUNDING_PER_SWEEP)
+
+    r = certify_rounds(
+        precision, max_rounds, bounds=bounds, guarantee=guarantee,
+        solve=lambda eps: solve_game(game, precision=eps, method=method, at_initial=True,
+                                     max_iterations=max_iterations),
+        tie=lambda sol, eps: sol.player1_strategy,
+        evaluate=lambda sigma: solve_game(fix_strategies(game, player1=sigma), precision=precision / 2, method=method,
+                                          at_initial=True, max_iterations=max_iterations))
+    return CertifiedGame(solution=r.run, player1=r.strategy, evaluation=r.evaluation, lower=r.lower, upper=r.upper,
+                         rounds=r.rounds)

@@ -1048,13 +1048,11 @@ class CertifiedSymbolicGame:
     @property
     def stopping_rule(self) -> str:
         """Return in words how the interval was obtained."""
-        tail = "" if self.rounds == 1 else f" after {self.rounds} rounds of tighter precision"
-        if self.evaluation is None:
-            how = "the strategy read off the lower ADD provably guarantees it (safe progress choices)"
-        else:
-            how = (f"lower bound = the extracted strategy's certified value (Player 1 fixed: "
-                   f"{self.evaluation.lower_sweeps} lower, {self.evaluation.upper_sweeps} upper sweeps)")
-        return f"{self.run.stopping_rule}; {how}{tail}"
+        from symgame.solving.certify import stopping_rule
+
+        ev = self.evaluation
+        sweeps = None if ev is None else (ev.lower_sweeps, ev.upper_sweeps)
+        return stopping_rule(self.run.stopping_rule, "lower ADD", sweeps, self.rounds)
 
 
 def certified_symbolic_game(
@@ -1064,20 +1062,16 @@ def certified_symbolic_game(
     whose lower end the strategy guarantees: `symgame.solving.numeric.certified_game` with
     `interval_symbolic`, `guaranteeing_strategy` and, where that finds none, the tie rule of
     `optimal_strategy` evaluated with Player 1 fixed (`fix_player1`)."""
+    from symgame.solving.certify import certify_rounds
     from symgame.solving.interval import ROUNDING_PER_SWEEP
 
-    eps = precision
-    rounds = 0
-    while True:
-        rounds += 1
-        run = interval_symbolic(model, precision=eps, max_iterations=max_iterations)
-        sigma = guaranteeing_strategy(model, run, eps, ROUNDING_PER_SWEEP)
-        if sigma is not None:
-            return CertifiedSymbolicGame(run=run, strategy=sigma, evaluation=None, lower=run.lower,
-                                         upper=run.upper, rounds=rounds)
-        tie = optimal_strategy(model, run.view, run.lower_values, run.positive, run.almost_sure, eps)
-        ev = interval_symbolic(fix_player1(model, tie), precision=precision / 2, max_iterations=max_iterations)
-        if run.upper - ev.lower <= precision or rounds >= max_rounds:
-            return CertifiedSymbolicGame(run=run, strategy=tie, evaluation=ev, lower=ev.lower, upper=run.upper,
-                                         rounds=rounds)
-        eps /= 10
+    r = certify_rounds(
+        precision, max_rounds,
+        solve=lambda eps: interval_symbolic(model, precision=eps, max_iterations=max_iterations),
+        bounds=lambda run: (run.lower, run.upper),
+        guarantee=lambda run, eps: guaranteeing_strategy(model, run, eps, ROUNDING_PER_SWEEP),
+        tie=lambda run, eps: optimal_strategy(model, run.view, run.lower_values, run.positive, run.almost_sure, eps),
+        evaluate=lambda tie: interval_symbolic(fix_player1(model, tie), precision=precision / 2,
+                                               max_iterations=max_iterations))
+    return CertifiedSymbolicGame(run=r.run, strategy=r.strategy, evaluation=r.evaluation, lower=r.lower,
+                                 upper=r.upper, rounds=r.rounds)
