@@ -290,8 +290,8 @@ class SparseChecker:
         from symgame.solving.numeric import certified_game
 
         certified = certified_game(built.sparse, precision=precision)
-        sol = certified.solution
-        actions = built.block_actions(certified.player1)
+        sol = certified.run
+        actions = built.block_actions(certified.strategy)
         return Checked(value=certified.lower, lower=certified.lower, upper=certified.upper,
                        details={"iterations": int(sol.iterations), "upper_iterations": int(sol.upper_iterations)},
                        stopping_rule=certified.stopping_rule, strategy=actions)

@@ -168,10 +168,10 @@ def test_random_game_intervals_contain_exact_value(seed: int) -> None:
     assert inside(exact[game.initial], certified.lower, certified.upper)
     assert certified.upper - certified.lower <= precision
     # the lower end is what the strategy guarantees: its exact value against every reply
-    fixed = exact_game_values(fix_strategies(game, player1=certified.player1))
+    fixed = exact_game_values(fix_strategies(game, player1=certified.strategy))
     assert fixed[game.initial] >= Fraction(certified.lower)
     if certified.evaluation is None:  # a guaranteeing strategy: the lower iterate everywhere
-        assert all(fixed[s] >= Fraction(float(certified.solution.values[s])) for s in range(game.n_states))
+        assert all(fixed[s] >= Fraction(float(certified.run.values[s])) for s in range(game.n_states))
 
 
 @pytest.mark.parametrize("seed", range(8))

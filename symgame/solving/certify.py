@@ -8,7 +8,7 @@ strategy of the usual tie rule, solve the game with Player 1 fixed to it (to
 ``precision / 2``) and report its lower bound; if the interval is then wider than
 ``precision`` the game is solved again ten times tighter, up to ``max_rounds``.
 `certify_rounds` is that loop over the checker's own solve, strategy and evaluation
-functions (sparse arrays or diagrams); `stopping_rule` says in words how it ended.
+functions (sparse arrays or diagrams); its `Certified` result says in words how it ended.
 """
 
 from __future__ import annotations
@@ -24,16 +24,24 @@ Sigma = TypeVar("Sigma")
 
 
 @dataclass(frozen=True, eq=False)
-class Rounds(Generic[Run, Sigma]):
-    """The outcome of `certify_rounds`: the last run, its certified strategy and interval."""
+class Certified(Generic[Run, Sigma]):
+    """A game's value interval whose lower end is the guarantee of the returned strategy.
+
+    ``run`` is the game solved by interval iteration (its ``upper`` bounds the game's
+    value). ``strategy`` is Player 1's strategy, certified to guarantee ``lower`` at the
+    initial state: either because it guarantees the lower iterate everywhere
+    (``evaluation`` None) or by ``evaluation``: the game with Player 1 fixed to it, solved
+    by interval iteration, whose lower bound is then ``lower``. ``rounds`` counts the
+    precisions tried; ``stopping_rule`` says in words how the interval was obtained.
+    """
 
     run: Run
     strategy: Sigma
     evaluation: Run | None
-    """None when the strategy guarantees the run's lower iterate, else its own evaluation."""
     lower: float
     upper: float
     rounds: int
+    stopping_rule: str
 
 
 def certify_rounds(precision: float, max_rounds: int, *,
@@ -41,13 +49,17 @@ def certify_rounds(precision: float, max_rounds: int, *,
                    bounds: Callable[[Run], tuple[float, float]],
                    guarantee: Callable[[Run, float], Sigma | None],
                    tie: Callable[[Run, float], Sigma],
-                   evaluate: Callable[[Sigma], Run]) -> Rounds[Run, Sigma]:
+                   evaluate: Callable[[Sigma], Run],
+                   describe: Callable[[Run], tuple[str, int, int]],
+                   iterate: str) -> Certified[Run, Sigma]:
     """Return the certified interval of a game (the loop of the module docstring).
 
     ``solve(eps)`` runs interval iteration to ``eps``; ``bounds(run)`` gives ``(lower,
     upper)`` at the initial state; ``guarantee(run, eps)`` a strategy guaranteeing the
     lower iterate or None; ``tie(run, eps)`` the tie-rule strategy; ``evaluate(sigma)``
-    the interval iteration of the game with Player 1 fixed to ``sigma``.
+    the interval iteration of the game with Player 1 fixed to ``sigma``; ``describe(run)``
+    a run's stopping rule and its lower and upper sweeps; ``iterate`` names the lower
+    iterate in the stopping rule ("lower iterate", "lower ADD").
     """
     eps = precision
     rounds = 0
@@ -57,12 +69,15 @@ def certify_rounds(precision: float, max_rounds: int, *,
         lower, upper = bounds(run)
         sigma = guarantee(run, eps)
         if sigma is not None:
-            return Rounds(run=run, strategy=sigma, evaluation=None, lower=lower, upper=upper, rounds=rounds)
+            return Certified(run=run, strategy=sigma, evaluation=None, lower=lower, upper=upper, rounds=rounds,
+                             stopping_rule=stopping_rule(describe(run)[0], iterate, None, rounds))
         sigma = tie(run, eps)
         ev = evaluate(sigma)
         lower = bounds(ev)[0]
         if upper - lower <= precision or rounds >= max_rounds:
-            return Rounds(run=run, strategy=sigma, evaluation=ev, lower=lower, upper=upper, rounds=rounds)
+            _, low_sweeps, up_sweeps = describe(ev)
+            return Certified(run=run, strategy=sigma, evaluation=ev, lower=lower, upper=upper, rounds=rounds,
+                             stopping_rule=stopping_rule(describe(run)[0], iterate, (low_sweeps, up_sweeps), rounds))
         eps /= 10
 
 

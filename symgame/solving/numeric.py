@@ -31,7 +31,7 @@ from symgame.solving.bellman import (
     layer_bounds,
     sort_within_blocks,
 )
-from symgame.solving.certify import certify_rounds, stopping_rule
+from symgame.solving.certify import Certified, certify_rounds
 from symgame.solving.interval import ROUNDING_PER_SWEEP, closed_rows, interval_iteration
 from symgame.solving.qualitative import (
     ChoiceGraph,
@@ -204,31 +204,8 @@ def mdp_max_reach(mdp: SparseGame, **options: object) -> GameSolution:
     return solve_game(mdp, **options)  # type: ignore[arg-type]
 
 
-@dataclass(frozen=True, eq=False)
-class CertifiedGame:
-    """A game's value interval whose lower end is the guarantee of the returned strategy.
-
-    ``solution`` is the game solved by interval iteration (its ``upper`` bounds the game's
-    value). ``player1`` is Player 1's strategy, certified to guarantee ``lower`` at the
-    initial state: either by `guaranteeing_strategy` (it guarantees the lower iterate
-    everywhere; ``evaluation`` None) or, when that rule finds no strategy, by
-    ``evaluation``: the game with Player 1 fixed to the strategy, solved by interval
-    iteration, whose lower bound is then ``lower``. ``rounds`` counts the precisions tried.
-    """
-
-    solution: GameSolution
-    player1: np.ndarray
-    evaluation: GameSolution | None
-    lower: float
-    upper: float
-    rounds: int
-
-    @property
-    def stopping_rule(self) -> str:
-        """Return in words how the interval was obtained."""
-        ev = self.evaluation
-        sweeps = None if ev is None else (ev.iterations, ev.upper_iterations)
-        return stopping_rule(self.solution.stopping_rule, "lower iterate", sweeps, self.rounds)
+CertifiedGame = Certified
+"""`certified_game`'s result: ``run`` a `GameSolution`, ``strategy`` Player 1's action per state."""
 
 
 def certified_game(
@@ -255,12 +232,11 @@ def certified_game(
         # already widened downwards by the rounding allowance of its sweeps)
         return guaranteeing_strategy(game, sol.values, sol.positive, sol.almost_sure, eps, rounding=ROUNDING_PER_SWEEP)
 
-    r = certify_rounds(
-        precision, max_rounds, bounds=bounds, guarantee=guarantee,
+    return certify_rounds(
+        precision, max_rounds, bounds=bounds, guarantee=guarantee, iterate="lower iterate",
+        describe=lambda sol: (sol.stopping_rule, sol.iterations, sol.upper_iterations),
         solve=lambda eps: solve_game(game, precision=eps, method=method, at_initial=True,
                                      max_iterations=max_iterations),
         tie=lambda sol, eps: sol.player1_strategy,
         evaluate=lambda sigma: solve_game(fix_strategies(game, player1=sigma), precision=precision / 2, method=method,
                                           at_initial=True, max_iterations=max_iterations))
-    return CertifiedGame(solution=r.run, player1=r.strategy, evaluation=r.evaluation, lower=r.lower, upper=r.upper,
-                         rounds=r.rounds)

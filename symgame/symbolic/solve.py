@@ -40,6 +40,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from symgame.solving.certify import Certified, certify_rounds
 from symgame.solving.numeric import Extrapolation
 from symgame.solving.strategy import TIE_FACTOR
 from symgame.symbolic.add import ADD, add_to_bdd, bdd_to_add
@@ -1027,51 +1028,21 @@ def guaranteeing_strategy(
     return pick_one_action(bdd, choice, view.a)
 
 
-@dataclass(frozen=True, eq=False)
-class CertifiedSymbolicGame:
-    """A game's interval whose lower end the returned Player-1 strategy is certified to guarantee.
-
-    ``run`` is the game's interval iteration (its upper bounds the value); ``strategy`` a BDD
-    over ``(x, a)``; ``evaluation`` None when `guaranteeing_strategy` found it, else the
-    interval iteration of the game with Player 1 fixed to the tie-rule strategy, whose lower
-    end is then ``lower``. ``rounds`` counts the precisions tried (as
-    `symgame.solving.numeric.certified_game`).
-    """
-
-    run: SymbolicInterval
-    strategy: Function
-    evaluation: SymbolicInterval | None
-    lower: float
-    upper: float
-    rounds: int
-
-    @property
-    def stopping_rule(self) -> str:
-        """Return in words how the interval was obtained."""
-        from symgame.solving.certify import stopping_rule
-
-        ev = self.evaluation
-        sweeps = None if ev is None else (ev.lower_sweeps, ev.upper_sweeps)
-        return stopping_rule(self.run.stopping_rule, "lower ADD", sweeps, self.rounds)
-
-
 def certified_symbolic_game(
     model: SymbolicModel, *, precision: float, max_rounds: int = 4, max_iterations: int = DEFAULT_MAX_ITERATIONS,
-) -> CertifiedSymbolicGame:
+) -> Certified[SymbolicInterval, Function]:
     """Return a Player-1 strategy and an interval of width ``<= precision`` at the initial states
     whose lower end the strategy guarantees: `symgame.solving.numeric.certified_game` with
     `interval_symbolic`, `guaranteeing_strategy` and, where that finds none, the tie rule of
     `optimal_strategy` evaluated with Player 1 fixed (`fix_player1`)."""
-    from symgame.solving.certify import certify_rounds
     from symgame.solving.interval import ROUNDING_PER_SWEEP
 
-    r = certify_rounds(
-        precision, max_rounds,
+    return certify_rounds(
+        precision, max_rounds, iterate="lower ADD",
+        describe=lambda run: (run.stopping_rule, run.lower_sweeps, run.upper_sweeps),
         solve=lambda eps: interval_symbolic(model, precision=eps, max_iterations=max_iterations),
         bounds=lambda run: (run.lower, run.upper),
         guarantee=lambda run, eps: guaranteeing_strategy(model, run, eps, ROUNDING_PER_SWEEP),
         tie=lambda run, eps: optimal_strategy(model, run.view, run.lower_values, run.positive, run.almost_sure, eps),
         evaluate=lambda tie: interval_symbolic(fix_player1(model, tie), precision=precision / 2,
                                                max_iterations=max_iterations))
-    return CertifiedSymbolicGame(run=r.run, strategy=r.strategy, evaluation=r.evaluation, lower=r.lower,
-                                 upper=r.upper, rounds=r.rounds)
