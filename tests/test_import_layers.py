@@ -91,3 +91,28 @@ def test_a_planted_cycle_is_found():
     graph = import_graph()
     graph["symgame.model"].add("symgame.cli")
     assert any("symgame.model" in c and "symgame.cli" in c for c in cycles(graph))
+
+
+def _third_party_after_import(module: str) -> set[str]:
+    """Return which of lark and dd a fresh interpreter has loaded after ``import module``."""
+    import subprocess
+    import sys
+
+    code = (f"import sys, {module}\n"
+            "print(' '.join(sorted(m for m in ('lark', 'dd') if m in sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    return set(out.stdout.split())
+
+
+def test_the_model_imports_neither_lark_nor_dd():
+    # its own import statements, lazy ones too ...
+    names = set()
+    for node in ast.walk(ast.parse((ROOT / "symgame" / "model.py").read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module.split(".")[0])
+    assert not names & {"lark", "dd"}, names
+    # ... and everything it loads at import time
+    assert _third_party_after_import("symgame.model") == set()
+    assert "lark" in _third_party_after_import("lang")  # the check sees an import of lark
