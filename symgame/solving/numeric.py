@@ -31,6 +31,7 @@ from symgame.solving.bellman import (
     layer_bounds,
     sort_within_blocks,
 )
+from symgame.solving.certify import Certified, certify_rounds
 from symgame.solving.interval import ROUNDING_PER_SWEEP, closed_rows, interval_iteration
 from symgame.solving.qualitative import (
     ChoiceGraph,
@@ -83,11 +84,6 @@ class GameSolution:
     def lower(self) -> np.ndarray:
         """Return the lower bounds (the same array as ``values``)."""
         return self.values
-
-    @property
-    def n_undecided(self) -> int:
-        """Return the number of states whose value needed numeric iteration."""
-        return int((self.positive & ~self.almost_sure).sum())
 
     def interval(self, state: int) -> tuple[float, float]:
         """Return ``(lower, upper)`` of ``state``."""
@@ -208,35 +204,8 @@ def mdp_max_reach(mdp: SparseGame, **options: object) -> GameSolution:
     return solve_game(mdp, **options)  # type: ignore[arg-type]
 
 
-@dataclass(frozen=True, eq=False)
-class CertifiedGame:
-    """A game's value interval whose lower end is the guarantee of the returned strategy.
-
-    ``solution`` is the game solved by interval iteration (its ``upper`` bounds the game's
-    value). ``player1`` is Player 1's strategy, certified to guarantee ``lower`` at the
-    initial state: either by `guaranteeing_strategy` (it guarantees the lower iterate
-    everywhere; ``evaluation`` None) or, when that rule finds no strategy, by
-    ``evaluation``: the game with Player 1 fixed to the strategy, solved by interval
-    iteration, whose lower bound is then ``lower``. ``rounds`` counts the precisions tried.
-    """
-
-    solution: GameSolution
-    player1: np.ndarray
-    evaluation: GameSolution | None
-    lower: float
-    upper: float
-    rounds: int
-
-    @property
-    def stopping_rule(self) -> str:
-        """Return in words how the interval was obtained."""
-        tail = "" if self.rounds == 1 else f" after {self.rounds} rounds of tighter precision"
-        if self.evaluation is None:
-            how = "the strategy read off the lower iterate provably guarantees it (safe progress choices)"
-        else:
-            how = (f"lower bound = the extracted strategy's certified value (Player 1 fixed: "
-                   f"{self.evaluation.iterations} lower, {self.evaluation.upper_iterations} upper sweeps)")
-        return f"{self.solution.stopping_rule}; {how}{tail}"
+CertifiedGame = Certified
+"""`certified_game`'s result: ``run`` a `GameSolution`, ``strategy`` Player 1's action per state."""
 
 
 def certified_game(
@@ -255,24 +224,19 @@ def certified_game(
     upper``); if the interval is then wider than ``precision``, the game is solved again
     ten times tighter, up to ``max_rounds``.
     """
-    eps = precision
-    rounds = 0
-    while True:
-        rounds += 1
-        sol = solve_game(game, precision=eps, method=method, at_initial=True, max_iterations=max_iterations)
-        upper = float(sol.upper[game.initial])
+    def bounds(sol: GameSolution) -> tuple[float, float]:
+        return float(sol.values[game.initial]), float(sol.upper[game.initial])
+
+    def guarantee(sol: GameSolution, eps: float) -> np.ndarray | None:
         # `rounding`: the float64 error of evaluating P lower once (the iterate itself was
         # already widened downwards by the rounding allowance of its sweeps)
-        sigma = guaranteeing_strategy(game, sol.values, sol.positive, sol.almost_sure, eps,
-                                      rounding=ROUNDING_PER_SWEEP)
-        if sigma is not None:
-            return CertifiedGame(solution=sol, player1=sigma, evaluation=None, lower=float(sol.values[game.initial]),
-                                 upper=upper, rounds=rounds)
-        fixed = fix_strategies(game, player1=sol.player1_strategy)
-        ev = solve_game(fixed, precision=precision / 2, method=method, at_initial=True,
-                        max_iterations=max_iterations)
-        lower = float(ev.values[game.initial])
-        if upper - lower <= precision or rounds >= max_rounds:
-            return CertifiedGame(solution=sol, player1=sol.player1_strategy, evaluation=ev, lower=lower,
-                                 upper=upper, rounds=rounds)
-        eps /= 10
+        return guaranteeing_strategy(game, sol.values, sol.positive, sol.almost_sure, eps, rounding=ROUNDING_PER_SWEEP)
+
+    return certify_rounds(
+        precision, max_rounds, bounds=bounds, guarantee=guarantee, iterate="lower iterate",
+        describe=lambda sol: (sol.stopping_rule, sol.iterations, sol.upper_iterations),
+        solve=lambda eps: solve_game(game, precision=eps, method=method, at_initial=True,
+                                     max_iterations=max_iterations),
+        tie=lambda sol, eps: sol.player1_strategy,
+        evaluate=lambda sigma: solve_game(fix_strategies(game, player1=sigma), precision=precision / 2, method=method,
+                                          at_initial=True, max_iterations=max_iterations))
