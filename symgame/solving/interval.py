@@ -68,8 +68,21 @@ than added up. tests/test_certified.py checks the intervals against exact ration
 MEASURE_EVERY = 4
 """The lower iterate of a game measures its change every this many sweeps before the first reply."""
 
-__all__ = ["MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "Deflation", "IntervalRun", "Sweeper", "closed_rows",
-           "end_components", "interval_iteration", "local_rows", "player2_reply", "restrict"]
+GUESS_SWEEPS = 8
+"""Sweeps `verified_guess` runs from its guess before it gives up."""
+
+GUESS_EVERY = 16
+"""Lower sweeps between two tries of `verified_guess` once the upper iterate is slow."""
+
+SLOW_WINDOW = 16
+"""Every this many sweeps `interval_iteration` estimates how fast the interval shrinks."""
+
+SLOW_FACTOR = 10
+"""The upper iterate counts as slow when it needs more than this many times the sweeps run so far."""
+
+__all__ = ["GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation",
+           "IntervalRun", "Sweeper", "closed_rows", "end_components", "interval_iteration", "local_rows",
+           "player2_reply", "restrict", "upper_is_slow", "verified_guess"]
 
 
 def local_rows(graph: ChoiceGraph, states: np.ndarray) -> np.ndarray:
@@ -225,7 +238,8 @@ class Deflation:
 
     ``exits`` holds the exit rows of all MECs sorted by MEC, with the constant ``b`` as the
     extra column ``n`` of the extended iterate; ``exit_mec`` their MEC, ``first`` where each
-    MEC with an exit starts among them. ``members`` are the local states inside some MEC.
+    MEC with an exit starts among them. ``members`` are the local states inside some MEC;
+    ``staying`` says per local row whether it is one of its MEC's own choices.
     """
 
     n_mecs: int
@@ -234,6 +248,7 @@ class Deflation:
     exits: sp.csr_array
     exit_mec: np.ndarray
     first: np.ndarray
+    staying: np.ndarray | None = None
 
     @classmethod
     def of(cls, system: BellmanSystem, closed: np.ndarray) -> Deflation:
@@ -250,7 +265,7 @@ class Deflation:
         first = np.flatnonzero(np.r_[True, exit_mec[1:] != exit_mec[:-1]]) if exit_mec.size else np.empty(0, np.int64)
         members = np.flatnonzero(mec >= 0)
         return cls(n_mecs=int(mec.max(initial=-1)) + 1, members=members, member_mec=mec[members],
-                   exits=exits, exit_mec=exit_mec, first=first)
+                   exits=exits, exit_mec=exit_mec, first=first, staying=staying)
 
     def apply(self, x: np.ndarray) -> None:
         """Lower the extended upper iterate ``x`` on every MEC to the value of its best exit (in place)."""
@@ -264,6 +279,55 @@ class Deflation:
         x[self.members] = np.minimum(x[self.members], best[self.member_mec])
 
 
+def upper_is_slow(before: float, now: float, goal: float, limit: float) -> bool:
+    """Return whether a gap shrinking geometrically from ``before`` to ``now`` in `SLOW_WINDOW`
+    sweeps needs more than ``limit`` further sweeps to reach ``goal``."""
+    if now <= goal:
+        return False
+    if now >= before:
+        return True
+    rate = (now / before) ** (1.0 / SLOW_WINDOW)
+    return float(np.log(goal / now) / np.log(rate)) > limit
+
+
+def verified_guess(system: BellmanSystem, parts: list[Block] | None, deflation: Deflation | None,
+                   lower: np.ndarray, delta: float, sweeps: int = GUESS_SWEEPS) -> np.ndarray | None:
+    """Return a proven upper bound near ``lower + delta``, or None if none was found in ``sweeps`` sweeps.
+
+    The guess ``u0 = min(1, lower + delta)``, raised to its largest entry on every MEC, is
+    swept by the Bellman operator ``F`` of ``system`` (Gauss-Seidel over ``parts``):
+    ``u1, u2, ...``. As soon as a sweep does not increase any state (``u_k+1 <= u_k``),
+    ``u_k+1`` is a pre-fixpoint: every state was computed from values ``>= u_k+1``, so
+    ``F(u_k+1) <= u_k+1``, and by Knaster-Tarski the value (the least fixpoint) lies below
+    it. A game's ``system`` fixes a Player-2 reply, whose operator is above the game's, so
+    the bound holds for the game too. The bound is then deflated on the MECs (sound for any
+    upper bound). A sweep that puts some state below ``lower`` means the guess was too low.
+    This is optimistic value iteration (Hartmanns and Kaminski, CAV 2020), used when the
+    upper iterate from 1 is slow (docs/certified.md).
+    """
+    guess = np.minimum(lower + delta, 1.0)
+    if deflation is not None and deflation.n_mecs:
+        top = np.zeros(deflation.n_mecs)
+        np.maximum.at(top, deflation.member_mec, guess[deflation.members])
+        guess[deflation.members] = top[deflation.member_mec]
+    x = extended_zeros(system.states.size)
+    x[:-1] = guess
+    sweeper = Sweeper(system, parts, x)
+    previous = guess.copy()
+    for _ in range(sweeps):
+        sweeper.sweep(measure=False)
+        now = sweeper.values
+        if bool((now <= previous + ROUNDING_PER_SWEEP).all()):
+            # F(now) <= now up to one evaluation's rounding (the allowance of docs/certified.md)
+            if deflation is not None:
+                deflation.apply(sweeper.x)
+            return sweeper.values.copy()
+        if bool((now < lower).any()):
+            return None
+        previous[:] = now
+    return None
+
+
 @dataclass(frozen=True, eq=False)
 class IntervalRun:
     """The outcome of `interval_iteration` on the states of one `BellmanSystem`.
@@ -271,7 +335,8 @@ class IntervalRun:
     ``lower``/``upper`` bound the value of every state of the system (``lower <= value <=
     upper``, up to float64 rounding: docs/certified.md); ``gap`` is ``upper - lower`` at the
     watched state (the widest over all states if none is watched). ``lower_sweeps`` and ``upper_sweeps`` count sweeps of each iterate
-    (``upper_sweeps`` summed over restarts); ``replies`` counts the Player-2 replies tried.
+    (``upper_sweeps`` summed over restarts); ``replies`` counts the Player-2 replies tried;
+    ``guessed`` says whether a `verified_guess` lowered the upper bound.
     """
 
     lower: np.ndarray
@@ -281,6 +346,7 @@ class IntervalRun:
     lower_sweeps: int
     upper_sweeps: int
     replies: int
+    guessed: bool = False
 
 
 def interval_iteration(
@@ -338,11 +404,23 @@ def interval_iteration(
     upper_sweeps, replies = 0, 1
     # leave room for the final outward widening by ROUNDING_SLACK on each side
     goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)
+    settle = low.sweeps
+    rounds, last_width, guessing, guessed = 0, None, False, False
     while True:
         if width() <= goal or low.sweeps >= max_sweeps:
             break
-        # only a game looks at how far the upper iterate moved (to decide on a new reply)
+        rounds += 1
         low.sweep(measure=False)
+        if guessing:
+            # the upper iterate from 1 is too slow to be worth its sweeps: only guesses from now on
+            if rounds % GUESS_EVERY == 0:
+                # 0.9: room for the rounding of lower + delta - lower
+                guess = verified_guess(up.system, up.parts, deflation, low.values, 0.9 * goal)
+                if guess is not None:
+                    guessed = True
+                    np.minimum(best, guess, out=best)
+            continue
+        # only a game looks at how far the upper iterate moved (to decide on a new reply)
         moved = up.sweep(measure=game)
         if deflation is not None:
             before = up.values.copy() if game else None
@@ -350,6 +428,11 @@ def interval_iteration(
             if before is not None:
                 moved = max(moved, float((before - up.values).max(initial=0.0)))
         np.minimum(best, up.values, out=best)  # every upper iterate is sound: keep the least
+        if not guessing and rounds % SLOW_WINDOW == 0:
+            now = width()
+            guessing = rounds >= max(4 * SLOW_WINDOW, settle // 2) and last_width is not None and upper_is_slow(
+                last_width, now, goal, SLOW_FACTOR * (settle + rounds))
+            last_width = now
         if game and moved <= precision / 4 and width() > goal:
             # the upper iterate has (nearly) reached the value of the MDP against this reply,
             # which is still too high: reply again to the improved lower iterate
@@ -368,4 +451,4 @@ def interval_iteration(
     gap = float(best[watch] - lower[watch]) if watch is not None else float((best - lower).max(initial=0.0))
     return IntervalRun(lower=lower, upper=best, gap=gap, converged=gap <= precision,
                        lower_sweeps=low.sweeps,
-                       upper_sweeps=upper_sweeps, replies=replies)
+                       upper_sweeps=upper_sweeps, replies=replies, guessed=guessed)
