@@ -383,7 +383,7 @@ def _check_options(case: Case, scenario: Any, where: tuple[str, ...], loc: _Loca
     refuses (``regions`` without the regions refinement, ``cap`` without multi-step) stops the sweep
     before it starts instead of failing every case; the error is shown at the options' table."""
     from symgame.cli import _options as solve_options, build_parser
-    from symgame.solver import UnsupportedError
+    from symgame.errors import UnsupportedError
 
     args = build_parser().parse_args(["solve", case.source, *case.solve_argv()])
     try:
