@@ -93,7 +93,8 @@ def grids(draw: st.DrawFn, max_side: int = 5, ends: Ends = "corner") -> Grid:
 @st.composite
 def worlds(draw: st.DrawFn, max_side: int = 5, ends: Ends = "corner", movers: int = 2,
            several_movers_up_to: int = 12, views: tuple[int, int] = (1, 3), cameras: int = 2,
-           regions: int = 0, mover_on_start: bool = False) -> Scenario:
+           regions: int = 0, mover_on_start: bool = False, mover_models: bool = False,
+           robot_moves: bool = False, sensors: bool = False) -> Scenario:
     """Draw a solvable scenario: a `grids` grid, up to ``movers`` movers, a view range, cameras, regions.
 
     More than one mover only on grids of at most ``several_movers_up_to`` free cells (the
@@ -104,11 +105,30 @@ def worlds(draw: st.DrawFn, max_side: int = 5, ends: Ends = "corner", movers: in
     defaults; symbolic construction ``ends="random", several_movers_up_to=16,
     mover_on_start=True``; the PRISM export and Storm ``ends="random", movers=1``;
     refinements `worlds_with_regions`.
+
+    The options of issue 14 (docs/semantics.md section 10) draw its parameters together:
+    ``mover_models`` a movement model per mover (`_mover_model`: stay, chase/avoid/toward),
+    ``robot_moves`` R's movement (heading or compass, the latter when R's start has a free
+    neighbour) and a slip from a few exact fractions, ``sensors`` a view shape and a field
+    of view. A compass robot with a field of view draws no slip (the engines refuse that
+    combination for now, `symgame.world.build_world`).
     """
     g = draw(grids(max_side, ends))
     n_movers = draw(st.integers(1, movers)) if len(g.free) <= several_movers_up_to else 1
     starts = g.free if mover_on_start else [c for c in g.free if c != g.start]
-    mover_list = tuple(Mover(f"M{i}", draw(st.sampled_from(starts))) for i in range(n_movers))
+    if mover_models:
+        mover_list = tuple(_mover_model(draw, f"M{i}", draw(st.sampled_from(starts)), g.free) for i in range(n_movers))
+    else:
+        mover_list = tuple(Mover(f"M{i}", draw(st.sampled_from(starts))) for i in range(n_movers))
+    shape = draw(st.sampled_from(ViewShape)) if sensors else ViewShape.SQUARE
+    fov = draw(st.sampled_from(FIELDS_OF_VIEW)) if sensors else 360
+    movement, slip = Movement.HEADING, Fraction(0)
+    if robot_moves:
+        sx, sy = g.start
+        open_start = any(n in g.free for n in ((sx + 1, sy), (sx - 1, sy), (sx, sy + 1), (sx, sy - 1)))
+        movement = draw(st.sampled_from(list(Movement) if open_start else [Movement.HEADING]))
+        if movement is Movement.HEADING or fov == 360:
+            slip = draw(st.sampled_from([Fraction(0), Fraction(1, 4), Fraction(1, 3), Fraction(9, 10)]))
     region_list: tuple[Region, ...] = ()
     if regions:
         # label -1 leaves a cell outside every region ("rest")
@@ -116,8 +136,9 @@ def worlds(draw: st.DrawFn, max_side: int = 5, ends: Ends = "corner", movers: in
         region_list = tuple(Region(f"r{k}", frozenset(c for c, lab in zip(g.free, labels) if lab == k))
                             for k in range(regions) if k in labels)
     return Scenario(width=g.width, height=g.height, obstacles=g.obstacles,
-                    robot=Robot(g.start, draw(st.sampled_from(list(Heading))), frozenset({g.goal})),
-                    movers=mover_list, view_range=draw(st.integers(*views)),
+                    robot=Robot(g.start, draw(st.sampled_from(list(Heading))), frozenset({g.goal}),
+                                movement=movement, slip=slip),
+                    movers=mover_list, view_range=draw(st.integers(*views)), view_shape=shape, fov=fov,
                     cameras=frozenset(draw(st.sets(st.sampled_from(g.free), max_size=cameras))),
                     regions=region_list)
 

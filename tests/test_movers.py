@@ -17,7 +17,7 @@ import scipy.sparse as sp
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_explicit_engine import small_worlds
+from strategies import worlds as small_worlds
 
 import lang
 from lang.errors import LanguageError
@@ -265,6 +265,7 @@ def test_a_staying_movers_component_stays_possible_and_the_other_reading_loses_i
     # drops it, so Player 2 would have nowhere to put a mover that is really there: the
     # game it builds has a mover-turn block with no concrete state at all, which is not a
     # game (the solver refuses it); the real mover is in that block's observation.
+    from symgame.errors import InternalError
     from symgame.solving.qualitative import SolvingError
     from symgame.world.history import ComponentHistory
     from symgame.explicit.game import build_abstract_game
@@ -290,7 +291,7 @@ def test_a_staying_movers_component_stays_possible_and_the_other_reading_loses_i
     assert found
     r = _solve("explicit", s, Refinement.COMPONENTS)
     assert r.game.value <= r.lifted.value + TOL <= r.mdp.value + 2 * TOL
-    with pytest.raises((SolvingError, ValueError)):
+    with pytest.raises((SolvingError, InternalError), match="no allowed hidden cell|no choice"):
         a = build_abstract_game(other, cell_tables(other), Refinement.COMPONENTS)
         solve_game(a.game, tolerance=1e-10)
 

@@ -20,7 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_engines_agree import _assert_same
-from test_explicit_engine import small_worlds
+from strategies import worlds as small_worlds
 
 import lang
 from lang.printer import format_scenario

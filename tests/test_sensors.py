@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from worlds import draw_grid
+from strategies import grids
 
 import lang
 from oracle_game import build_oracle
@@ -52,7 +52,8 @@ def _game_value(scenario: Scenario, refinement: Refinement) -> float:
 @st.composite
 def sensor_worlds(draw, max_side: int = 4, fovs=FIELDS_OF_VIEW):
     """Draw a small world (the shared grid strategy) with a view range, shape and field of view."""
-    w, h, obstacles, free = draw_grid(draw, st, max_side)
+    g = draw(grids(max_side))
+    w, h, obstacles, free = g.width, g.height, g.obstacles, g.free
     goal = (w - 1, h - 1)
     movers = [c for c in free if c != (0, 0)]
     mover = draw(st.sampled_from(movers))

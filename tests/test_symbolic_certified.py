@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_certified import LOOP_GAME, exact_game_values, inside
 from test_engines_agree import _example
-from test_explicit_engine import small_worlds
+from strategies import worlds as small_worlds
 from test_solving_games import make_game, random_game
 
 from symgame.engines import get_engine

@@ -35,7 +35,7 @@ from symgame.explicit.explore import Entries, MixedRadix, explore, group_rows, l
 from symgame.world.history import FAR, History, make_history, status_cell, status_info, status_kind
 from symgame.explicit.mdp import MOVE, STAY
 from symgame.model import Refinement, Region
-from symgame.results import UnsupportedError
+from symgame.results import InternalError, UnsupportedError
 from symgame.solving.sparse import PLAYER1, PLAYER2, SparseGame
 from symgame.world import RobotGraph, World
 
@@ -257,7 +257,8 @@ def _mover_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
     ch_row = np.concatenate([known_rows, b_rows])
     ch_branch = np.concatenate([np.zeros(known_rows.size, np.int64), b_branch])
     ch_cell = np.concatenate([s[known_rows] % F, bcells])
-    steps_row, new_cell, prob = world.move_table(mover).steps(ch_cell, rcell[ch_row])
+    # a chase/avoid mover's target is R's cell, not its view row (a pose below 360 degrees)
+    steps_row, new_cell, prob = world.move_table(mover).steps(ch_cell, world.robot.cell[p[idx[ch_row]]])
     row = ch_row[steps_row]
     code = np.where(tables.visible(rcell[row], new_cell), new_cell, hidden_code[row])
     row = np.concatenate([row, interior])
@@ -289,15 +290,18 @@ def _successors(world: World, tables: CellTables, space: BlockSpace, history: Hi
     return successors
 
 
-def _support_sizes(world: World, tables: CellTables, rcell: np.ndarray, cell: np.ndarray, mover: int) -> np.ndarray:
-    """Return the number of distinct successor statuses of a mover at ``cell`` seen from ``rcell``.
+def _support_sizes(world: World, tables: CellTables, rcell: np.ndarray, cell: np.ndarray, mover: int,
+                   robot_cell: np.ndarray) -> np.ndarray:
+    """Return the number of distinct successor statuses of a mover at ``cell`` seen from view row ``rcell``.
 
     One per visible cell it may move to, plus one when it may end hidden (its move table's
     support, docs/semantics.md section 10.1; a stay on a visible cell is a visible successor).
+    ``robot_cell`` is R's free cell (the ``chase``/``avoid`` target); ``rcell`` its view row
+    (`World.view_of`), which is R's pose with a field of view below 360 degrees.
     """
     table = world.move_table(mover)
     if table.uniform is None:
-        row, new, _ = table.steps(cell, rcell)
+        row, new, _ = table.steps(cell, robot_cell)
         vis = tables.visible(rcell[row], new)
         return (np.bincount(row[vis], minlength=cell.size)
                 + (np.bincount(row[~vis], minlength=cell.size) > 0)).astype(np.int64)
@@ -325,6 +329,12 @@ def _paper_counts(world: World, tables: CellTables, space: BlockSpace, history: 
     active = ~(goal | collision)
     rcell = world.view_of[p]
     conc = concrete_counts(space, history, rcell, status)
+    empty = active & (conc == 0).any(axis=1)
+    if empty.any():
+        # a far mover with no allowed hidden cell: Player 2 has no concrete state to pick, so
+        # the history rule lost a mover that may really be there (invariant (I) broken)
+        raise InternalError(f"{int(empty.sum())} reachable blocks have a far mover with no allowed hidden cell "
+                            f"(a history rule lost the mover; docs/semantics.md section 7.1)")
     all_conc = conc.prod(axis=1)
     p1_choices = n_actions
     p2_states = int(p1_choices[active].sum())
@@ -344,14 +354,15 @@ def _paper_counts(world: World, tables: CellTables, space: BlockSpace, history: 
         rc = rcell[sel]
         supp = np.zeros(sel.size)
         det = s < space.far
-        supp[det] = _support_sizes(world, tables, rc[det], s[det] % space.n_cells, mv)
+        robot_cell = world.robot.cell[p[sel]]
+        supp[det] = _support_sizes(world, tables, rc[det], s[det] % space.n_cells, mv, robot_cell[det])
         far_sel = np.flatnonzero(~det)
         # allowed boundary cells have their own support; every other allowed cell stays far
         pos, bcells = _allowed_boundary(tables, history, s[far_sel] - space.far, rc[far_sel])
-        bsupp = _support_sizes(world, tables, rc[far_sel][pos], bcells, mv).astype(np.float64)
+        bsupp = _support_sizes(world, tables, rc[far_sel][pos], bcells, mv, robot_cell[far_sel][pos]).astype(np.float64)
         n_b = np.bincount(pos, minlength=far_sel.size)
         supp[far_sel] = np.bincount(pos, weights=bsupp, minlength=far_sel.size) + (conc[sel[far_sel], mv] - n_b)
-        others = all_conc[sel] / conc[sel, mv]
+        others = np.prod(np.delete(conc[sel], mv, axis=1), axis=1)  # the other movers' concrete cells
         choices += float(all_conc[sel].sum())
         transitions += float((supp * others).sum())
     n_states = game.n_states

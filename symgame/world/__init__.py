@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from symgame.model import Scenario
+from symgame.model import Movement, Scenario
 from symgame.world.graphs import (
     MOVEMENTS,
     MoverGraph,
@@ -145,12 +145,14 @@ class World:
 def build_world(scenario: Scenario) -> World:
     """Return the grid index, world graphs and visibility relation of ``scenario``."""
     grid = grid_index(scenario)
-    robot = robot_graph(scenario, grid)
-    if scenario.fov != 360 and not robot.has_heading:
-        # docs/semantics.md 10.3: such a robot looks along its last move; the position layout
-        # exists (`robot_graph(..., compass_heading=True)`) but no engine reads it yet
-        raise UnsupportedError(f"a field of view (fov {scenario.fov}) with a compass robot is not supported yet; "
-                               f"use fov 360 or a heading robot")
+    # docs/semantics.md 10.3: with a field of view a compass robot looks along its last move,
+    # so its positions carry that heading (`cell * 4 + heading`)
+    robot = robot_graph(scenario, grid, compass_heading=scenario.fov != 360)
+    if robot.has_heading and scenario.robot.movement is Movement.COMPASS and robot.slip_exact != 0:
+        # a slip turns such a robot to the chosen direction, so a slip changes its view: the
+        # engines apply the history rules to moves and turns only (docs/semantics.md 10.3)
+        raise UnsupportedError(f"slip {scenario.robot.slip} with a compass robot and a field of view "
+                               f"(fov {scenario.fov}) is not supported yet; use slip 0, fov 360 or a heading robot")
     mover = mover_graph(scenario, grid)
     tables = move_tables(scenario, grid, mover)
     return World(
