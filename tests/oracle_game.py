@@ -20,7 +20,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 from itertools import product
 
-from symgame.model import Heading, Scenario
+from symgame.model import Heading, Movement, Scenario
 from symgame.world.visibility import is_visible
 
 FAR = ("far",)
@@ -42,8 +42,16 @@ def _free(s: Scenario) -> list[tuple[int, int]]:
 
 def _robot_moves(s: Scenario, pos):
     (x, y), h = pos
-    dx, dy = Heading(h).delta
     out = {}
+    if s.robot.movement is Movement.COMPASS:
+        # N, E, S, W; with fov < 360 R then looks the way it moved (SEMANTICS.md 10.2), else
+        # its heading is a constant label (no slip here)
+        for d in Heading:
+            dx, dy = d.delta
+            if s.is_free((x + dx, y + dy)):
+                out[d.name] = ((x + dx, y + dy), int(d) if s.fov != 360 else h)
+        return out
+    dx, dy = Heading(h).delta
     if s.is_free((x + dx, y + dy)):
         out["fwd"] = ((x + dx, y + dy), h)
     out["left"] = ((x, y), (h - 1) % 4)

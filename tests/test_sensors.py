@@ -363,3 +363,48 @@ def test_storm_agrees_on_exports_with_a_field_of_view(name):
     # the heading matters: the same world with fov 360 has other observations
     wide = build_world(_with(s, fov=360))
     assert len(np.unique(build_world_mdp(wide).observations(wide, cell_tables(wide)))) != model.nr_observations
+
+
+# -- a compass robot with a field of view (docs/semantics.md sections 10.2 and 10.3) ---------
+
+COMPASS_FOV = ("grid 3 x 3; obstacle (1, 1); robot at (0, 0) facing S moves compass; goal (2, 2); "
+               "mover V at (2, 0){model}; camera (1, 2); view 2 diamond fov {fov};")
+
+
+def test_a_compass_robot_with_a_field_of_view_looks_along_its_last_move():
+    s = lang.load_string(COMPASS_FOV.format(model="", fov=90))
+    w = build_world(s)
+    r = w.robot
+    assert r.has_heading and r.n_positions == 4 * w.grid.n_free and r.actions == ("N", "E", "S", "W")
+    assert r.initial == w.grid.index((0, 0)) * 4 + int(Heading.S)  # starts with its `facing`
+    east = r.succ[r.initial, int(Heading.E)]
+    assert w.grid.free_cells[r.cell[east]].tolist() == [1, 0] and r.heading[east] == int(Heading.E)
+    # looking east from (1, 0) it sees (2, 0) and not (0, 0) behind it
+    assert w.visible[[w.view_of[east]], [w.grid.index((2, 0))]].item()
+    assert not w.visible[[w.view_of[east]], [w.grid.index((0, 0))]].item() or (0, 0) in s.cameras
+
+
+@pytest.mark.parametrize("fov", [90, 180, 270])
+def test_explicit_game_is_the_literal_game_for_a_compass_robot_with_a_field_of_view(fov):
+    _explicit_matches_oracle(lang.load_string(COMPASS_FOV.format(model="", fov=fov)), tuple(Refinement))
+
+
+def test_a_compass_robot_with_fov_360_is_the_compass_robot_without_fov():
+    a = _solve("explicit", lang.load_string(COMPASS_FOV.format(model="", fov=360).replace(" fov 360", "")),
+               Refinement.ONE_STEP)
+    b = _solve("explicit", lang.load_string(COMPASS_FOV.format(model="", fov=360)), Refinement.ONE_STEP)
+    assert (a.game.states, a.game.transitions, a.game.value) == (b.game.states, b.game.transitions, b.game.value)
+
+
+@pytest.mark.parametrize("model", ["", " stay 1/3 chase 1/3", " toward (0, 2) 1/2"])
+def test_three_engines_agree_for_a_compass_robot_with_a_field_of_view(model):
+    s = lang.load_string(COMPASS_FOV.format(model=model, fov=180))
+    _assert_engines_agree(s, (Refinement.NONE, Refinement.ONE_STEP))
+    g, lv, mv = _bounds(s, Refinement.COMPONENTS)
+    assert g <= lv + 1e-9 and lv <= mv + 1e-9
+
+
+def test_a_compass_robot_with_a_field_of_view_and_slip_is_refused():
+    s = lang.load_string(COMPASS_FOV.format(model="", fov=90).replace("moves compass", "moves compass slip 1/4"))
+    with pytest.raises(UnsupportedError, match="slip 1/4 with a compass robot and a field of view"):
+        build_world(s)

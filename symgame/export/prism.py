@@ -101,13 +101,17 @@ def _robot_module(wt: WorldText, guards: dict[str, str] | None = None) -> list[s
     """
     guards = guards or {}
     lines = ["module robot", *wt.robot_decl()]
-    if not wt.has_heading:
+    if wt.compass:
         for d, label in enumerate(wt.action_labels()):
             ok = wt.fwd_expr(d)
             if ok == "false":
                 continue
             g = conjoin(guards.get(label, "true"), ok)
-            lines.append(f"  [{label}] {g} -> {wt.slipped(wt.fwd_update(d))};")
+            if wt.has_heading:  # with a field of view R then looks the way it moved (section 10.3)
+                look = f"(h'={d})"
+                lines.append(f"  [{label}] {g} -> {wt.slipped(wt.fwd_update(d) + '&' + look, look)};")
+            else:
+                lines.append(f"  [{label}] {g} -> {wt.slipped(wt.fwd_update(d))};")
         lines.append("endmodule")
         return lines
     for h in range(4):

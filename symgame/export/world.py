@@ -21,6 +21,7 @@ import numpy as np
 from symgame.export.expr import cells_expr, disjoin, lookup_tree
 from symgame.model import Heading, Scenario
 from symgame.world import World
+from symgame.world.graphs import COMPASS_ACTIONS
 from symgame.world.grid import HEADING_DELTAS
 
 
@@ -87,6 +88,11 @@ class WorldText:
         return self.world.robot.has_heading
 
     @property
+    def compass(self) -> bool:
+        """Return whether R moves ``N``, ``E``, ``S``, ``W`` (section 10.2); with a field of view it also has ``h``."""
+        return self.world.robot.actions == COMPASS_ACTIONS
+
+    @property
     def robot_vars(self) -> tuple[str, ...]:
         """Return R's PRISM variables: ``x``, ``y`` and, with a heading, ``h``."""
         return ("x", "y", "h") if self.has_heading else ("x", "y")
@@ -98,14 +104,18 @@ class WorldText:
         ``goN`` .. ``goW`` (one-letter names read like PRISM's own words).
         """
         actions = self.world.robot.actions
-        return actions if self.has_heading else tuple(f"go{a}" for a in actions)
+        return tuple(f"go{a}" for a in actions) if self.compass else actions
 
-    def slipped(self, update: str) -> str:
-        """Return the distribution of a moving action with update ``update``: exact ``1-q : update + q : true``."""
+    def slipped(self, update: str, kept: str = "true") -> str:
+        """Return the distribution of a moving action with update ``update``: exact ``1-q : update + q : kept``.
+
+        ``kept`` is the update of a slip (``true``: R stays as it is; a compass robot with a
+        heading takes the chosen direction, ``(h'=d)``).
+        """
         q = self.world.robot.slip_exact
         if q == 0:
             return update
-        return f"{1 - q}:{update} + {q}:true"  # str(Fraction): exact rationals, e.g. 3/4
+        return f"{1 - q}:{update} + {q}:{kept}"  # str(Fraction): exact rationals, e.g. 3/4
 
     def robot_decl(self) -> list[str]:
         """Return the declarations of R's variables with their initial values."""
