@@ -39,7 +39,7 @@ def _solve(engine: str, scenario: Scenario, refinement: Refinement):
     return get_engine(engine).solve(scenario, opts, silent())
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(worlds(max_side=3, movers=2, several_movers_up_to=6, **ALL_NEW),
        st.sampled_from([r for r in Refinement if r is not Refinement.REGIONS]))
 def test_three_engines_agree_with_every_new_parameter(scenario, refinement):

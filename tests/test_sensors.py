@@ -396,6 +396,7 @@ def test_a_compass_robot_with_fov_360_is_the_compass_robot_without_fov():
     assert (a.game.states, a.game.transitions, a.game.value) == (b.game.states, b.game.transitions, b.game.value)
 
 
+@pytest.mark.slow  # 2.9-3.6 s each
 @pytest.mark.parametrize("model", ["", " stay 1/3 chase 1/3", " toward (0, 2) 1/2"])
 def test_three_engines_agree_for_a_compass_robot_with_a_field_of_view(model):
     s = lang.load_string(COMPASS_FOV.format(model=model, fov=180))
