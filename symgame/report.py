@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from symgame.model import Scenario
+from symgame.model import Mover, Scenario
 from symgame.results import ModelResult, SolveResult
 
 
@@ -22,7 +22,7 @@ def scenario_summary(scenario: Scenario, visible_pairs: int) -> dict[str, Any]:
         "obstacle_cells": len(scenario.obstacles),
         "robot": {"start": list(scenario.robot.start), "heading": scenario.robot.heading.name,
                   "movement": scenario.robot.movement.value, "slip": str(scenario.robot.slip)},
-        "movers": [{"name": m.name, "start": list(m.start)} for m in scenario.movers],
+        "movers": [{"name": m.name, "start": list(m.start), "model": mover_model(m)} for m in scenario.movers],
         "goal_cells": len(scenario.robot.goals),
         "view_range": scenario.view_range,
         "view_shape": scenario.view_shape.value,
@@ -36,6 +36,27 @@ def scenario_summary(scenario: Scenario, visible_pairs: int) -> dict[str, Any]:
     }
 
 
+def mover_model(mover: Mover) -> dict[str, Any]:
+    """Return a mover's movement model (docs/semantics.md section 10.1) for the summary.
+
+    ``stay`` and ``weight`` are exact fractions as text, ``rule`` is ``chase``, ``avoid``,
+    ``toward`` or null, ``target`` the toward cell or null, and ``text`` the model as the
+    language writes it (``uniform`` for the default).
+    """
+    parts = [f"stay {mover.stay}"] if mover.stay != 0 else []
+    if mover.rule is not None:
+        target = f" ({mover.target[0]}, {mover.target[1]})" if mover.target is not None else ""
+        parts.append(f"{mover.rule.value}{target} {mover.weight}")
+    return {"stay": str(mover.stay), "rule": mover.rule.value if mover.rule else None, "weight": str(mover.weight),
+            "target": list(mover.target) if mover.target is not None else None,
+            "text": " ".join(parts) if parts else "uniform"}
+
+
+def _mover_text(m: dict[str, Any]) -> str:
+    model = m.get("model", {}).get("text", "uniform")
+    return f"{m['name']} at ({m['start'][0]}, {m['start'][1]})" + ("" if model == "uniform" else f" {model}")
+
+
 def _spec_text(scenario: Scenario) -> str:
     s = scenario.spec
     bound = "Pmax=?" if s.threshold is None else f"P {s.comparison.value} {s.threshold:g}"
@@ -45,7 +66,7 @@ def _spec_text(scenario: Scenario) -> str:
 def format_summary(summary: dict[str, Any]) -> str:
     """Return the summary of `scenario_summary` as aligned text lines."""
     g = summary["grid"]
-    movers = ", ".join(f"{m['name']} at ({m['start'][0]}, {m['start'][1]})" for m in summary["movers"])
+    movers = ", ".join(_mover_text(m) for m in summary["movers"])
     regions = ", ".join(f"{r['name']} ({r['cells']} cells)" for r in summary["regions"]) or "none"
     consts = ", ".join(f"{k}={v}" for k, v in summary["constants"].items()) or "none"
     r = summary["robot"]

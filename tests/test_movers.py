@@ -8,6 +8,7 @@ errors.
 
 from __future__ import annotations
 
+import json
 import dataclasses
 from fractions import Fraction
 from pathlib import Path
@@ -22,6 +23,7 @@ from strategies import worlds as small_worlds
 import lang
 from lang.errors import LanguageError
 from lang.printer import format_scenario
+from symgame.cli import main
 from symgame.engines import get_engine
 from symgame.model import Mover, MoverRule, Refinement, Region, Scenario
 from symgame.progress import silent
@@ -327,3 +329,19 @@ def test_the_simulator_samples_a_models_table():
     # from (1, 0) with R on (0, 0): stay 1/4, chase 1/2 to (0, 0), uniform 1/8 to each side
     freq = np.bincount(got, minlength=3) / n
     assert freq == pytest.approx([5 / 8, 1 / 4, 1 / 8], abs=0.01)
+
+
+def test_check_summary_shows_each_movers_model(tmp_path, capsys):
+    path = tmp_path / "models.sg"
+    path.write_text("grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); mover A at (3, 0) stay 0.1 chase 0.6;"
+                    "mover B at (2, 2) toward (0, 2) 1/3; mover C at (1, 2); mover D at (3, 1) stay 1/4 avoid 1/4;")
+    assert main(["check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert ("A at (3, 0) stay 1/10 chase 3/5, B at (2, 2) toward (0, 2) 1/3, C at (1, 2), "
+            "D at (3, 1) stay 1/4 avoid 1/4") in out
+    assert main(["check", str(path), "--json"]) == 0
+    movers = json.loads(capsys.readouterr().out)["movers"]
+    assert [m["model"]["rule"] for m in movers] == ["chase", "toward", None, "avoid"]
+    assert movers[0]["model"] == {"stay": "1/10", "rule": "chase", "weight": "3/5", "target": None,
+                                  "text": "stay 1/10 chase 3/5"}
+    assert movers[1]["model"]["target"] == [0, 2] and movers[2]["model"]["text"] == "uniform"
