@@ -345,3 +345,36 @@ def test_check_summary_shows_each_movers_model(tmp_path, capsys):
     assert movers[0]["model"] == {"stay": "1/10", "rule": "chase", "weight": "3/5", "target": None,
                                   "text": "stay 1/10 chase 3/5"}
     assert movers[1]["model"]["target"] == [0, 2] and movers[2]["model"]["text"] == "uniform"
+
+
+# A world where the other reading of section 10.1 (the history rules read the uniform moves
+# only, no stay) gives a game value *above* the lifted value, found by a search over tiny
+# worlds (4 free cells). Free cells: the goal G = (1, 0), R's start (1, 1), the mover's cell
+# M = (0, 1) and a cut-off cell (1, 3). M's only free neighbour is R's cell. R faces S, sees
+# only its own cell (view 0) and needs three actions (two turns, then fwd onto G); after
+# each of the first two the mover stays (1/2) or steps onto R (collision, 1/2); the goal
+# ends the game right after the fwd. So every value is 1/2 * 1/2 = 1/4: game, lifted, MDP.
+# Under the other reading a mover that stays on M, hidden, has no possible component (M's
+# neighbours are all visible, and the uniform moves never stay): the game loses the mover
+# and promises R more than the world can give.
+STAYER = ("grid 2 x 4; obstacle (0, 0), (0, 2), (1, 2), (0, 3); robot at (1, 1) facing S; goal (1, 0); "
+          "mover V at (0, 1) stay 1/2; view 0; refine components;")
+
+
+def test_the_other_stay_reading_would_promise_more_than_the_lifted_value():
+    from symgame.explicit.game import build_abstract_game
+    from symgame.solving import solve_game
+    from symgame.world.cells import cell_tables
+
+    s = lang.load_string(STAYER)
+    r = _solve("explicit", s, Refinement.COMPONENTS)
+    for model in (r.game, r.lifted, r.mdp):
+        assert model.value == pytest.approx(0.25, abs=TOL)  # 1/4, derived above
+    for name in ("symbolic", "hybrid"):
+        assert _solve(name, s, Refinement.COMPONENTS).game.value == pytest.approx(0.25, abs=TOL), name
+    w = build_world(s)
+    other = dataclasses.replace(w, history_moves=sp.csr_array(w.mover.transition, dtype=bool))
+    a = build_abstract_game(other, cell_tables(other), Refinement.COMPONENTS)
+    wrong = float(solve_game(a.game, tolerance=1e-12).values[a.game.initial])
+    assert wrong == pytest.approx(0.5, abs=TOL)  # a "guarantee" of 1/2 above the true 1/4: the test catches it
+    assert wrong > r.lifted.value + 0.1 and wrong > r.mdp.value + 0.1
