@@ -212,8 +212,8 @@ def valid_scenarios(draw: st.DrawFn) -> Scenario:
     open_start = any((x, y) in free for x, y in ((sx + 1, sy), (sx - 1, sy), (sx, sy + 1), (sx, sy - 1)))
     movement = draw(st.sampled_from(list(Movement) if open_start else [Movement.HEADING]))
     slip = draw(st.one_of(st.just(Fraction(0)), st.fractions(0, 1, max_denominator=1000).filter(lambda q: q < 1)))
-    # a field of view needs a heading robot (section 10.3)
-    fov = draw(st.sampled_from(FIELDS_OF_VIEW)) if movement is Movement.HEADING else 360
+    # a compass robot with a field of view looks along its last move (section 10.3)
+    fov = draw(st.sampled_from(FIELDS_OF_VIEW))
     # Regions: label every free cell with a region index, or -1 for no region (which
     # `refine regions` forbids: there the regions must cover the free cells).
     low = 0 if refinement is Refinement.REGIONS else -1
