@@ -694,6 +694,24 @@ class ChainInterval:
     seconds: float
 
 
+def _precompute(model: SymbolicModel, view: GameView) -> tuple[Any, Any, Any, Any, ADD, ADD]:
+    """Return what every interval iteration computes first (docs/certified.md).
+
+    ``(initial, positive, almost, undecided, one, at_initial)``: the reachable initial
+    states, the positive and almost-sure attractors of the goal (BDD fixpoints), the
+    undecided states ``positive & ~almost`` that are iterated, the ADD ``[almost]`` (value 1)
+    and the ADD ``[initial]``. Raises `SymbolicSolvingError` without a reachable initial state.
+    """
+    initial = model.initial & view.reachable
+    if initial == model.bdd.false:
+        raise SymbolicSolvingError("the model has no reachable initial state")
+    positive = positive_attractor(view)
+    almost = almost_sure_attractor(view, positive.states)
+    undecided = positive.states & ~almost.states
+    return (initial, positive, almost, undecided, bdd_to_add(model.adds, almost.states),
+            bdd_to_add(model.adds, initial))
+
+
 def certify_chain(
     model: SymbolicModel, *, precision: float, max_iterations: int = DEFAULT_MAX_ITERATIONS,
 ) -> ChainInterval:
@@ -716,14 +734,7 @@ def certify_chain(
     if single != view.valid:
         raise SymbolicSolvingError("certify_chain needs at most one (action, choice) per state")
     mgr, bdd = model.adds, model.bdd
-    initial = model.initial & view.reachable
-    if initial == bdd.false:
-        raise SymbolicSolvingError("the model has no reachable initial state")
-    positive = positive_attractor(view)
-    almost = almost_sure_attractor(view, positive.states)
-    undecided = positive.states & ~almost.states
-    one = bdd_to_add(mgr, almost.states)
-    at_initial = bdd_to_add(mgr, initial)
+    initial, positive, almost, undecided, one, at_initial = _precompute(model, view)
 
     def initial_value(v: ADD) -> float:
         # min over the initial states of (1 on the almost-sure states) + v
@@ -881,14 +892,7 @@ def interval_symbolic(
         raise SymbolicSolvingError(f"max_iterations must be >= 0, got {max_iterations}")
     mgr, bdd = model.adds, model.bdd
     view = GameView.of(model)
-    initial = model.initial & view.reachable
-    if initial == bdd.false:
-        raise SymbolicSolvingError("the model has no reachable initial state")
-    positive = positive_attractor(view)
-    almost = almost_sure_attractor(view, positive.states)
-    undecided = positive.states & ~almost.states
-    one = bdd_to_add(mgr, almost.states)
-    at_initial = bdd_to_add(mgr, initial)
+    initial, positive, almost, undecided, one, at_initial = _precompute(model, view)
     game = bool(model.c_bits) and model.kind == "game"
     chain = model.kind == "chain"
 
