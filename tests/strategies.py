@@ -41,6 +41,9 @@ from symgame.model import (
     WorldGraph,
 )
 
+GRID_MOVEMENTS = [Movement.HEADING, Movement.COMPASS]
+"""How R may move on a grid (docs/semantics.md 10.2); `Movement.GRAPH` belongs to graph worlds."""
+
 Ends = Literal["corner", "random"]
 """Where R starts and its goal lies: ``corner`` (0, 0) and the lower right, or ``random`` cells."""
 
@@ -128,7 +131,7 @@ def worlds(draw: st.DrawFn, max_side: int = 5, ends: Ends = "corner", movers: in
     if robot_moves:
         sx, sy = g.start
         open_start = any(n in g.free for n in ((sx + 1, sy), (sx - 1, sy), (sx, sy + 1), (sx, sy - 1)))
-        movement = draw(st.sampled_from(list(Movement) if open_start else [Movement.HEADING]))
+        movement = draw(st.sampled_from(GRID_MOVEMENTS if open_start else [Movement.HEADING]))
         if movement is Movement.HEADING or fov == 360:
             slip = draw(st.sampled_from([Fraction(0), Fraction(1, 4), Fraction(1, 3), Fraction(9, 10)]))
     region_list: tuple[Region, ...] = ()
@@ -212,7 +215,7 @@ def valid_scenarios(draw: st.DrawFn) -> Scenario:
     # a compass robot needs a free neighbour at its start (docs/semantics.md section 10.2)
     sx, sy = start
     open_start = any((x, y) in free for x, y in ((sx + 1, sy), (sx - 1, sy), (sx, sy + 1), (sx, sy - 1)))
-    movement = draw(st.sampled_from(list(Movement) if open_start else [Movement.HEADING]))
+    movement = draw(st.sampled_from(GRID_MOVEMENTS if open_start else [Movement.HEADING]))
     slip = draw(st.one_of(st.just(Fraction(0)), st.fractions(0, 1, max_denominator=1000).filter(lambda q: q < 1)))
     # a compass robot with a field of view looks along its last move (section 10.3)
     fov = draw(st.sampled_from(FIELDS_OF_VIEW))

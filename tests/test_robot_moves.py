@@ -210,7 +210,7 @@ def test_ring_by_hand():
 def moving_worlds(draw):
     """Draw a small world (tests/test_explicit_engine.py) with a drawn movement and slip."""
     s = draw(worlds())
-    movement = draw(st.sampled_from(list(Movement)))
+    movement = draw(st.sampled_from([Movement.HEADING, Movement.COMPASS]))
     slip = draw(st.sampled_from([Fraction(0), Fraction(1, 4), Fraction(1, 3), Fraction(9, 10)]))
     return _with_robot(s, movement=movement, slip=slip)
 

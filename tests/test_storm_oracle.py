@@ -363,7 +363,7 @@ def test_game_two_movers_with_selectors() -> None:
 def moving_worlds(draw):
     """Draw a small world with a drawn movement (heading or compass) and an exact slip."""
     scenario = draw(worlds(max_side=4, ends="random", movers=1))
-    movement = draw(st.sampled_from(list(Movement)))
+    movement = draw(st.sampled_from([Movement.HEADING, Movement.COMPASS]))
     slip = draw(st.sampled_from([Fraction(0), Fraction(1, 4), Fraction(2, 3)]))
     return replace(scenario, robot=replace(scenario.robot, movement=movement, slip=slip))
 
