@@ -203,6 +203,10 @@ def run(scenario: Scenario, options: SolveOptions, progress: Progress, *, name: 
     result.game = _model_result(game, solved, t["build game"] + t.get("convert game", 0.0), t["solve game"])
     strategy = builder.strategy(context, game, solved.strategy)
     result.strategy = strategy
+    # the game and its solution are reported by their counts from here on: dropping them
+    # frees the game's matrices (and a converted sparse copy) before the lifted chain is
+    # built, when the strategy keeps only the blocks it needs (docs/performance.md)
+    del game, solved
 
     def model(kind: str, build: Callable[[], Built], solve: Callable[[Built, float], Checked]) -> ModelResult | None:
         with clock.phase(f"build {kind}"):

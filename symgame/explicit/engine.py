@@ -9,7 +9,7 @@ engine. `BlockStrategy` is its strategy (`symgame.strategy.Strategy`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -57,6 +57,18 @@ class BlockStrategy:
         return evaluate_controller(self.world, self.tables, self.controller())
 
 
+def without_matrices(abstract: AbstractGame) -> AbstractGame:
+    """Return ``abstract`` without its `SparseGame` and Player-2 tables (``game`` is None).
+
+    What a solved game's strategy needs of its game is the blocks: `build_lifted_chain`,
+    `controller_from_lifted` and `observation_strategy` read ``space``, ``block_keys``,
+    ``refinement`` and ``history``. The matrices (about 180 bytes per game state at SC1
+    100 x 100) are dropped; code that would still read them fails loudly on None
+    (docs/performance.md, lifted chain).
+    """
+    return replace(abstract, game=None, p2_block=np.zeros(0, np.int64), p2_action=np.zeros(0, np.int64))
+
+
 def _refinement_args(options: SolveOptions) -> dict:
     """Return the keyword options of `build_abstract_game` that ``options`` sets."""
     return {"history_cap": options.history_cap} if options.history_cap is not None else {}
@@ -93,8 +105,13 @@ class ExplicitBuilder:
                      sparse=abstract.game, block_actions=lambda player1: block_actions(abstract, player1))
 
     def strategy(self, ctx: ExplicitContext, game: Built, raw: np.ndarray) -> BlockStrategy:
-        """Return the block strategy of the action labels ``raw`` (one per block)."""
-        return BlockStrategy(abstract=game.model, actions=raw, world=ctx.world, tables=ctx.tables)
+        """Return the block strategy of the action labels ``raw`` (one per block).
+
+        The strategy keeps the game's blocks (their keys, space, refinement and history:
+        all that lifting, controllers and tables read) but not its matrices
+        (`without_matrices`), so that the game can be freed before the lifted chain is built.
+        """
+        return BlockStrategy(abstract=without_matrices(game.model), actions=raw, world=ctx.world, tables=ctx.tables)
 
     def lifted(self, ctx: ExplicitContext, strategy: BlockStrategy) -> Built:
         """Return the lifted chain of ``strategy`` (kept on the strategy for its controller)."""

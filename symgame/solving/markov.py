@@ -18,21 +18,33 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from symgame.solving import chain_kernels as kernels
 from symgame.solving.bellman import BellmanSystem, iterate_blocks, layer_bounds
-from symgame.solving.interval import interval_iteration
+from symgame.solving.interval import (
+    GUESS_EVERY,
+    GUESS_SWEEPS,
+    ROUNDING_PER_SWEEP,
+    ROUNDING_SLACK,
+    SLOW_FACTOR,
+    SLOW_WINDOW,
+    IntervalRun,
+    interval_iteration,
+    upper_is_slow,
+)
 from symgame.solving.qualitative import (
     ChoiceGraph,
     SolvingError,
     attractor,
     chain_almost_sure,
     failing_states,
+    validate_game,
 )
 from symgame.solving.sparse import SparseGame
 
 DIRECT_LIMIT = 200_000
 """Largest number of undecided states that ``method="auto"`` solves with a sparse LU."""
 
-CHAIN_METHODS = ("auto", "direct", "iterative", "jacobi", "gauss-seidel", "interval")
+CHAIN_METHODS = ("auto", "direct", "iterative", "jacobi", "gauss-seidel", "interval", "interval-blocks")
 """Allowed ``method`` values of `solve_chain`."""
 
 
@@ -94,7 +106,10 @@ def solve_chain(
     ``"interval"``: the block Gauss-Seidel lower iterate from 0 and an upper iterate from 1
     until ``upper - lower <= tolerance`` at the initial state (every state if
     ``at_initial`` is False); both bounds are sound (`symgame.solving.interval`: no
-    deflation needed in a chain).
+    deflation needed in a chain). ``"interval"`` runs the compiled in-place kernels of
+    `symgame.solving.chain_kernels` (`_compiled_interval`), ``"interval-blocks"`` the same
+    iteration with the numpy blocks of `symgame.solving.bellman` (the reference: both give
+    the same doubles; also the fallback without numba).
     """
     start = time.perf_counter()
     if method not in CHAIN_METHODS:
@@ -102,6 +117,8 @@ def solve_chain(
     if not tolerance > 0:
         raise SolvingError(f"tolerance must be > 0, got {tolerance}")
     check_chain(chain)
+    if method == "interval" and kernels.AVAILABLE:
+        return _compiled_interval(chain, tolerance, max_iterations, at_initial, start)
     graph = ChoiceGraph.of(chain)
     goal = np.asarray(chain.goal, dtype=bool)
     ranks = attractor(graph, goal, blocked=failing_states(chain))
@@ -113,7 +130,7 @@ def solve_chain(
     if n_u == 0:
         return ChainSolution(values, positive, almost_sure, "graph", 0, 0.0,
                              time.perf_counter() - start, upper=values.copy())
-    if method == "interval":
+    if method in ("interval", "interval-blocks"):
         states = np.flatnonzero(undecided)
         states = states[np.argsort(ranks[states], kind="stable")]
         system = BellmanSystem.build(chain, states, almost_sure, graph)
@@ -162,6 +179,165 @@ def solve_chain(
     values[undecided] = x
     return ChainSolution(values, positive, almost_sure, used, iterations, residual,
                          time.perf_counter() - start)
+
+
+def _qualitative(chain: SparseGame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return ``(rank, positive, almost_sure)`` of a chain by two backward searches (compiled).
+
+    The same sets and ranks as `attractor` and `chain_almost_sure` on the `ChoiceGraph`,
+    from one predecessor list (int32 where the states allow) freed before returning.
+    """
+    validate_game(chain)
+    m = chain.matrix
+    n = chain.n_states
+    pred_indptr, empty_row = kernels.count_predecessors(m.indptr, m.indices, m.data, n)
+    if empty_row >= 0:
+        raise SolvingError(f"choice row {empty_row} has no successor with positive probability")
+    pred = np.empty(int(pred_indptr[-1]), dtype=np.int32 if n < 2**31 - 1 else np.int64)
+    kernels.fill_predecessors(m.indptr, m.indices, m.data, pred_indptr, pred)
+    goal = np.asarray(chain.goal, dtype=bool)
+    queue = np.empty(n, dtype=pred.dtype)
+    rank = np.empty(n, dtype=np.int32)
+    kernels.backward_layers(pred_indptr, pred, goal, failing_states(chain), queue, rank)
+    positive = rank >= 0
+    can_fail = np.empty(n, dtype=np.int32)
+    kernels.backward_layers(pred_indptr, pred, ~positive, goal, queue, can_fail)
+    almost_sure = positive & (can_fail < 0)
+    return rank, positive, almost_sure
+
+
+def _compiled_interval(chain: SparseGame, tolerance: float, max_iterations: int, at_initial: bool,
+                       start: float) -> ChainSolution:
+    """Return `solve_chain` with ``method="interval"`` by the kernels of `symgame.solving.chain_kernels`.
+
+    The control flow is that of `interval_iteration` for a chain (no deflation, no
+    Player-2 replies): the same sweeps, the same stopping rule and the same verified
+    guesses once the upper iterate is slow, so every bound and sweep count is that of the
+    numpy blocks. Memory: the chain's own CSR arrays, one float64 vector per iterate over
+    all states (the lower one becomes ``values``, the upper one ``upper``), a kind and a
+    rank per state and the order of the undecided states; the least upper iterate
+    ``best`` is allocated only if the upper iterate ever rises (it never does in exact
+    arithmetic).
+    """
+    rank, positive, almost_sure = _qualitative(chain)
+    undecided = positive & ~almost_sure
+    n_u = int(np.count_nonzero(undecided))
+    values = almost_sure.astype(np.float64)
+    if n_u == 0:
+        return ChainSolution(values, positive, almost_sure, "graph", 0, 0.0,
+                             time.perf_counter() - start, upper=values.copy())
+    order = np.empty(n_u, dtype=np.int32 if chain.n_states < 2**31 - 1 else np.int64)
+    kernels.sort_by_rank(rank, undecided, order)
+    bounds = layer_bounds(rank[order])
+    del rank
+    kind = np.full(chain.n_states, kernels.ZERO, dtype=np.int8)
+    kind[almost_sure] = kernels.ONE
+    kind[undecided] = kernels.UNDECIDED
+    m = chain.matrix
+    run = _ChainRun(m.indptr, m.indices, m.data, kind, order, bounds)
+    low = values  # the lower iterate, in place: 1 on value-1 states, 0 elsewhere
+    up = values.copy()
+    up[undecided] = 1.0
+    del undecided
+    watch = int(chain.initial) if at_initial and kind[chain.initial] == kernels.UNDECIDED else None
+    result = run.interval(low, up, watch, tolerance, max_iterations)
+    residual = float(kernels.jacobi_residual(m.indptr, m.indices, m.data, kind, order, low))
+    return ChainSolution(low, positive, almost_sure, "interval", result.lower_sweeps, residual,
+                         time.perf_counter() - start, upper=result.upper, upper_iterations=result.upper_sweeps)
+
+
+class _ChainRun:
+    """The in-place interval iteration of one chain (`_compiled_interval`)."""
+
+    def __init__(self, indptr, indices, data, kind, order, bounds) -> None:
+        self.args = (indptr, indices, data, kind, order, np.asarray(bounds, dtype=np.int64))
+        self.order = order
+        self.buf = np.empty(int(np.diff(bounds).max(initial=0)))
+        self.none = np.empty(0)
+
+    def sweep(self, x: np.ndarray, best: np.ndarray | None = None) -> None:
+        """One sweep of ``x`` in place (``best = min(best, x)`` too when given)."""
+        kernels.sweep(*self.args, x, self.buf, self.none if best is None else best, -1)
+
+    def sweep_upper(self, x: np.ndarray, best: np.ndarray | None) -> np.ndarray | None:
+        """One sweep of the upper iterate; return ``best`` (allocated here if ``x`` would rise)."""
+        if best is not None:
+            self.sweep(x, best)
+            return best
+        stopped = kernels.sweep(*self.args, x, self.buf, self.none, 0)
+        if stopped < 0:
+            return None  # monotone: the least upper iterate is ``x`` itself
+        # ``x`` would rise in block ``stopped``: from here on keep the least iterate apart
+        best = x.copy()
+        kernels.sweep(*self.args, x, self.buf, best, stopped)
+        return best
+
+    def gap(self, upper: np.ndarray, lower: np.ndarray, watch: int | None) -> float:
+        """Return ``upper - lower`` at ``watch`` (the widest over the undecided states if None)."""
+        if watch is None:
+            return float(kernels.max_gap(upper, lower, self.order))
+        return float(upper[watch] - lower[watch])
+
+    def guess(self, lower: np.ndarray, delta: float) -> np.ndarray | None:
+        """Return `symgame.solving.interval.verified_guess` for the chain (no deflation)."""
+        x = lower.copy()
+        kernels.widen(x, self.order, delta, -np.inf, 1.0)  # min(1, lower + delta) on the undecided states
+        previous = x.copy()
+        for _ in range(GUESS_SWEEPS):
+            self.sweep(x)
+            # outside the undecided states all three vectors agree, so whole-vector tests suffice
+            if bool((x <= previous + ROUNDING_PER_SWEEP).all()):
+                return x
+            if bool((x < lower).any()):
+                return None
+            previous[:] = x
+        return None
+
+    def interval(self, low: np.ndarray, up: np.ndarray, watch: int | None, precision: float,
+                 max_sweeps: int) -> IntervalRun:
+        """Run `interval_iteration`'s loop for a chain on ``low`` and ``up`` (global vectors, in place).
+
+        On return ``low`` holds the widened lower bound; the returned run's ``upper`` is the
+        widened least upper iterate (``up`` itself or a separate vector).
+        """
+        best: np.ndarray | None = None
+        low_sweeps = up_sweeps = 0
+
+        def width() -> float:
+            return self.gap(up if best is None else best, low, watch)
+
+        goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)
+        settle = 0
+        rounds, last_width, guessing, guessed = 0, None, False, False
+        while True:
+            if width() <= goal or low_sweeps >= max_sweeps:
+                break
+            rounds += 1
+            self.sweep(low)
+            low_sweeps += 1
+            if guessing:
+                if rounds % GUESS_EVERY == 0:
+                    guess = self.guess(low, 0.9 * goal)
+                    if guess is not None:
+                        guessed = True
+                        if best is None:
+                            best = up.copy()
+                        np.minimum(best, guess, out=best)
+                continue
+            best = self.sweep_upper(up, best)
+            up_sweeps += 1
+            if rounds % SLOW_WINDOW == 0:
+                now = width()
+                guessing = rounds >= max(4 * SLOW_WINDOW, settle // 2) and last_width is not None and upper_is_slow(
+                    last_width, now, goal, SLOW_FACTOR * (settle + rounds))
+                last_width = now
+        upper = up if best is None else best
+        del up, best
+        kernels.widen(low, self.order, -ROUNDING_SLACK, 0.0, np.inf)
+        kernels.widen(upper, self.order, ROUNDING_SLACK, -np.inf, 1.0)
+        gap = self.gap(upper, low, watch)
+        return IntervalRun(lower=low, upper=upper, gap=gap, converged=gap <= precision, lower_sweeps=low_sweeps,
+                           upper_sweeps=up_sweeps, replies=1, guessed=guessed)
 
 
 def certify_chain(chain: SparseGame, precision: float) -> ChainSolution:
