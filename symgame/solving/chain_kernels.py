@@ -2,14 +2,20 @@
 
 docs/semantics.md section 8 (the lifted chain's ``P [ !collision U goal ]``) and section 3
 (the objective); the iteration is the interval iteration of `symgame.solving.interval` for
-a chain, run by `symgame.solving.markov.certify_chain`. The kernels read the chain's own
-CSR arrays (no copy restricted to the undecided states, no per-block copies with a
-constant column) and keep one value vector per iterate over all states:
+a chain, run by `symgame.solving.markov.certify_chain`. Instead of the numpy kernel's
+choice graph, operator copy and per-block copies with a constant column, they keep one
+copy of the undecided rows, renumbered in attractor order, and one value vector per
+iterate, updated in place:
 
-* `count_predecessors`, `fill_predecessors` -- the predecessor lists of the entries with positive probability
-  (the only graph the qualitative analysis needs);
+* `count_predecessors`, `fill_predecessors` -- the predecessor lists of the entries with
+  positive probability (the only graph the qualitative analysis needs), freed after it;
 * `backward_layers` -- the BFS layers of ``mu X. target | pre(X)`` (the ranks of
-  `symgame.solving.qualitative.attractor` for a chain);
+  `symgame.solving.qualitative.attractor` for a chain); `sort_by_rank` orders the
+  undecided states by them;
+* `count_local`, `fill_local` -- the undecided rows in that order with local column
+  numbers and the constant ``b`` per row. Stored in the order they are swept, the rows are
+  read sequentially: sweeping the chain's own rows through the order permutation was
+  measured 10 times slower on SC1 100 x 100 (a cache miss per row);
 * `sweep` -- one block Gauss-Seidel sweep over the undecided states in attractor order.
   Inside a block the update is a Jacobi step (new values go to a scratch buffer and are
   written back when the block is done), across blocks it is Gauss-Seidel: exactly the
@@ -20,7 +26,7 @@ constant column) and keep one value vector per iterate over all states:
 
 The kernels are compiled by numba on first use (``cache=True`` keeps the machine code in
 ``__pycache__``); `AVAILABLE` is False when numba cannot be imported, and the callers then
-use the numpy kernel of `symgame.solving.bellman`.
+use the numpy kernel of `symgame.solving.bellman` (the same doubles, more memory).
 """
 
 from __future__ import annotations
@@ -38,8 +44,8 @@ AVAILABLE = numba is not None
 ZERO, ONE, UNDECIDED = 0, 1, 2
 """The kind of a state (`sweep`): value 0, value 1, or still to be computed."""
 
-__all__ = ["AVAILABLE", "ONE", "UNDECIDED", "ZERO", "backward_layers", "count_predecessors", "fill_predecessors",
-           "jacobi_residual", "max_gap", "sort_by_rank", "sweep", "widen"]
+__all__ = ["AVAILABLE", "ONE", "UNDECIDED", "ZERO", "backward_layers", "count_local", "count_predecessors",
+           "fill_local", "fill_predecessors", "jacobi_residual", "sort_by_rank", "sweep"]
 
 
 def _jit(fn):
@@ -52,10 +58,10 @@ def _inline(fn):
 
 
 @_jit
-def count_predecessors(indptr, indices, data, n):  # pragma: no cover - compiled
-    """Return ``(pred_indptr, empty_row)``: the start of every state's predecessor list among the
-    entries of positive probability, and the first row without such an entry (-1: none)."""
-    counts = np.zeros(n + 1, dtype=np.int64)
+def count_predecessors(indptr, indices, data, counts):  # pragma: no cover - compiled
+    """Fill ``counts`` (size n + 1, zeros) with the start of every state's predecessor list among
+    the entries of positive probability; return the first row without such an entry (-1: none)."""
+    n = counts.size - 1
     empty_row = -1
     for i in range(n):
         has = False
@@ -67,7 +73,7 @@ def count_predecessors(indptr, indices, data, n):  # pragma: no cover - compiled
             empty_row = i
     for i in range(n):
         counts[i + 1] += counts[i]
-    return counts, empty_row
+    return empty_row
 
 
 @_jit
@@ -132,26 +138,55 @@ def sort_by_rank(rank, undecided, order):  # pragma: no cover - compiled
             starts[rank[s]] += 1
 
 
-@_inline
-def _row(indptr, indices, data, kind, x, s):  # pragma: no cover - compiled
-    """Return ``P x + b`` of state ``s``: the undecided entries in order, then ``b`` (value-1 entries in order)."""
-    acc = 0.0
-    one = 0.0
-    for j in range(indptr[s], indptr[s + 1]):
-        c = indices[j]
-        k = kind[c]
-        if k == 2:
-            acc += data[j] * x[c]
-        elif k == 1:
-            one += data[j]
-    return acc + one
+@_jit
+def count_local(indptr, indices, kind, order, local_indptr):  # pragma: no cover - compiled
+    """Fill ``local_indptr`` (size len(order) + 1, zeros) with the row starts of the undecided
+    states ``order`` restricted to their entries into undecided states."""
+    for k in range(order.size):
+        s = order[k]
+        c = 0
+        for j in range(indptr[s], indptr[s + 1]):
+            if kind[indices[j]] == 2:
+                c += 1
+        local_indptr[k + 1] = local_indptr[k] + c
 
 
 @_jit
-def sweep(indptr, indices, data, kind, order, bounds, x, buf, best, first_block):  # pragma: no cover - compiled
-    """Run one block Gauss-Seidel sweep over ``order`` from block ``first_block``, in place in ``x``.
+def fill_local(indptr, indices, data, kind, order, local_of, local_indptr, local_indices, local_data,
+               constant):  # pragma: no cover - compiled
+    """Fill the rows of ``order`` in local numbering (``local_of``: position of a state in ``order``),
+    keeping the entries into undecided states in storage order; ``constant`` gets each row's
+    probability of moving into a value-1 state, summed in storage order (`BellmanSystem.build`)."""
+    for k in range(order.size):
+        s = order[k]
+        at = local_indptr[k]
+        one = 0.0
+        for j in range(indptr[s], indptr[s + 1]):
+            c = indices[j]
+            kc = kind[c]
+            if kc == 2:
+                local_indices[at] = local_of[c]
+                local_data[at] = data[j]
+                at += 1
+            elif kc == 1:
+                one += data[j]
+        constant[k] = one
 
-    Block ``k`` holds the states ``order[bounds[k]:bounds[k + 1]]``; its new values go to
+
+@_inline
+def _row(indptr, indices, data, constant, x, r):  # pragma: no cover - compiled
+    """Return ``P x + b`` of local row ``r``: its entries in order, then ``b``."""
+    acc = 0.0
+    for j in range(indptr[r], indptr[r + 1]):
+        acc += data[j] * x[indices[j]]
+    return acc + constant[r]
+
+
+@_jit
+def sweep(indptr, indices, data, constant, bounds, x, buf, best, first_block):  # pragma: no cover - compiled
+    """Run one block Gauss-Seidel sweep of the local rows from block ``first_block``, in place in ``x``.
+
+    Block ``k`` holds the local states ``bounds[k]:bounds[k + 1]``; its new values go to
     ``buf`` and are written back when the block is done. With ``best`` of size ``x.size``,
     ``best = min(best, new)`` too. With ``best`` empty and ``first_block >= 0`` the sweep
     watches for a state whose value would rise (an upper iterate that is not monotone): it
@@ -165,56 +200,29 @@ def sweep(indptr, indices, data, kind, order, bounds, x, buf, best, first_block)
         m = bounds[b + 1] - lo
         # (indices counted from 0 inside the block: measured 3x faster than range(lo, hi))
         for k in range(m):
-            buf[k] = _row(indptr, indices, data, kind, x, order[lo + k])
+            buf[k] = _row(indptr, indices, data, constant, x, lo + k)
         if watch_rise:
             for k in range(m):
-                if buf[k] > x[order[lo + k]]:
+                if buf[k] > x[lo + k]:
                     return b
         if best.size:
             for k in range(m):
-                s = order[lo + k]
                 v = buf[k]
-                x[s] = v
-                if v < best[s]:
-                    best[s] = v
+                x[lo + k] = v
+                if v < best[lo + k]:
+                    best[lo + k] = v
         else:
             for k in range(m):
-                x[order[lo + k]] = buf[k]
+                x[lo + k] = buf[k]
     return -1
 
 
 @_jit
-def jacobi_residual(indptr, indices, data, kind, order, x):  # pragma: no cover - compiled
-    """Return ``max |(P x + b) - x|`` over the undecided states ``order`` (one Jacobi evaluation)."""
+def jacobi_residual(indptr, indices, data, constant, x):  # pragma: no cover - compiled
+    """Return ``max |(P x + b) - x|`` over the local rows (one Jacobi evaluation)."""
     worst = 0.0
-    for k in range(order.size):
-        s = order[k]
-        d = abs(_row(indptr, indices, data, kind, x, s) - x[s])
+    for r in range(x.size):
+        d = abs(_row(indptr, indices, data, constant, x, r) - x[r])
         if d > worst:
             worst = d
     return worst
-
-
-@_jit
-def max_gap(upper, lower, order):  # pragma: no cover - compiled
-    """Return ``max(upper - lower)`` over the states ``order`` (0.0 for none)."""
-    worst = 0.0
-    for k in range(order.size):
-        s = order[k]
-        d = upper[s] - lower[s]
-        if d > worst:
-            worst = d
-    return worst
-
-
-@_jit
-def widen(x, order, delta, low, high):  # pragma: no cover - compiled
-    """Set ``x = min(max(x + delta, low), high)`` on the states ``order`` (in place)."""
-    for k in range(order.size):
-        s = order[k]
-        v = x[s] + delta
-        if v < low:
-            v = low
-        if v > high:
-            v = high
-        x[s] = v

@@ -190,7 +190,9 @@ def _qualitative(chain: SparseGame) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     validate_game(chain)
     m = chain.matrix
     n = chain.n_states
-    pred_indptr, empty_row = kernels.count_predecessors(m.indptr, m.indices, m.data, n)
+    # int32 offsets and indices while they fit: the predecessor lists are the largest arrays here
+    pred_indptr = np.zeros(n + 1, dtype=np.int32 if m.nnz < 2**31 - 1 else np.int64)
+    empty_row = kernels.count_predecessors(m.indptr, m.indices, m.data, pred_indptr)
     if empty_row >= 0:
         raise SolvingError(f"choice row {empty_row} has no successor with positive probability")
     pred = np.empty(int(pred_indptr[-1]), dtype=np.int32 if n < 2**31 - 1 else np.int64)
@@ -203,6 +205,7 @@ def _qualitative(chain: SparseGame) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     can_fail = np.empty(n, dtype=np.int32)
     kernels.backward_layers(pred_indptr, pred, ~positive, goal, queue, can_fail)
     almost_sure = positive & (can_fail < 0)
+    del pred, pred_indptr, queue, can_fail
     return rank, positive, almost_sure
 
 
@@ -213,11 +216,10 @@ def _compiled_interval(chain: SparseGame, tolerance: float, max_iterations: int,
     The control flow is that of `interval_iteration` for a chain (no deflation, no
     Player-2 replies): the same sweeps, the same stopping rule and the same verified
     guesses once the upper iterate is slow, so every bound and sweep count is that of the
-    numpy blocks. Memory: the chain's own CSR arrays, one float64 vector per iterate over
-    all states (the lower one becomes ``values``, the upper one ``upper``), a kind and a
-    rank per state and the order of the undecided states; the least upper iterate
-    ``best`` is allocated only if the upper iterate ever rises (it never does in exact
-    arithmetic).
+    numpy blocks. Memory: the chain, one copy of its undecided rows in attractor order
+    (local columns, the constant ``b`` per row) and one float64 vector per iterate; the
+    least upper iterate ``best`` is allocated only if the upper iterate ever rises (it
+    never does in exact arithmetic).
     """
     rank, positive, almost_sure = _qualitative(chain)
     undecided = positive & ~almost_sure
@@ -226,66 +228,89 @@ def _compiled_interval(chain: SparseGame, tolerance: float, max_iterations: int,
     if n_u == 0:
         return ChainSolution(values, positive, almost_sure, "graph", 0, 0.0,
                              time.perf_counter() - start, upper=values.copy())
-    order = np.empty(n_u, dtype=np.int32 if chain.n_states < 2**31 - 1 else np.int64)
+    index_type = np.int32 if chain.n_states < 2**31 - 1 else np.int64
+    order = np.empty(n_u, dtype=index_type)
     kernels.sort_by_rank(rank, undecided, order)
-    bounds = layer_bounds(rank[order])
+    bounds = np.asarray(layer_bounds(rank[order]), dtype=np.int64)
     del rank
     kind = np.full(chain.n_states, kernels.ZERO, dtype=np.int8)
     kind[almost_sure] = kernels.ONE
     kind[undecided] = kernels.UNDECIDED
-    m = chain.matrix
-    run = _ChainRun(m.indptr, m.indices, m.data, kind, order, bounds)
-    low = values  # the lower iterate, in place: 1 on value-1 states, 0 elsewhere
-    up = values.copy()
-    up[undecided] = 1.0
     del undecided
-    watch = int(chain.initial) if at_initial and kind[chain.initial] == kernels.UNDECIDED else None
-    result = run.interval(low, up, watch, tolerance, max_iterations)
-    residual = float(kernels.jacobi_residual(m.indptr, m.indices, m.data, kind, order, low))
-    return ChainSolution(low, positive, almost_sure, "interval", result.lower_sweeps, residual,
-                         time.perf_counter() - start, upper=result.upper, upper_iterations=result.upper_sweeps)
+    run = _ChainRun.of(chain, kind, order, bounds)
+    del kind
+    watch = None
+    if at_initial:
+        where = np.flatnonzero(order == chain.initial)
+        watch = int(where[0]) if where.size else None
+    result = run.interval(watch, tolerance, max_iterations)
+    residual = float(kernels.jacobi_residual(*run.rows, result.lower))
+    values[order] = result.lower
+    upper = values.copy()
+    upper[order] = result.upper
+    return ChainSolution(values, positive, almost_sure, "interval", result.lower_sweeps, residual,
+                         time.perf_counter() - start, upper=upper, upper_iterations=result.upper_sweeps)
 
 
 class _ChainRun:
-    """The in-place interval iteration of one chain (`_compiled_interval`)."""
+    """The in-place interval iteration of one chain's undecided rows (`_compiled_interval`)."""
 
-    def __init__(self, indptr, indices, data, kind, order, bounds) -> None:
-        self.args = (indptr, indices, data, kind, order, np.asarray(bounds, dtype=np.int64))
-        self.order = order
+    def __init__(self, rows: tuple, bounds: np.ndarray) -> None:
+        self.rows = rows  # (indptr, indices, data, constant) of the local rows
+        self.bounds = bounds
+        self.n = int(rows[3].size)
         self.buf = np.empty(int(np.diff(bounds).max(initial=0)))
         self.none = np.empty(0)
 
+    @classmethod
+    def of(cls, chain: SparseGame, kind: np.ndarray, order: np.ndarray, bounds: np.ndarray) -> _ChainRun:
+        """Return the run of the undecided states ``order`` (``kind`` per state: `chain_kernels.ZERO` ...)."""
+        m = chain.matrix
+        n_u = order.size
+        local_indptr = np.zeros(n_u + 1, dtype=np.int64)
+        kernels.count_local(m.indptr, m.indices, kind, order, local_indptr)
+        nnz = int(local_indptr[-1])
+        index_type = np.int32 if max(n_u, nnz) < 2**31 - 1 else np.int64
+        local_of = np.full(chain.n_states, -1, dtype=index_type)
+        local_of[order] = np.arange(n_u, dtype=index_type)
+        local_indices = np.empty(nnz, dtype=index_type)
+        local_data = np.empty(nnz)
+        constant = np.empty(n_u)
+        kernels.fill_local(m.indptr, m.indices, m.data, kind, order, local_of, local_indptr, local_indices,
+                           local_data, constant)
+        del local_of
+        return cls((local_indptr.astype(index_type), local_indices, local_data, constant), bounds)
+
     def sweep(self, x: np.ndarray, best: np.ndarray | None = None) -> None:
         """One sweep of ``x`` in place (``best = min(best, x)`` too when given)."""
-        kernels.sweep(*self.args, x, self.buf, self.none if best is None else best, -1)
+        kernels.sweep(*self.rows, self.bounds, x, self.buf, self.none if best is None else best, -1)
 
     def sweep_upper(self, x: np.ndarray, best: np.ndarray | None) -> np.ndarray | None:
         """One sweep of the upper iterate; return ``best`` (allocated here if ``x`` would rise)."""
         if best is not None:
             self.sweep(x, best)
             return best
-        stopped = kernels.sweep(*self.args, x, self.buf, self.none, 0)
+        stopped = kernels.sweep(*self.rows, self.bounds, x, self.buf, self.none, 0)
         if stopped < 0:
             return None  # monotone: the least upper iterate is ``x`` itself
         # ``x`` would rise in block ``stopped``: from here on keep the least iterate apart
         best = x.copy()
-        kernels.sweep(*self.args, x, self.buf, best, stopped)
+        kernels.sweep(*self.rows, self.bounds, x, self.buf, best, stopped)
         return best
 
-    def gap(self, upper: np.ndarray, lower: np.ndarray, watch: int | None) -> float:
-        """Return ``upper - lower`` at ``watch`` (the widest over the undecided states if None)."""
+    @staticmethod
+    def gap(upper: np.ndarray, lower: np.ndarray, watch: int | None) -> float:
+        """Return ``upper - lower`` at ``watch`` (the widest over all states if None)."""
         if watch is None:
-            return float(kernels.max_gap(upper, lower, self.order))
+            return float((upper - lower).max(initial=0.0))
         return float(upper[watch] - lower[watch])
 
     def guess(self, lower: np.ndarray, delta: float) -> np.ndarray | None:
         """Return `symgame.solving.interval.verified_guess` for the chain (no deflation)."""
-        x = lower.copy()
-        kernels.widen(x, self.order, delta, -np.inf, 1.0)  # min(1, lower + delta) on the undecided states
+        x = np.minimum(lower + delta, 1.0)
         previous = x.copy()
         for _ in range(GUESS_SWEEPS):
             self.sweep(x)
-            # outside the undecided states all three vectors agree, so whole-vector tests suffice
             if bool((x <= previous + ROUNDING_PER_SWEEP).all()):
                 return x
             if bool((x < lower).any()):
@@ -293,13 +318,10 @@ class _ChainRun:
             previous[:] = x
         return None
 
-    def interval(self, low: np.ndarray, up: np.ndarray, watch: int | None, precision: float,
-                 max_sweeps: int) -> IntervalRun:
-        """Run `interval_iteration`'s loop for a chain on ``low`` and ``up`` (global vectors, in place).
-
-        On return ``low`` holds the widened lower bound; the returned run's ``upper`` is the
-        widened least upper iterate (``up`` itself or a separate vector).
-        """
+    def interval(self, watch: int | None, precision: float, max_sweeps: int) -> IntervalRun:
+        """Run `interval_iteration`'s loop for a chain: lower iterate from 0, upper from 1."""
+        low = np.zeros(self.n)
+        up = np.ones(self.n)
         best: np.ndarray | None = None
         low_sweeps = up_sweeps = 0
 
@@ -333,8 +355,11 @@ class _ChainRun:
                 last_width = now
         upper = up if best is None else best
         del up, best
-        kernels.widen(low, self.order, -ROUNDING_SLACK, 0.0, np.inf)
-        kernels.widen(upper, self.order, ROUNDING_SLACK, -np.inf, 1.0)
+        # float64 rounding: widen outwards by the allowance of docs/certified.md, within [0, 1]
+        np.subtract(low, ROUNDING_SLACK, out=low)
+        np.maximum(low, 0.0, out=low)
+        np.add(upper, ROUNDING_SLACK, out=upper)
+        np.minimum(upper, 1.0, out=upper)
         gap = self.gap(upper, low, watch)
         return IntervalRun(lower=low, upper=upper, gap=gap, converged=gap <= precision, lower_sweeps=low_sweeps,
                            upper_sweeps=up_sweeps, replies=1, guessed=guessed)
