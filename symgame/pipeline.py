@@ -31,6 +31,29 @@ from symgame.strategy import Strategy
 from symgame.world import World, build_world
 
 
+def release_memory() -> None:
+    """Give freed heap memory back to the operating system (glibc's ``malloc_trim``; elsewhere nothing).
+
+    Arrays below glibc's (dynamic, up to 32 MB) mmap threshold live on the heap, and a heap
+    freed in the middle keeps its pages resident: after the game's BFS layers and the lifted
+    chain's per-layer chunks this was measured at over a gigabyte on SC1 100 x 100
+    (docs/performance.md). ``malloc_trim(0)`` returns every free page; it changes no value.
+    """
+    global _TRIM
+    if _TRIM is None:
+        try:
+            import ctypes
+
+            _TRIM = ctypes.CDLL("libc.so.6").malloc_trim
+        except (OSError, AttributeError):
+            _TRIM = False
+    if _TRIM:
+        _TRIM(0)
+
+
+_TRIM: Any = None
+
+
 class Clock:
     """The phases of one solve: announced through a `Progress`, timed here, per solve."""
 
@@ -207,16 +230,19 @@ def run(scenario: Scenario, options: SolveOptions, progress: Progress, *, name: 
     # frees the game's matrices (and a converted sparse copy) before the lifted chain is
     # built, when the strategy keeps only the blocks it needs (docs/performance.md)
     del game, solved
+    release_memory()
 
     def model(kind: str, build: Callable[[], Built], solve: Callable[[Built, float], Checked]) -> ModelResult | None:
         with clock.phase(f"build {kind}"):
             built = build()
             skipped = checker.convert(kind, built) if checker.converts else None
+            release_memory()  # the construction's per-layer chunks
         if skipped:
             result.checks.append(skipped)
             return None
         with clock.phase(f"solve {kind}"):
             checked = solve(built, options.precision)
+            release_memory()
         return _model_result(built, checked, t[f"build {kind}"], t[f"solve {kind}"])
 
     if options.lift:

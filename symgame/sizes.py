@@ -114,6 +114,14 @@ BYTES_KEPT_PER_GAME_STATE = 180
 Measured on SC1 100 x 100: 2,007 MB resident at the end of 'solve game' (168 bytes per state).
 """
 
+BYTES_STRATEGY_PER_GAME_STATE = 16
+"""Bytes per game state the explicit engine keeps once its strategy is read off (the blocks' keys and actions).
+
+The strategy keeps the game's blocks, not its matrices (`symgame.explicit.engine.without_matrices`),
+and the pipeline drops the game before the lifted chain is built: 16 bytes per block (a third
+of the game's states) would be 6 per game state; 16 leaves room for the world's tables.
+"""
+
 BYTES_PER_CHAIN_STATE = 140
 """Extra peak bytes per state of a Markov chain (lifted chain, naive chain) built and solved explicitly.
 
@@ -311,7 +319,9 @@ def estimate_memory(scenario: Scenario, engine: str, *, refinement: str = "one-s
     route = min(poses, 2 * (scenario.width + scenario.height))  # R's poses along its route
     naive_states = min(est.world_states, route * free**m * (m + 1)) if naive else 0
     # the game's build is one peak; what its solution keeps is the floor of the later models
-    after_game = (BYTES_KEPT_PER_GAME_STATE * game + BYTES_PER_CHAIN_STATE * (lifted + naive_states)
+    # (the explicit engine keeps only its strategy's blocks: the game is freed before lifting)
+    kept = BYTES_STRATEGY_PER_GAME_STATE if engine == "explicit" else BYTES_KEPT_PER_GAME_STATE
+    after_game = (kept * game + BYTES_PER_CHAIN_STATE * (lifted + naive_states)
                   + BYTES_PER_MDP_STATE * mdp_states)
     peak = (BASE_BYTES + BYTES_PER_VISIBLE_PAIR * est.visible_pairs
             + max(BYTES_PER_GAME_STATE * game, after_game))
