@@ -354,7 +354,6 @@ class _ChainRun:
                     last_width, now, goal, SLOW_FACTOR * (settle + rounds))
                 last_width = now
         upper = up if best is None else best
-        del up, best
         # float64 rounding: widen outwards by the allowance of docs/certified.md, within [0, 1]
         np.subtract(low, ROUNDING_SLACK, out=low)
         np.maximum(low, 0.0, out=low)
