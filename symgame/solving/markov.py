@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from symgame.solving import chain_kernels as kernels
 from symgame.solving.bellman import BellmanSystem, iterate_blocks, layer_bounds
 from symgame.solving.interval import (
     GUESS_EVERY,
@@ -117,8 +117,12 @@ def solve_chain(
     if not tolerance > 0:
         raise SolvingError(f"tolerance must be > 0, got {tolerance}")
     check_chain(chain)
-    if method == "interval" and kernels.AVAILABLE:
-        return _compiled_interval(chain, tolerance, max_iterations, at_initial, start)
+    if method == "interval":
+        # numba is imported on the first chain solved, not with the package (about 60 MB, 0.5 s)
+        from symgame.solving import chain_kernels
+
+        if chain_kernels.AVAILABLE:
+            return _compiled_interval(chain, tolerance, max_iterations, at_initial, start)
     graph = ChoiceGraph.of(chain)
     goal = np.asarray(chain.goal, dtype=bool)
     ranks = attractor(graph, goal, blocked=failing_states(chain))
@@ -187,6 +191,8 @@ def _qualitative(chain: SparseGame) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     The same sets and ranks as `attractor` and `chain_almost_sure` on the `ChoiceGraph`,
     from one predecessor list (int32 where the states allow) freed before returning.
     """
+    from symgame.solving import chain_kernels as kernels
+
     validate_game(chain)
     m = chain.matrix
     n = chain.n_states
@@ -221,6 +227,8 @@ def _compiled_interval(chain: SparseGame, tolerance: float, max_iterations: int,
     least upper iterate ``best`` is allocated only if the upper iterate ever rises (it
     never does in exact arithmetic).
     """
+    from symgame.solving import chain_kernels as kernels
+
     rank, positive, almost_sure = _qualitative(chain)
     undecided = positive & ~almost_sure
     n_u = int(np.count_nonzero(undecided))
@@ -255,7 +263,13 @@ def _compiled_interval(chain: SparseGame, tolerance: float, max_iterations: int,
 class _ChainRun:
     """The in-place interval iteration of one chain's undecided rows (`_compiled_interval`)."""
 
+    kernels: Any = None
+    """`symgame.solving.chain_kernels`, imported with the first run."""
+
     def __init__(self, rows: tuple, bounds: np.ndarray) -> None:
+        from symgame.solving import chain_kernels
+
+        self.kernels = chain_kernels
         self.rows = rows  # (indptr, indices, data, constant) of the local rows
         self.bounds = bounds
         self.n = int(rows[3].size)
@@ -265,6 +279,8 @@ class _ChainRun:
     @classmethod
     def of(cls, chain: SparseGame, kind: np.ndarray, order: np.ndarray, bounds: np.ndarray) -> _ChainRun:
         """Return the run of the undecided states ``order`` (``kind`` per state: `chain_kernels.ZERO` ...)."""
+        from symgame.solving import chain_kernels as kernels
+
         m = chain.matrix
         n_u = order.size
         local_indptr = np.zeros(n_u + 1, dtype=np.int64)
@@ -283,19 +299,19 @@ class _ChainRun:
 
     def sweep(self, x: np.ndarray, best: np.ndarray | None = None) -> None:
         """One sweep of ``x`` in place (``best = min(best, x)`` too when given)."""
-        kernels.sweep(*self.rows, self.bounds, x, self.buf, self.none if best is None else best, -1)
+        self.kernels.sweep(*self.rows, self.bounds, x, self.buf, self.none if best is None else best, -1)
 
     def sweep_upper(self, x: np.ndarray, best: np.ndarray | None) -> np.ndarray | None:
         """One sweep of the upper iterate; return ``best`` (allocated here if ``x`` would rise)."""
         if best is not None:
             self.sweep(x, best)
             return best
-        stopped = kernels.sweep(*self.rows, self.bounds, x, self.buf, self.none, 0)
+        stopped = self.kernels.sweep(*self.rows, self.bounds, x, self.buf, self.none, 0)
         if stopped < 0:
             return None  # monotone: the least upper iterate is ``x`` itself
         # ``x`` would rise in block ``stopped``: from here on keep the least iterate apart
         best = x.copy()
-        kernels.sweep(*self.rows, self.bounds, x, self.buf, best, stopped)
+        self.kernels.sweep(*self.rows, self.bounds, x, self.buf, best, stopped)
         return best
 
     @staticmethod
