@@ -25,6 +25,7 @@ from symgame.model import Mover, Refinement, Region, Scenario
 from symgame.progress import silent
 from symgame.results import ModelTooLarge, SolveOptions, UnsupportedError
 from symgame.solving import reach_probabilities, solve_game
+from symgame.solving.sparse import PLAYER1
 from symgame.symbolic.construct import build_game, build_world_mdp, model_counts, symbolic_world
 from symgame.symbolic.encoding import KNOWN, VISIBLE
 from symgame.symbolic.hybrid import HybridEngine
@@ -162,3 +163,25 @@ def test_a_state_wider_than_one_key_is_refused_before_building():
     s = dataclasses.replace(s, movers=(Mover("A", (9, 9)), Mover("B", (0, 9))), regions=regions)
     with pytest.raises(UnsupportedError, match=r"needs \d+ bits, more than the 62"):
         HybridEngine().solve(s, SolveOptions(refinement=Refinement.REGIONS), silent())
+
+
+def test_compass_dead_end_counts_the_same_in_both_engines():
+    """A compass robot in a dead end has a single enabled action whose step gives a far mover
+    several outcomes. docs/counting.md: that (block, action) keeps its own Player-2 state and
+    the block stays Player 1's (it is at R's turn), in the hybrid engine as in the explicit
+    one. The hybrid engine once made the block itself the Player-2 state, one stored choice
+    and one transition fewer (215 / 282 against 216 / 283 here)."""
+    s = lang.load_string("grid 4 x 3;\nobstacle (1, 1);\nobstacle (1, 2);\n"
+                         "robot at (0, 2) facing N moves compass;\ngoal (3, 0);\n"
+                         "mover VC at (3, 2);\nview 1;\n")
+    for refinement in (Refinement.NONE, Refinement.ONE_STEP):
+        e, h = both(s, refinement, naive=False)
+        assert_same(e, h, refinement)
+        assert (h.game.details["stored_choices"], h.game.details["stored_transitions"]) == (
+            e.game.details["stored_choices"], e.game.details["stored_transitions"])
+    assert (e.game.details["stored_choices"], e.game.details["stored_transitions"]) == (216, 283)
+    # the dead end's block is at R's turn and owned by Player 1 in the hybrid's sparse game
+    sw = symbolic_world(build_world(s))
+    view = game_to_sparse(build_game(sw, Refinement.ONE_STEP))
+    r_turn = view.states.decode("t") == 0
+    assert np.all(view.game.player[:view.states.n][r_turn] == PLAYER1)

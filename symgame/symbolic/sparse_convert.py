@@ -13,8 +13,9 @@ state index by ``np.searchsorted``. The transition ADD is listed the same way as
 Game layout (as the explicit engine stores its games): Player-1 states are the blocks in
 key order. Player 2's choices are those of ``choice_reps`` when the model has it (one per
 distinct distribution), else all of ``valid``. A pair ``(block, action)`` with a single
-choice becomes a Player-1 row carrying that distribution; a block with a single action and
-several choices (a far mover's turn) is itself a Player-2 state; every other pair gets a
+choice becomes a Player-1 row carrying that distribution; a block at a mover's turn (its
+single action "move") with several choices is itself a Player-2 state (R's single enabled
+action, a compass robot in a dead end, is not: docs/counting.md); every other pair gets a
 Player-2 state of its own, reached by a Dirac row. Values are unchanged: max or min over one
 option is that option.
 """
@@ -27,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from symgame.solving.sparse import PLAYER1, PLAYER2, SparseGame
-from symgame.symbolic.encoding import Encoding, primed
+from symgame.symbolic.encoding import MOVE, Encoding, primed
 from symgame.symbolic.model import SymbolicModel
 
 
@@ -211,7 +212,10 @@ def game_to_sparse(model: SymbolicModel, merged: bool = True) -> SparseView:
     if np.any(n_actions == 0):
         raise ConversionError(f"{int((n_actions == 0).sum())} reachable blocks have no choice")
     single = n_branches == 1
-    block_p2 = ~single & (n_actions[pair_block] == 1)
+    # a block is itself the Player-2 state only at a mover's turn (docs/counting.md): R's single
+    # enabled action (a compass robot in a dead end) keeps a Player-2 state of its own, as in
+    # the explicit engine, so every block at R's turn stays Player 1's
+    block_p2 = ~single & (n_actions[pair_block] == 1) & (pair_action == MOVE)
     own = ~single & ~block_p2
     p2_id = np.full(n_pairs, -1, dtype=np.int64)
     p2_id[own] = nb + np.arange(int(own.sum()))
