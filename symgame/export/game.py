@@ -363,13 +363,19 @@ class _GameText:
 def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_STEP) -> str:
     """Return the abstract game of ``scenario`` (refinement none or one-step) as a PRISM smg."""
     _check(refinement)
-    if scenario.robot.movement is not Movement.HEADING or scenario.robot.slip != 0:
-        # the smg's selector states encode the forward step of a heading robot without slip
-        raise ExportError("prism-smg export supports the heading robot without slip only; a compass "
-                          "robot, a graph world's robot or slip (docs/semantics.md sections 10.2, 10.4) "
-                          "is exported as prism-mdp, prism-pomdp or prism-dtmc")
+    if scenario.robot.slip != 0:
+        # a slipped step leaves every mover's status as it was while the step that succeeds
+        # reveals; PRISM draws the outcomes of synchronised modules independently
+        raise ExportError(f"prism-smg export does not encode slip (the scenario has slip {scenario.robot.slip}; "
+                          "docs/export.md, known limits); check the game with the explicit engine, or "
+                          "export the MDP, POMDP or lifted chain (prism-mdp, prism-pomdp, prism-dtmc)")
     world = build_world(scenario)
-    world.require_cell_view("the prism-smg export (visibility written over R's cell)")
+    if world.is_graph or scenario.robot.movement is not Movement.HEADING or world.heading_view:
+        # a compass robot, a graph world's robot, a field of view below 360 degrees: every
+        # action of R may change its view (docs/semantics.md sections 10.2-10.4)
+        from symgame.export.game_steps import step_game
+
+        return step_game(scenario, world, refinement, PROPERTY)
     g = _GameText(world, refinement is Refinement.ONE_STEP)
     wt, rt = g.wt, g.rt
     n = wt.n_movers

@@ -1,0 +1,421 @@
+"""The compact PRISM-games smg for every robot: R's actions as view-changing steps
+(docs/semantics.md sections 6, 7, 10.2, 10.3 and 10.4).
+
+`symgame.export.game` writes the abstract game of a heading robot with ``fov 360``, whose
+only action that changes what R sees is ``fwd``. This module writes the same encoding for
+the other robots, where every action of R is such a *step*: a compass robot's ``N``,
+``E``, ``S``, ``W`` (with a field of view it also turns to the direction it moved), a
+heading robot's ``fwd``, ``left`` and ``right`` below 360 degrees (a turn changes R's view,
+section 10.3), a graph world's labelled edges (section 10.4). Visibility is read by *view
+row* (`symgame.world.World.view_of`): R's cell, or its pose ``(cell, heading)`` below 360
+degrees.
+
+Per action ``L`` and R position, as in the heading robot's file: ``new_L_X_Y`` (the step
+makes ``(X, Y)`` visible), ``hides_L`` (some hidden cell stays hidden), ``split_L`` (a far
+mover has two or more outcomes) and ``ahead_L{j}`` (mover ``j``'s cell is seen after the
+step). Where ``split_L`` holds and a mover is far, ``[L]`` only records the action in R's
+variable ``pa`` (the *pending action*, ``L``'s index + 1) and marks the far movers
+pending; the selector state (``p2``) resolves them with ``[reveal]`` commands, one per
+outcome and mover, which PRISM composes into one choice per combination, and R's step is
+done in the same transition. ``pa`` is 0 in every block, so the PRISM model has exactly
+the states of the game symgame solves: its blocks and one selector per (block, action)
+with a real choice of the adversary (`symgame.explicit.game`). Slip (section 10.2) is not
+encoded: a slipped step must leave every mover's status as it was while the step that
+succeeds reveals, and PRISM draws the probabilistic outcomes of synchronised modules
+independently.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from symgame.export.expr import cells_expr, conjoin, disjoin, lookup_tree
+from symgame.export.world import WorldText, header, mover_vars
+from symgame.model import Refinement, Scenario
+from symgame.world import World
+from symgame.world.history import FAR, KNOWN, VISIBLE
+
+PENDING = 3
+"""A far mover's status ``k{j}`` between R's step and the reveal (as in `symgame.export.game`)."""
+
+
+def _keys(m: sp.csr_array, n: int) -> np.ndarray:
+    """Return the sorted keys ``row * n + col`` of the stored non-zeros of ``m``."""
+    coo = m.tocoo()
+    keep = coo.data != 0
+    return np.sort(coo.row[keep].astype(np.int64) * n + coo.col[keep])
+
+
+class StepTables:
+    """What R learns at each step and in each view row (docs/semantics.md sections 4, 6, 10.3).
+
+    ``p`` is R's position (`symgame.world.RobotGraph`), ``m`` one of R's actions, ``v`` a
+    view row and ``c`` a mover's free cell; "hidden" means not visible from the view row.
+    """
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.F = world.grid.n_free
+        robot = world.robot
+        self.n_positions = robot.n_positions
+        self.n_actions = robot.n_actions
+        self.visible_keys = _keys(world.visible, self.F)
+        self.n_hidden_view = self.F - np.bincount(self.visible_keys // self.F, minlength=world.n_views)
+
+    def is_visible(self, views: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """Return whether the cells are visible from the view rows (elementwise)."""
+        vk = self.visible_keys
+        keys = np.asarray(views, dtype=np.int64) * self.F + np.asarray(cells, dtype=np.int64)
+        if vk.size == 0:
+            return np.zeros(keys.shape, dtype=bool)
+        pos = np.minimum(np.searchsorted(vk, keys), vk.size - 1)
+        return vk[pos] == keys
+
+    @cached_property
+    def ok(self) -> np.ndarray:
+        """Return the bool ``(P, A)``: action ``m`` is enabled at position ``p``."""
+        return self.world.robot.succ >= 0
+
+    def after(self, m: int) -> np.ndarray:
+        """Return per position the view row after action ``m`` (-1 where it is disabled)."""
+        succ = self.world.robot.succ[:, m]
+        return np.where(succ >= 0, self.world.view_of[np.maximum(succ, 0)], -1)
+
+    @cached_property
+    def newly(self) -> list[np.ndarray]:
+        """Return per action the sorted keys ``p * F + c``: ``c`` hidden before the step from
+        ``p`` and visible after it."""
+        F, out = self.F, []
+        for m in range(self.n_actions):
+            p = np.flatnonzero(self.ok[:, m])
+            step = sp.csr_array((np.ones(p.size), (p, self.after(m)[p])), shape=(self.n_positions, self.world.n_views))
+            keys = _keys(step @ self.world.visible, F)  # row p: cells visible after the step
+            out.append(keys[~self.is_visible(self.world.view_of[keys // F], keys % F)])
+        return out
+
+    @cached_property
+    def n_hidden(self) -> np.ndarray:
+        """Return the number of hidden free cells per position (its view row's)."""
+        return self.n_hidden_view[self.world.view_of]
+
+    @cached_property
+    def n_new(self) -> np.ndarray:
+        """Return the ``(P, A)`` number of cells that the step makes visible."""
+        return np.stack([np.bincount(k // self.F, minlength=self.n_positions) for k in self.newly], axis=1)
+
+    @cached_property
+    def hides(self) -> np.ndarray:
+        """Return the ``(P, A)`` "some hidden cell stays hidden after the step"."""
+        return self.ok & (self.n_hidden[:, None] > self.n_new)
+
+    @cached_property
+    def outcomes(self) -> np.ndarray:
+        """Return the ``(P, A)`` number of outcomes of a far mover at the step (0 where disabled)."""
+        return np.where(self.ok, self.n_new + self.hides, 0)
+
+    @cached_property
+    def rim(self) -> np.ndarray:
+        """Return the sorted keys ``v * F + c``: ``c`` is hidden from view row ``v`` and has a
+        free neighbour visible from it (a far mover on ``c`` may appear in one move)."""
+        F = self.F
+        nb = self.world.mover.moves
+        src, d = np.nonzero(nb >= 0)
+        adjacency = sp.csr_array((np.ones(src.size), (nb[src, d], src)), shape=(F, F))  # [n, c]: n next to c
+        keys = _keys(self.world.visible @ adjacency, F)
+        return keys[~self.is_visible(keys // F, keys % F)]
+
+    @cached_property
+    def deep(self) -> np.ndarray:
+        """Return per view row "some hidden cell has no visible free neighbour"."""
+        return self.n_hidden_view > np.bincount(self.rim // self.F, minlength=self.world.n_views)
+
+
+class StepGameText:
+    """The formulas and commands of one scenario's smg with R's actions as steps."""
+
+    def __init__(self, world: World, one_step: bool) -> None:
+        self.wt = WorldText(world)
+        self.world = world
+        self.grid = world.grid
+        self.robot = world.robot
+        self.tables = StepTables(world)
+        self.one_step = one_step
+        self.labels = self.wt.action_labels()
+        self.formulas: list[str] = []
+        self._see: dict[int, str] = {}
+
+    # --- R's positions as expressions ------------------------------------------------------
+
+    def name(self, prefix: str, c: int) -> str:
+        """Return the formula name ``prefix_X_Y`` of free cell ``c``."""
+        cx, cy = self.grid.cell(c)
+        return f"{prefix}_{cx}_{cy}"
+
+    def _cells(self, cells: np.ndarray, care: np.ndarray) -> str:
+        """Return an expression over ``x``, ``y`` true on the free cells ``cells``; ``care`` is
+        the ``[y, x]`` mask of the cells that matter (only the box around ``cells`` is read)."""
+        if cells.size == 0:
+            return "false"
+        xy = self.grid.free_cells[cells]
+        (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+        want = np.zeros((y1 - y0 + 1, x1 - x0 + 1), dtype=bool)
+        want[xy[:, 1] - y0, xy[:, 0] - x0] = True
+        return cells_expr(want, care[y0:y1 + 1, x0:x1 + 1], "x", "y", origin=(int(x0), int(y0)),
+                          grid=(self.grid.width, self.grid.height))
+
+    def positions(self, want: np.ndarray, care: np.ndarray | None = None) -> str:
+        """Return an expression over R's variables true on the positions of the bool mask
+        ``want`` (``(P,)``); positions outside ``care`` are don't-care."""
+        robot = self.robot
+        care = np.ones(want.shape, dtype=bool) if care is None else care
+        want = want & care
+        if not robot.has_heading:
+            return self._cells(robot.cell[want], self.wt.cell_mask(robot.cell[care]))
+        parts = []
+        for h in range(4):
+            at = robot.heading == h
+            cells = robot.cell[want & at]
+            if cells.size:
+                parts.append(conjoin(f"h={h}", self._cells(cells, self.wt.cell_mask(robot.cell[care & at]))))
+        return disjoin(*parts) if parts else "false"
+
+    def views(self, want: np.ndarray) -> str:
+        """Return an expression over R's variables true where R's view row is in the bool mask
+        ``want`` (``(n_views,)``)."""
+        return self.positions(want[self.world.view_of])
+
+    def see(self, c: int) -> str:
+        """Return the name of "free cell ``c`` is visible from R's view row" (or true / false)."""
+        if c not in self._see:
+            col = self.world.visible[:, [c]].toarray()[:, 0] != 0
+            if col.all():
+                self._see[c] = "true"
+            elif not col.any():
+                self._see[c] = "false"
+            else:
+                self._see[c] = self.name("see", c)
+                cx, cy = self.grid.cell(c)
+                self.formulas.append(f"formula {self._see[c]} = {self.views(col)}; // ({cx}, {cy}) visible from R")
+        return self._see[c]
+
+    # --- R's actions -------------------------------------------------------------------
+
+    def steps(self, m: int) -> list[tuple[str, str]]:
+        """Return R's commands ``(guard, update)`` of action ``m`` (no slip)."""
+        wt, label = self.wt, self.labels[m]
+        if self.world.is_graph:  # docs/semantics.md 10.4: one command per labelled edge
+            return [(f"x={a}", f"(x'={b})") for a, b in wt.graph_steps(m)]
+        if wt.compass:
+            ok = wt.fwd_expr(m)
+            if ok == "false":
+                return []
+            look = f"&(h'={m})" if wt.has_heading else ""  # section 10.3: R looks the way it moved
+            return [(ok, wt.fwd_update(m) + look)]
+        if label == "fwd":
+            return [(conjoin(f"h={h}", wt.fwd_expr(h)), wt.fwd_update(h)) for h in range(4) if wt.fwd_expr(h) != "false"]
+        return [("true", wt.turn_updates()[label])]
+
+    def after_vis(self, m: int, j: int) -> str:
+        """Return "mover ``j``'s cell is visible after R's action ``m``" (a lookup on R's position)."""
+        mx, my = mover_vars(j)
+        robot, table = self.robot, {}
+        after = self.tables.after(m)
+        for p in np.flatnonzero(after >= 0):  # output formatting: one expression per R position
+            px, py = (int(v) for v in self.grid.free_cells[robot.cell[p]])
+            key = (px, py, int(robot.heading[p])) if robot.has_heading else (px, py)
+            table[key] = self.wt._window_expr(int(after[p]), mx, my, cameras_matter=False)
+        if not table:
+            return "false"
+        names = ("x", "y", "h") if robot.has_heading else ("x", "y")
+        return disjoin(self.wt.camera_expr(mx, my), lookup_tree(table, names))
+
+    def new_cells(self, m: int) -> dict[int, str]:
+        """Return the formula name ``new_L_X_Y`` per cell that action ``m`` makes visible somewhere."""
+        F, label = self.tables.F, self.labels[m]
+        keys = self.tables.newly[m]
+        p, c = keys // F, keys % F
+        order = np.lexsort((p, c))
+        p, c = p[order], c[order]
+        names: dict[int, str] = {}
+        bounds = np.flatnonzero(np.r_[True, c[1:] != c[:-1], True]) if c.size else np.array([0])
+        care = self.tables.ok[:, m]
+        for s, e in zip(bounds[:-1], bounds[1:]):  # output formatting: one formula per cell
+            cell = int(c[s])
+            names[cell] = self.name(f"new_{label}", cell)
+            cx, cy = self.grid.cell(cell)
+            want = np.zeros(self.tables.n_positions, dtype=bool)
+            want[p[s:e]] = True
+            self.formulas.append(f"formula {names[cell]} = {self.positions(want, care)}; "
+                                 f"// R's {label} makes ({cx}, {cy}) visible")
+        return names
+
+    def forced_cells(self, m: int) -> list[int]:
+        """Return the cells where a far mover must appear at some step ``m`` (its only outcome)."""
+        t = self.tables
+        forced = t.ok[:, m] & (t.outcomes[:, m] == 1) & ~t.hides[:, m]
+        keys = t.newly[m]
+        return sorted(set((keys[forced[keys // t.F]] % t.F).tolist()))
+
+    @cached_property
+    def rim_cells(self) -> dict[int, str]:
+        """Return the formula name ``rim_X_Y`` per cell that is a rim cell from some view row."""
+        F = self.tables.F
+        v, c = self.tables.rim // F, self.tables.rim % F
+        order = np.lexsort((v, c))
+        v, c = v[order], c[order]
+        names: dict[int, str] = {}
+        bounds = np.flatnonzero(np.r_[True, c[1:] != c[:-1], True]) if c.size else np.array([0])
+        for s, e in zip(bounds[:-1], bounds[1:]):  # output formatting: one formula per cell
+            cell = int(c[s])
+            names[cell] = self.name("rim", cell)
+            cx, cy = self.grid.cell(cell)
+            want = np.zeros(self.world.n_views, dtype=bool)
+            want[v[s:e]] = True
+            self.formulas.append(f"formula {names[cell]} = {self.views(want)}; "
+                                 f"// R views from which ({cx}, {cy}) is hidden next to a visible cell")
+        return names
+
+    # --- the movers' updates ----------------------------------------------------------------
+
+    def land(self, j: int, c: int) -> str:
+        """Return mover ``j``'s update "lands on cell ``c``": visible there, or far."""
+        k, (mx, my) = f"k{j}", mover_vars(j)
+        cx, cy = self.grid.cell(c)
+        s = self.see(c)
+        if s == "true":
+            return f"({k}'={VISIBLE})&({mx}'={cx})&({my}'={cy})"
+        if s == "false":
+            return f"({k}'={FAR})&({mx}'=0)&({my}'=0)"
+        return f"({k}'=({s}?{VISIBLE}:{FAR}))&({mx}'=({s}?{cx}:0))&({my}'=({s}?{cy}:0))"
+
+    def move_commands(self, j: int, c: int) -> list[tuple[str, str]]:
+        """Return ``(R guard, distribution)`` of mover ``j``'s move from cell ``c`` (exact rationals)."""
+        out = []
+        for rguard, dist in self.wt.model_moves(j, c):
+            out.append((rguard, " + ".join(f"{p}:{self.land(j, n)}" for p, n in dist)))
+        return out
+
+    def appear(self, j: int, c: int) -> str:
+        """Return mover ``j``'s update "is visible on cell ``c``"."""
+        mx, my = mover_vars(j)
+        cx, cy = self.grid.cell(c)
+        return f"(k{j}'={VISIBLE})&({mx}'={cx})&({my}'={cy})"
+
+    def lost_update(self, m: int, j: int) -> str:
+        """Return visible mover ``j``'s update at R's action ``m``: still seen, or lost."""
+        k, (mx, my) = f"k{j}", mover_vars(j)
+        a = f"ahead_{self.labels[m]}{j}"
+        if self.one_step:  # lost: known at its cell until it moves (docs/semantics.md section 7)
+            return f"({k}'=({a}?{VISIBLE}:{KNOWN}))"
+        return f"({k}'=({a}?{VISIBLE}:{FAR}))&({mx}'=({a}?{mx}:0))&({my}'=({a}?{my}:0))"
+
+
+def step_game(scenario: Scenario, world: World, refinement: Refinement, property_text: str) -> str:
+    """Return the abstract game (refinement none or one-step) of a robot whose every action is a step."""
+    g = StepGameText(world, refinement is Refinement.ONE_STEP)
+    wt, t = g.wt, g.tables
+    n = wt.n_movers
+    movers = range(1, n + 1)
+    labels = g.labels
+    acts = [m for m in range(t.n_actions) if g.steps(m)]
+
+    notes = [
+        f"The abstract game of docs/semantics.md section 6, refinement {refinement.value}: one PRISM",
+        "state per block of the game symgame solves, and one selector state per (block, action)",
+        "of R on which the adversary has a choice; every action of R is a step that can change",
+        "what R sees. Player p1 = R (maximises), player p2 = the adversary (minimises), who also",
+        "owns the movers' turns. Mover status k_j: 0 visible, 1 known but invisible, 2 far,",
+        "3 pending (far, R has chosen an action, p2 resolves it); pa: R's pending action + 1.",
+        f"Check with: {property_text}",
+    ]
+    lines = ["smg", "", *header(scenario, "prism-smg", notes), ""]
+    lines += ["player p1", "  " + ", ".join([f"[{labels[m]}]" for m in acts] + ["[stay]"]), "endplayer",
+              "player p2", "  " + ", ".join(["[reveal]"] + [f"[move{j}]" for j in movers]), "endplayer", ""]
+
+    body: list[str] = [f"formula at_goal = {wt.goal_expr()}; // R's cell is a goal cell",
+                       "formula pending = pa>0; // a selector state",
+                       "formula crash = !pending & (" + wt.collision_expr(extra={j: f"k{j}={VISIBLE}" for j in movers})
+                       + "); // a visible mover on R's cell",
+                       "formula done = !pending & (at_goal | crash); // goal and collision blocks are absorbing",
+                       "formula any_far = " + " | ".join(f"k{j}={FAR}" for j in movers) + ";"]
+    new_cells, forced = {}, {}
+    for m in acts:
+        L = labels[m]
+        care = t.ok[:, m]
+        body.append(f"formula en_{L} = {disjoin(*(guard for guard, _ in g.steps(m)))}; // R can take {L}")
+        body.append(f"formula split_{L} = {g.positions(t.outcomes[:, m] >= 2, care)}; "
+                    f"// R's {L} gives a far mover two or more outcomes")
+        body.append(f"formula sel_{L} = any_far & split_{L}; // [{L}] goes to a selector state")
+        body.append(f"formula hides_{L} = {g.positions(t.hides[:, m], care)}; // some hidden cell stays hidden after {L}")
+        for j in movers:
+            body.append(f"formula ahead_{L}{j} = {g.after_vis(m, j)}; // mover {j}'s cell seen after R's {L}")
+        new_cells[m] = g.new_cells(m)
+        forced[m] = g.forced_cells(m)
+    body.append(f"formula deep = {g.views(t.deep)}; // some hidden cell has no visible neighbour: a far mover there stays far")
+    rim_cells = g.rim_cells
+
+    control = ["module control", f"  t : [0..{n}] init 0; // whose turn: 0 = R, j = mover j"]
+    for m in acts:
+        L = labels[m]
+        control.append(f"  [{L}] t=0 & !done & !pending & en_{L} -> (t'=(sel_{L} ? 0 : 1));")
+    control.append("  [reveal] pending -> (t'=1);")
+    for j in movers:
+        control.append(f"  [move{j}] t={j} & !done -> (t'={(j + 1) % (n + 1)});")
+    control += ["  [stay] done -> true;", "endmodule"]
+
+    robot = ["module robot", *wt.robot_decl(), f"  pa : [0..{t.n_actions}] init 0; // R's pending action + 1 (selector states)"]
+    for m in acts:
+        L = labels[m]
+        for guard, update in g.steps(m):
+            robot.append(f"  [{L}] {conjoin(f'!sel_{L}', guard)} -> {update};")
+        robot.append(f"  [{L}] sel_{L} -> (pa'={m + 1});")
+        for guard, update in g.steps(m):
+            robot.append(f"  [reveal] {conjoin(f'pa={m + 1}', guard)} -> {update}&(pa'=0);")
+    robot.append("endmodule")
+
+    mover_lines: list[str] = []
+    grid = world.grid
+    v0 = int(world.view_of[world.robot.initial])
+    for j in movers:
+        mover = scenario.movers[j - 1]
+        mx, my = mover_vars(j)
+        k = f"k{j}"
+        start_visible = bool(t.is_visible(np.array([v0]), np.array([grid.index(mover.start)]))[0])
+        out = ["", f"module mover{j} // {mover.name}", *wt.mover_decl(j, mover.start if start_visible else (0, 0))]
+        out.append(f"  {k} : [0..3] init {VISIBLE if start_visible else FAR}; "
+                   "// 0 visible, 1 known but invisible, 2 far, 3 pending")
+        for m in acts:
+            L = labels[m]
+            out.append(f"  // R's {L}: without a choice for p2, then with one (far movers pending)")
+            out.append(f"  [{L}] !sel_{L} & {k}={VISIBLE} -> {g.lost_update(m, j)};")
+            out.append(f"  [{L}] !sel_{L} & {k}={FAR} & hides_{L} -> true;")
+            for c in forced[m]:
+                out.append(f"  [{L}] !sel_{L} & {k}={FAR} & {new_cells[m][c]} -> {g.appear(j, c)};")
+            out.append(f"  [{L}] sel_{L} & {k}={VISIBLE} -> true;")
+            out.append(f"  [{L}] sel_{L} & {k}={FAR} -> ({k}'={PENDING});")
+            out.append(f"  [reveal] pa={m + 1} & {k}={VISIBLE} -> {g.lost_update(m, j)};")
+            out.append(f"  [reveal] pa={m + 1} & {k}={PENDING} & hides_{L} -> ({k}'={FAR});")
+            for c, name in new_cells[m].items():
+                out.append(f"  [reveal] pa={m + 1} & {k}={PENDING} & {name} -> {g.appear(j, c)};")
+        out.append("  // its own turn: it moves from its cell; if far, from a cell p2 picks")
+        out.append(f"  [move{j}] {k}={FAR} & deep -> true;")
+        for c in range(grid.n_free):
+            cx, cy = grid.cell(c)
+            guard = f"{k}!={FAR} & {mx}={cx} & {my}={cy}"
+            if c in rim_cells:
+                guard = f"({guard}) | ({k}={FAR} & {rim_cells[c]})"
+            for rguard, dist in g.move_commands(j, c):
+                out.append(f"  [move{j}] {guard if rguard == 'true' else f'({guard}) & {rguard}'} -> {dist};")
+        out.append("endmodule")
+        mover_lines += out
+
+    lines += g.formulas + body + [""] + control + [""] + robot + mover_lines
+    lines += ["", 'label "goal" = !pending & at_goal;', 'label "collision" = crash;',
+              'label "selector" = pending; // p2 resolves far movers after R\'s action']
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["StepTables", "StepGameText", "step_game"]
