@@ -195,11 +195,64 @@ def game_counts(world: World, abstract: AbstractGame) -> SmgCounts:
     goal, collision = is_absorbing(world, abstract.space, p, status)
     mover_turn = int(((t > 0) & ~(goal | collision)).sum())  # owned by p2 ([move{j}])
     selectors = game.n_states - abstract.n_blocks
+    extra, extra_transitions = _slip_difference(world, abstract) if world.robot.slip_exact != 0 else (0, 0)
     return SmgCounts(
-        states=game.n_states, choices=game.n_choices, transitions=game.n_transitions,
-        blocks=abstract.n_blocks, selectors=selectors,
-        player1=abstract.n_blocks - mover_turn, player2=selectors + mover_turn,
+        states=game.n_states + extra, choices=game.n_choices + extra,
+        transitions=game.n_transitions + extra_transitions,
+        blocks=abstract.n_blocks, selectors=selectors + extra,
+        player1=abstract.n_blocks - mover_turn, player2=selectors + extra + mover_turn,
     )
+
+
+def _slip_difference(world: World, abstract: AbstractGame) -> tuple[int, int]:
+    """Return ``(states, transitions)`` that the smg of a slipping robot has beyond the stored game.
+
+    The file draws a slip in R's module before the adversary resolves anything
+    (`symgame.export.game_steps`): a moving action whose success changes some mover's status
+    reaches, with ``1 - q``, a selector state whose choices are the outcomes (one transition
+    each), and with ``q`` the slip block. The stored game instead puts both outcomes in every
+    branch, with a Player-2 state only where there are several branches. So a single branch
+    that changes a status is one more state, choice and transition in the file, and a
+    Player-2 state with ``b`` branches and ``e`` entries has ``2 + b - (1 + e)`` more
+    transitions (its relay row becomes the two-way draw). The value is the same: the slip
+    block is the same for every branch (docs/semantics.md section 10.2).
+    """
+    from symgame.explicit.game import is_absorbing
+
+    game, nb = abstract.game, abstract.n_blocks
+    p, t, status = abstract.space.decode(abstract.block_keys)
+    goal, collision = is_absorbing(world, abstract.space, p, status)
+    owner = np.repeat(np.arange(game.n_states), np.diff(game.row_start))
+    label = game.choice_label
+    m = game.matrix.tocsr()
+    nnz = np.diff(m.indptr)
+    own = owner < nb
+    r_turn = np.zeros(owner.size, dtype=bool)
+    r_turn[own] = (t[owner[own]] == 0) & ~(goal | collision)[owner[own]]
+    is_action = (label >= 0) & (label < world.robot.n_actions)
+    moving = r_turn & is_action & world.robot.moving[np.where(is_action, label, 0)]
+    rows = np.flatnonzero(moving)
+    first = m.indices[m.indptr[rows]]
+    relay = rows[(nnz[rows] == 1) & (first >= nb)]
+    # a Player-2 state of a slipping move: b rows, e entries
+    p2 = m.indices[m.indptr[relay]]
+    n_rows = np.bincount(owner, minlength=game.n_states)
+    n_entries = np.bincount(owner, weights=nnz, minlength=game.n_states).astype(np.int64)
+    transitions = int((2 + n_rows[p2] - 1 - n_entries[p2]).sum())
+    # a single branch: its success entry (R moved) and the slip entry (R stays)
+    single = rows[~np.isin(rows, relay)]
+    changed = 0
+    if single.size:
+        starts, ends = m.indptr[single], m.indptr[single + 1]
+        if np.any(ends - starts != 2):
+            raise AssertionError("a slipping move's row has no success or no slip entry")
+        src = owner[single]
+        for off in (0, 1):  # the success entry is the one that leaves R's position
+            dst = m.indices[starts + off]
+            dp, _, dstatus = abstract.space.decode(abstract.block_keys[dst])
+            moved = dp != world.robot.fail[p[src], label[single]]
+            changed += int((moved & np.any(dstatus != status[src], axis=1)).sum())
+    return changed, transitions + changed
 
 
 def _check(refinement: Refinement) -> None:
@@ -363,16 +416,11 @@ class _GameText:
 def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_STEP) -> str:
     """Return the abstract game of ``scenario`` (refinement none or one-step) as a PRISM smg."""
     _check(refinement)
-    if scenario.robot.slip != 0:
-        # a slipped step leaves every mover's status as it was while the step that succeeds
-        # reveals; PRISM draws the outcomes of synchronised modules independently
-        raise ExportError(f"prism-smg export does not encode slip (the scenario has slip {scenario.robot.slip}; "
-                          "docs/export.md, known limits); check the game with the explicit engine, or "
-                          "export the MDP, POMDP or lifted chain (prism-mdp, prism-pomdp, prism-dtmc)")
     world = build_world(scenario)
-    if world.is_graph or scenario.robot.movement is not Movement.HEADING or world.heading_view:
+    if world.is_graph or scenario.robot.movement is not Movement.HEADING or world.heading_view or world.robot.slip_exact:
         # a compass robot, a graph world's robot, a field of view below 360 degrees: every
-        # action of R may change its view (docs/semantics.md sections 10.2-10.4)
+        # action of R may change its view; slip: R's module draws the outcome (docs/semantics.md
+        # sections 10.2-10.4)
         from symgame.export.game_steps import step_game
 
         return step_game(scenario, world, refinement, PROPERTY)

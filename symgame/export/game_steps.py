@@ -32,15 +32,11 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from symgame.export.expr import cells_expr, conjoin, disjoin, lookup_tree
+from symgame.export.expr import cells_expr, conjoin, disjoin, lookup_tree, parenthesise
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Refinement, Scenario
 from symgame.world import World
 from symgame.world.history import FAR, KNOWN, VISIBLE
-
-PENDING = 3
-"""A far mover's status ``k{j}`` between R's step and the reveal (as in `symgame.export.game`)."""
-
 
 def _keys(m: sp.csr_array, n: int) -> np.ndarray:
     """Return the sorted keys ``row * n + col`` of the stored non-zeros of ``m``."""
@@ -321,16 +317,22 @@ def step_game(scenario: Scenario, world: World, refinement: Refinement, property
     movers = range(1, n + 1)
     labels = g.labels
     acts = [m for m in range(t.n_actions) if g.steps(m)]
+    q = world.robot.slip_exact
+    slips = {m: bool(world.robot.moving[m]) and q != 0 for m in acts}
+    """Actions whose outcome is drawn by R's module alone (slip): the movers wait for ``[reveal]``."""
 
     notes = [
         f"The abstract game of docs/semantics.md section 6, refinement {refinement.value}: one PRISM",
         "state per block of the game symgame solves, and one selector state per (block, action)",
         "of R on which the adversary has a choice; every action of R is a step that can change",
         "what R sees. Player p1 = R (maximises), player p2 = the adversary (minimises), who also",
-        "owns the movers' turns. Mover status k_j: 0 visible, 1 known but invisible, 2 far,",
-        "3 pending (far, R has chosen an action, p2 resolves it); pa: R's pending action + 1.",
-        f"Check with: {property_text}",
+        "owns the movers' turns. Mover status k_j: 0 visible, 1 known but invisible, 2 far.",
+        "pa: R's pending action + 1 in a selector state (p2 resolves the far movers), else 0.",
     ]
+    if q != 0:
+        notes += [f"Slip {q}: a moving action leaves R in place with probability {q}, every mover's status",
+                  "kept; where its success changes a status, it reaches the selector state with 1 - q."]
+    notes.append(f"Check with: {property_text}")
     lines = ["smg", "", *header(scenario, "prism-smg", notes), ""]
     lines += ["player p1", "  " + ", ".join([f"[{labels[m]}]" for m in acts] + ["[stay]"]), "endplayer",
               "player p2", "  " + ", ".join(["[reveal]"] + [f"[move{j}]" for j in movers]), "endplayer", ""]
@@ -346,35 +348,40 @@ def step_game(scenario: Scenario, world: World, refinement: Refinement, property
         L = labels[m]
         care = t.ok[:, m]
         body.append(f"formula en_{L} = {disjoin(*(guard for guard, _ in g.steps(m)))}; // R can take {L}")
-        body.append(f"formula split_{L} = {g.positions(t.outcomes[:, m] >= 2, care)}; "
-                    f"// R's {L} gives a far mover two or more outcomes")
-        body.append(f"formula sel_{L} = any_far & split_{L}; // [{L}] goes to a selector state")
         body.append(f"formula hides_{L} = {g.positions(t.hides[:, m], care)}; // some hidden cell stays hidden after {L}")
         for j in movers:
             body.append(f"formula ahead_{L}{j} = {g.after_vis(m, j)}; // mover {j}'s cell seen after R's {L}")
+        if slips[m]:
+            body.append(f"formula quiet_{L} = {g.positions(t.n_new[:, m] == 0, care)}; // R's {L} reveals no cell")
+            keep = " & ".join(f"(k{j}={VISIBLE} & ahead_{L}{j} | k{j}={FAR} & quiet_{L})" for j in movers)
+            body.append(f"formula sel_{L} = !({keep}); // R's {L} changes a status: its success goes to a selector state")
+        else:
+            body.append(f"formula split_{L} = {g.positions(t.outcomes[:, m] >= 2, care)}; "
+                        f"// R's {L} gives a far mover two or more outcomes")
+            body.append(f"formula sel_{L} = any_far & split_{L}; // [{L}] goes to a selector state")
         new_cells[m] = g.new_cells(m)
-        forced[m] = g.forced_cells(m)
+        forced[m] = [] if slips[m] else g.forced_cells(m)
     body.append(f"formula deep = {g.views(t.deep)}; // some hidden cell has no visible neighbour: a far mover there stays far")
     rim_cells = g.rim_cells
 
-    control = ["module control", f"  t : [0..{n}] init 0; // whose turn: 0 = R, j = mover j"]
+    robot = ["module robot", f"  t : [0..{n}] init 0; // whose turn: 0 = R, j = mover j", *wt.robot_decl(),
+             f"  pa : [0..{t.n_actions}] init 0; // R's pending action + 1 (selector states)"]
     for m in acts:
         L = labels[m]
-        control.append(f"  [{L}] t=0 & !done & !pending & en_{L} -> (t'=(sel_{L} ? 0 : 1));")
-    control.append("  [reveal] pending -> (t'=1);")
+        ready = f"t=0 & !done & !pending"
+        for guard, update in g.steps(m):
+            if slips[m]:
+                stay = f"{q}:(t'=1)"  # a slip: R stays where it is, every status is kept
+                robot.append(f"  [{L}] {ready} & !sel_{L} & {parenthesise(guard)} -> {1 - q}:{update}&(t'=1) + {stay};")
+                robot.append(f"  [{L}] {ready} & sel_{L} & {parenthesise(guard)} -> {1 - q}:(pa'={m + 1}) + {stay};")
+            else:
+                robot.append(f"  [{L}] {ready} & !sel_{L} & {parenthesise(guard)} -> {update}&(t'=1);")
+            robot.append(f"  [reveal] {conjoin(f'pa={m + 1}', guard)} -> {update}&(pa'=0)&(t'=1);")
+        if not slips[m]:
+            robot.append(f"  [{L}] {ready} & sel_{L} & en_{L} -> (pa'={m + 1});")
     for j in movers:
-        control.append(f"  [move{j}] t={j} & !done -> (t'={(j + 1) % (n + 1)});")
-    control += ["  [stay] done -> true;", "endmodule"]
-
-    robot = ["module robot", *wt.robot_decl(), f"  pa : [0..{t.n_actions}] init 0; // R's pending action + 1 (selector states)"]
-    for m in acts:
-        L = labels[m]
-        for guard, update in g.steps(m):
-            robot.append(f"  [{L}] {conjoin(f'!sel_{L}', guard)} -> {update};")
-        robot.append(f"  [{L}] sel_{L} -> (pa'={m + 1});")
-        for guard, update in g.steps(m):
-            robot.append(f"  [reveal] {conjoin(f'pa={m + 1}', guard)} -> {update}&(pa'=0);")
-    robot.append("endmodule")
+        robot.append(f"  [move{j}] t={j} & !done -> (t'={(j + 1) % (n + 1)});")
+    robot += ["  [stay] done -> true;", "endmodule"]
 
     mover_lines: list[str] = []
     grid = world.grid
@@ -385,21 +392,22 @@ def step_game(scenario: Scenario, world: World, refinement: Refinement, property
         k = f"k{j}"
         start_visible = bool(t.is_visible(np.array([v0]), np.array([grid.index(mover.start)]))[0])
         out = ["", f"module mover{j} // {mover.name}", *wt.mover_decl(j, mover.start if start_visible else (0, 0))]
-        out.append(f"  {k} : [0..3] init {VISIBLE if start_visible else FAR}; "
-                   "// 0 visible, 1 known but invisible, 2 far, 3 pending")
+        out.append(f"  {k} : [0..2] init {VISIBLE if start_visible else FAR}; // 0 visible, 1 known but invisible, 2 far")
         for m in acts:
             L = labels[m]
-            out.append(f"  // R's {L}: without a choice for p2, then with one (far movers pending)")
-            out.append(f"  [{L}] !sel_{L} & {k}={VISIBLE} -> {g.lost_update(m, j)};")
-            out.append(f"  [{L}] !sel_{L} & {k}={FAR} & hides_{L} -> true;")
-            for c in forced[m]:
-                out.append(f"  [{L}] !sel_{L} & {k}={FAR} & {new_cells[m][c]} -> {g.appear(j, c)};")
-            out.append(f"  [{L}] sel_{L} & {k}={VISIBLE} -> true;")
-            out.append(f"  [{L}] sel_{L} & {k}={FAR} -> ({k}'={PENDING});")
+            if not slips[m]:
+                out.append(f"  // R's {L} without a choice for p2 (with one, the selector's [reveal] resolves it)")
+                out.append(f"  [{L}] !sel_{L} & {k}={VISIBLE} -> {g.lost_update(m, j)};")
+                out.append(f"  [{L}] !sel_{L} & {k}={FAR} & hides_{L} -> true;")
+                for c in forced[m]:
+                    out.append(f"  [{L}] !sel_{L} & {k}={FAR} & {new_cells[m][c]} -> {g.appear(j, c)};")
+                out.append(f"  [{L}] sel_{L} -> true;")
+            else:
+                out.append(f"  // R's {L} (slip): the selector's [reveal] says where a far mover turns out to be")
             out.append(f"  [reveal] pa={m + 1} & {k}={VISIBLE} -> {g.lost_update(m, j)};")
-            out.append(f"  [reveal] pa={m + 1} & {k}={PENDING} & hides_{L} -> ({k}'={FAR});")
+            out.append(f"  [reveal] pa={m + 1} & {k}={FAR} & hides_{L} -> true;")
             for c, name in new_cells[m].items():
-                out.append(f"  [reveal] pa={m + 1} & {k}={PENDING} & {name} -> {g.appear(j, c)};")
+                out.append(f"  [reveal] pa={m + 1} & {k}={FAR} & {name} -> {g.appear(j, c)};")
         out.append("  // its own turn: it moves from its cell; if far, from a cell p2 picks")
         out.append(f"  [move{j}] {k}={FAR} & deep -> true;")
         for c in range(grid.n_free):
@@ -412,7 +420,7 @@ def step_game(scenario: Scenario, world: World, refinement: Refinement, property
         out.append("endmodule")
         mover_lines += out
 
-    lines += g.formulas + body + [""] + control + [""] + robot + mover_lines
+    lines += g.formulas + body + [""] + robot + mover_lines
     lines += ["", 'label "goal" = !pending & at_goal;', 'label "collision" = crash;',
               'label "selector" = pending; // p2 resolves far movers after R\'s action']
     return "\n".join(lines) + "\n"
