@@ -576,16 +576,8 @@ def _size_params() -> list:
 
 
 def test_size_table_lists_every_example() -> None:
-    """The table has a row per example file the smg export takes (a heading robot without slip, no field of view)."""
-    import lang
-    from symgame.model import Movement
-
-    def smg_exportable(path) -> bool:
-        scenario = lang.load_file(path)
-        robot = scenario.robot
-        return robot.movement is Movement.HEADING and robot.slip == 0 and scenario.fov == 360
-
-    assert sorted(_size_rows()) == sorted(p.name for p in EXAMPLES.glob("*.sg") if smg_exportable(p))
+    """The table has a row per example file (the smg export takes every robot, slip and graph world)."""
+    assert sorted(_size_rows()) == sorted(p.name for p in EXAMPLES.glob("*.sg"))
 
 
 @pytest.mark.parametrize(("name", "storm"), _size_params())

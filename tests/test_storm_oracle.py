@@ -399,11 +399,12 @@ def test_random_worlds_with_movement_and_slip(scenario: Scenario) -> None:
     assert result.game.value <= result.lifted.value + TOL <= result.mdp.value + 2 * TOL
 
 
-def test_smg_export_refuses_compass_and_slip() -> None:
-    """The SMG encodes a heading robot without slip only; it says so instead of a wrong game."""
-    from symgame.export import ExportError
-
+def test_smg_export_takes_compass_and_slip() -> None:
+    """The SMG encodes a compass robot and slip (symgame.export.game_steps): Storm's build has
+    the predicted size and the explicit game value (tests/test_export_smg_steps.py has more)."""
     scenario = SCENARIOS["sc1-3x3"]
     for robot in (replace(scenario.robot, movement=Movement.COMPASS), replace(scenario.robot, slip=Fraction(1, 2))):
-        with pytest.raises(ExportError, match="heading robot without slip"):
-            export(replace(scenario, robot=robot), "prism-smg", SolveOptions())
+        s = replace(scenario, robot=robot)
+        text = export(s, "prism-smg", SolveOptions())
+        assert storm_smg_counts(text) == predicted_counts(s)
+        assert game_value(text) == pytest.approx(explicit(s).game.value, abs=TOL)

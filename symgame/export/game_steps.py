@@ -13,16 +13,19 @@ degrees.
 Per action ``L`` and R position, as in the heading robot's file: ``new_L_X_Y`` (the step
 makes ``(X, Y)`` visible), ``hides_L`` (some hidden cell stays hidden), ``split_L`` (a far
 mover has two or more outcomes) and ``ahead_L{j}`` (mover ``j``'s cell is seen after the
-step). Where ``split_L`` holds and a mover is far, ``[L]`` only records the action in R's
-variable ``pa`` (the *pending action*, ``L``'s index + 1) and marks the far movers
-pending; the selector state (``p2``) resolves them with ``[reveal]`` commands, one per
-outcome and mover, which PRISM composes into one choice per combination, and R's step is
-done in the same transition. ``pa`` is 0 in every block, so the PRISM model has exactly
-the states of the game symgame solves: its blocks and one selector per (block, action)
-with a real choice of the adversary (`symgame.explicit.game`). Slip (section 10.2) is not
-encoded: a slipped step must leave every mover's status as it was while the step that
-succeeds reveals, and PRISM draws the probabilistic outcomes of synchronised modules
-independently.
+step). Where ``sel_L`` holds, ``[L]`` only records the action in R's variable ``pa`` (the
+*pending action*, ``L``'s index + 1); the selector state (``p2``) resolves the far movers
+with ``[reveal]`` commands, one per outcome and mover, which PRISM composes into one choice
+per combination, and R's step is done in the same transition. ``pa`` is 0 in every block,
+so the PRISM model has the states of the game symgame solves: its blocks and one selector
+per (block, action) with a real choice of the adversary (`symgame.explicit.game`).
+
+Slip (section 10.2): PRISM draws the outcomes of synchronised modules independently, so R's
+module (which also holds the turn ``t``) draws the slip alone: with ``q`` R stays and every
+status is kept, with ``1 - q`` R succeeds, directly where that changes no status, else
+through the selector (``sel_L``: the success changes a status). The value is the game's,
+since the slip block does not depend on the adversary's choice; the size is the stored
+game's plus the selectors of single outcomes (`symgame.export.game.predicted_counts`).
 """
 
 from __future__ import annotations
