@@ -319,6 +319,87 @@ def test_a_stay_counts_in_the_multi_step_counter():
     assert r.game.value <= r.lifted.value + TOL <= r.mdp.value + 2 * TOL
 
 
+# A forced path r0 -> r1 -> r2 -> r3 -> door -> g (one action "go", so every engine's
+# strategy is the same and lifted = MDP = the exact safety); the mover walks m0 - m1 - door;
+# R sees m0 from r0 and m1 from door, nothing else (every node sees itself). A second, out of
+# reach corridor p0 .. p4 only makes the mover graph's diameter 4, so the multi-step
+# counter reaches 3 before it is capped.
+STAY_PATH = """graph {{
+  node r0 at (0, 0); node r1 at (1, 0); node r2 at (2, 0); node r3 at (3, 0); node door at (4, 0);
+  node g at (5, 0); node m0 at (2, 2); node m1 at (3, 2);
+  node p0 at (0, 4); node p1 at (1, 4); node p2 at (2, 4); node p3 at (3, 4); node p4 at (4, 4);
+  edge m0 - m1 - door;
+  edge p0 - p1 - p2 - p3 - p4;
+  action go: r0 -> r1, r1 -> r2, r2 -> r3, r3 -> door, door -> g;
+  sees r0: m0;
+  sees door: m1;
+}}
+robot at r0;
+goal g;
+mover VC at m0{stay};
+"""
+
+
+def _exact_moves_history(world, tables):
+    """Return the other reading of the multi-step rule: every turn is a move (a stay does
+    not count), so after ``m`` turns the mover is exactly ``m`` moves from ``l``: only cells at
+    a distance ``d <= m`` with ``d = m`` modulo 2 (a grid or path is bipartite)."""
+    from symgame.world.history import MultiStepHistory
+
+    class ExactMoves(MultiStepHistory):
+        def admits(self, info, rcell, cells):
+            last, moves = self.decode(info)
+            d = self.dist[np.maximum(last, 0), np.asarray(cells, dtype=np.int64)]
+            return (last < 0) | ((d <= moves) & ((moves - d) % 2 == 0))
+
+        def count(self, info, rcell):
+            info = np.asarray(info, dtype=np.int64)
+            rcell = np.broadcast_to(np.asarray(rcell, dtype=np.int64), info.shape)
+            out = self.tables.n_invisible(rcell).astype(np.int64)
+            hidden = self.world.visible.toarray() == 0
+            cells = np.arange(self.n_cells)
+            for i in np.flatnonzero(info > 0):  # a tiny test world: a loop is fine
+                out[i] = int((self.admits(np.full(cells.size, info[i]), rcell[i], cells) & hidden[rcell[i]]).sum())
+            return out
+
+    return ExactMoves(world, tables)
+
+
+@pytest.mark.parametrize("engine", ["explicit", "hybrid", "symbolic"])
+def test_a_stay_counts_in_the_multi_step_game_value(engine):
+    # docs/semantics.md 10.1: the multi-step counter counts the mover's turns, a stay like a
+    # move, and a cell at any distance d <= m from the last seen cell l stays allowed.
+    # By hand, stay s = 1/2. R goes r0 -> r1 (VC, seen at m0, is lost: known at m0); VC's
+    # turn 1 ends hidden: (l, m) = (m0, 1); R -> r2, turn 2: m = 2; R -> r3, turn 3: m = 3,
+    # and no cell of VC's corridor was visible on the way, so no choice of Player 2 showed
+    # VC. At m = 3 the allowed set is {m0, m1, door} (distances 0, 1, 2); R's step onto
+    # door finds VC there if Player 2 puts it there: a collision, game value 0.
+    # Exact safety (lifted = MDP, R has one action): VC's cells after turns 1, 2, 3 are
+    # m0 1/2, m1 1/2; m0 3/8, m1 1/2, door 1/8; m0 5/16, m1 1/2, door 3/16. R is caught on
+    # door with 3/16, and by VC's move m1 -> door (1/4) with 1/2 * 1/4: 1 - 3/16 - 1/8 = 11/16.
+    # The other reading (every turn a move, exactly m moves from l: d = m mod 2) allows only
+    # m1 at m = 3: VC then shows at m1 and catches R with 1/4, value 3/4 > 11/16: unsound.
+    # With stay 0 the same reading gives 1/2, exactly the safety (VC is on m1 after 3 moves).
+    from symgame.explicit.game import build_abstract_game
+    from symgame.solving import solve_game
+    from symgame.world.cells import cell_tables
+
+    s = lang.load_string(STAY_PATH.format(stay=" stay 1/2"))
+    r = _solve(engine, s, Refinement.MULTI_STEP)
+    assert r.game.value == pytest.approx(float(Fraction(0)), abs=TOL)
+    assert r.lifted.value == pytest.approx(float(Fraction(11, 16)), abs=TOL)
+    assert r.mdp.value == pytest.approx(float(Fraction(11, 16)), abs=TOL)
+    if engine != "explicit":
+        return
+    for stay, other, safety in ((" stay 1/2", Fraction(3, 4), Fraction(11, 16)), ("", Fraction(1, 2), Fraction(1, 2))):
+        scenario = lang.load_string(STAY_PATH.format(stay=stay))
+        w = build_world(scenario)
+        t = cell_tables(w)
+        game = build_abstract_game(w, t, Refinement.MULTI_STEP, history=_exact_moves_history(w, t)).game
+        assert solve_game(game, tolerance=1e-12).values[game.initial] == pytest.approx(float(other), abs=TOL)
+        assert _solve("explicit", scenario, Refinement.MULTI_STEP).lifted.value == pytest.approx(float(safety), abs=TOL)
+
+
 def test_the_simulator_samples_a_models_table():
     from symgame.simulate import _sample_moves
 
