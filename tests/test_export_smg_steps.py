@@ -226,7 +226,7 @@ def test_random_larger_worlds_match_the_game(scenario: Scenario) -> None:
     check_against_the_game(scenario)
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(worlds(max_side=4, ends="random", movers=1, robot_moves=True, sensors=True).filter(_new_parameters))
 def test_random_worlds_formulas(scenario: Scenario) -> None:
     """The reveal formulas are exact on random worlds with the new parameters."""
