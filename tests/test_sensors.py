@@ -316,12 +316,13 @@ def test_three_engines_agree_on_random_sensor_worlds(scenario, refinement):
     _assert_engines_agree(scenario, (refinement,))
 
 
-def test_the_game_export_refuses_a_field_of_view():
+def test_the_game_export_takes_a_field_of_view():
+    # formerly refused; tests/test_export_smg_steps.py checks the file against Storm and the game
     from symgame.export.prism import export
 
     s = lang.load_string(BASE + "view 2 fov 90;")
-    with pytest.raises(UnsupportedError, match="field of view"):
-        export(s, "prism-smg", SolveOptions(refinement=Refinement.ONE_STEP))
+    text = export(s, "prism-smg", SolveOptions(refinement=Refinement.ONE_STEP))
+    assert "formula new_left_" in text or "formula hides_left" in text  # a turn changes R's view
 
 
 STORM_SENSOR_WORLDS = {
