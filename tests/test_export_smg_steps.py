@@ -239,3 +239,17 @@ def test_random_graph_worlds_match_the_game(scenario: Scenario) -> None:
     """Random graph worlds (explicit or derived visibility, slip 0 or 1/4, movement models)."""
     check_against_the_game(scenario)
     check_formulas(scenario)
+
+
+@pytest.mark.parametrize("name", ["sc1_slip.sg", "sc1_forward_camera.sg", "warehouse_compass.sg"])
+def test_step_exports_stay_compact(name: str) -> None:
+    """Compact like the heading robot's file (tests/test_export_prism.py::test_export_10x10_is_compact):
+    a few commands per free cell and action, formulas per cell, no decimals; SC1 10x10's
+    heading-robot file is 75 kB with 226 commands."""
+    s = lang.load_file(EXAMPLES / name)
+    text = smg(s)
+    commands = [line for line in text.splitlines() if line.startswith("  [")]
+    n_actions = build_world(s).robot.n_actions
+    assert len(text) < 300_000
+    assert len(commands) <= 2 * s.free_cell_count + 60 * n_actions
+    assert not re.search(r"\d\.\d", text)  # exact rationals only
