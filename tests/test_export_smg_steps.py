@@ -249,7 +249,6 @@ def test_step_exports_stay_compact(name: str) -> None:
     s = lang.load_file(EXAMPLES / name)
     text = smg(s)
     commands = [line for line in text.splitlines() if line.startswith("  [")]
-    n_actions = build_world(s).robot.n_actions
     assert len(text) < 300_000
-    assert len(commands) <= 2 * s.free_cell_count + 60 * n_actions
+    assert len(commands) <= 5 * s.free_cell_count  # never one per state (thousands of states here)
     assert not re.search(r"\d\.\d", text)  # exact rationals only
