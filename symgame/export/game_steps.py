@@ -371,7 +371,7 @@ def step_game(scenario: Scenario, world: World, refinement: Refinement, property
              f"  pa : [0..{t.n_actions}] init 0; // R's pending action + 1 (selector states)"]
     for m in acts:
         L = labels[m]
-        ready = f"t=0 & !done & !pending"
+        ready = "t=0 & !done & !pending"
         for guard, update in g.steps(m):
             if slips[m]:
                 stay = f"{q}:(t'=1)"  # a slip: R stays where it is, every status is kept
