@@ -5,6 +5,11 @@ The time of each phase is recorded for the report; a phase that runs longer than
 announces itself on stderr while it runs and says when it is done, so a user waiting on a
 large grid sees what is happening. An interrupt (Ctrl-C) that arrives inside a phase
 carries the innermost phase's name as ``symgame_phase``, for the CLI's one-line message.
+
+Long iterations inside a phase (the interval iterations of `symgame.solving.interval` and
+`symgame.symbolic.solve`) ask `iteration_ticker` for a callback and call it after every
+sweep; every `TICK_SECONDS` it prints the phase (the model), the sweep and the current
+bounds at the initial state. A `Progress` without a stream (``-q``) prints nothing.
 """
 
 from __future__ import annotations
@@ -12,9 +17,18 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TextIO
+
+TICK_SECONDS = 5.0
+"""Seconds between two progress lines of a long iteration (`iteration_ticker`)."""
+
+_active = threading.local()
+"""Per thread, the stack of open phases with a stream: ``(progress, name)``."""
+
+Ticker = Callable[[int, float, float], None]
+"""``ticker(sweep, lower, upper)``: called by an iteration after each sweep."""
 
 
 class Progress:
@@ -47,6 +61,9 @@ class Progress:
             timer.daemon = True
             timer.start()
         start = time.perf_counter()
+        stack = _phases()
+        if self.stream is not None:
+            stack.append((self, name))
         try:
             yield
         except KeyboardInterrupt as interrupt:
@@ -55,6 +72,8 @@ class Progress:
                 interrupt.symgame_phase = name  # type: ignore[attr-defined]
             raise
         finally:
+            if self.stream is not None and stack and stack[-1] == (self, name):
+                stack.pop()
             elapsed = time.perf_counter() - start
             if timer is not None:
                 timer.cancel()
@@ -66,3 +85,32 @@ class Progress:
 def silent() -> Progress:
     """Return a progress recorder that prints nothing."""
     return Progress(stream=None)
+
+
+def _phases() -> list[tuple[Progress, str]]:
+    """Return this thread's stack of open phases that print."""
+    if not hasattr(_active, "stack"):
+        _active.stack = []
+    return _active.stack
+
+
+def iteration_ticker(every: float = TICK_SECONDS) -> Ticker | None:
+    """Return a callback for a long iteration in the innermost open phase, or None if nothing prints.
+
+    The callback, ``ticker(sweep, lower, upper)``, is cheap (one clock read); every
+    ``every`` seconds it prints ``<phase>: sweep N, initial state [lower, upper]`` on the
+    phase's stream (the line the CLI shows while a model is solved; quiet with ``-q``).
+    """
+    stack = _phases()
+    if not stack:
+        return None
+    progress, name = stack[-1]
+    due = [time.perf_counter() + every]
+
+    def tick(sweep: int, lower: float, upper: float) -> None:
+        now = time.perf_counter()
+        if now >= due[0]:
+            due[0] = now + every
+            progress.note(f"{name}: sweep {sweep:,}, initial state [{lower:.7f}, {upper:.7f}]")
+
+    return tick

@@ -52,3 +52,27 @@ def test_verified_guess_is_sound_and_refuses_a_guess_below_the_value():
     # ... and a later one proves the raised vector, which is sound again
     later = verified_guess(system, None, None, np.array([0.4]), 1e-7)
     assert later is not None and later[0] >= 0.5
+
+
+def stale_reply_game():
+    """A game whose Player-2 reply, read off the early lower iterate, is wrong for thousands of sweeps.
+
+    State 0 (Player 1): go to 1, or a loop that keeps 0.99999 (the upper iterate from 1 is
+    slow). State 1 (Player 2): to state 2, or a coin giving goal with 0.55. State 2 (Player 1)
+    reaches goal with 0.6 in the end, but its lower iterate creeps (0.999 per sweep), so the
+    first reply picks state 2 (value 0.6); the optimal reply is the coin (0.55), the game value
+    0.55. No guess near 0.55 is a pre-fixpoint of the MDP against the first reply.
+    """
+    G, B = 3, 4
+    return make_game([1, 2, 1, 1, 1],
+                     [[{1: 1.0}, {0: 0.99999, B: 0.00001}], [{2: 1.0}, {G: 0.55, B: 0.45}],
+                      [{2: 0.999, G: 0.0006, B: 0.0004}], [{G: 1.0}], [{B: 1.0}]], goal=[G], bad=[B])
+
+
+def test_a_game_guess_is_verified_by_the_game_operator_not_by_a_stale_reply():
+    sol = solve_game(stale_reply_game(), precision=1e-3, method="gauss-seidel", at_initial=True,
+                     max_iterations=40_000)
+    lo, hi = sol.interval(0)
+    assert sol.converged, sol.stopping_rule
+    assert lo <= 0.55 <= hi and hi - lo <= 1e-3
+    assert sol.replies == 1  # the reply was never taken again: the guess alone closed the gap

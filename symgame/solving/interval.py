@@ -49,6 +49,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from symgame.progress import iteration_ticker
 from symgame.solving.bellman import Block, BellmanSystem, extended_zeros, ranges
 from symgame.solving.qualitative import ChoiceGraph, attractor, first_in_group
 
@@ -80,7 +81,10 @@ SLOW_WINDOW = 16
 SLOW_FACTOR = 10
 """The upper iterate counts as slow when it needs more than this many times the sweeps run so far."""
 
-__all__ = ["GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation",
+SLOW_AFTER = 16 * SLOW_WINDOW
+"""The slow test waits for half the lower sweeps before the first reply, but never longer than this."""
+
+__all__ = ["GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_AFTER", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation",
            "IntervalRun", "Sweeper", "closed_rows", "end_components", "interval_iteration", "local_rows",
            "player2_reply", "restrict", "upper_is_slow", "verified_guess"]
 
@@ -372,6 +376,13 @@ def interval_iteration(
     low = Sweeper.start(system, bounds, 0.0)
     best = np.ones(n)
     game = system.has_minimiser
+    ticker = iteration_ticker()
+
+    def tick() -> None:
+        if ticker is not None:
+            at = watch if watch is not None else int(np.argmax(best - low.values))
+            ticker(low.sweeps, float(low.values[at]), float(best[at]))
+
     if game:
         # a reply to the zero vector is arbitrary: first let the lower iterate find its shape.
         # Its change is measured only every MEASURE_EVERY sweeps (the reply may come a few
@@ -380,6 +391,7 @@ def interval_iteration(
             measure = (low.sweeps + 1) % MEASURE_EVERY == 0
             if low.sweep(measure=measure) <= precision and measure:
                 break
+            tick()
     keep = player2_reply(system, low.values) if game else None
 
     def upper_for(keep: np.ndarray | None) -> tuple[Sweeper, Deflation | None]:
@@ -410,12 +422,22 @@ def interval_iteration(
         if width() <= goal or low.sweeps >= max_sweeps:
             break
         rounds += 1
-        low.sweep(measure=False)
+        try_guess = guessing and rounds % GUESS_EVERY == 0
+        change = low.sweep(measure=try_guess)
+        tick()
         if guessing:
-            # the upper iterate from 1 is too slow to be worth its sweeps: only guesses from now on
-            if rounds % GUESS_EVERY == 0:
-                # 0.9: room for the rounding of lower + delta - lower
-                guess = verified_guess(up.system, up.parts, deflation, low.values, 0.9 * goal)
+            # the upper iterate from 1 is too slow to be worth its sweeps: only guesses from now on.
+            # A guess lower + delta cannot be a pre-fixpoint while a lower sweep still moves some
+            # state by more than delta: such tries are skipped (they would cost GUESS_SWEEPS sweeps)
+            if try_guess and change <= 0.9 * goal:
+                # 0.9: room for the rounding of lower + delta - lower. A game's guess is verified
+                # by the game's own operator, not by the MDP against the reply: that reply was
+                # read off an early lower iterate and may be suboptimal, and then no guess near
+                # the game's value is a pre-fixpoint of its MDP (docs/certified.md, SC3 components)
+                if game:
+                    guess = verified_guess(system, low.parts, None, low.values, 0.9 * goal)
+                else:
+                    guess = verified_guess(up.system, up.parts, deflation, low.values, 0.9 * goal)
                 if guess is not None:
                     guessed = True
                     np.minimum(best, guess, out=best)
@@ -430,7 +452,7 @@ def interval_iteration(
         np.minimum(best, up.values, out=best)  # every upper iterate is sound: keep the least
         if not guessing and rounds % SLOW_WINDOW == 0:
             now = width()
-            guessing = rounds >= max(4 * SLOW_WINDOW, settle // 2) and last_width is not None and upper_is_slow(
+            guessing = rounds >= max(4 * SLOW_WINDOW, min(settle // 2, SLOW_AFTER)) and last_width is not None and upper_is_slow(
                 last_width, now, goal, SLOW_FACTOR * (settle + rounds))
             last_width = now
         if game and moved <= precision / 4 and width() > goal:
