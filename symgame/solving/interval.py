@@ -81,7 +81,7 @@ SLOW_WINDOW = 16
 SLOW_FACTOR = 10
 """The upper iterate counts as slow when it needs more than this many times the sweeps run so far."""
 
-SLOW_AFTER = 16 * SLOW_WINDOW
+SLOW_AFTER = 8 * SLOW_WINDOW
 """The slow test waits for half the lower sweeps before the first reply, but never longer than this."""
 
 __all__ = ["GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_AFTER", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation",
