@@ -7,8 +7,8 @@ large grid sees what is happening. An interrupt (Ctrl-C) that arrives inside a p
 carries the innermost phase's name as ``symgame_phase``, for the CLI's one-line message.
 
 Long iterations inside a phase (the interval iterations of `symgame.solving.interval` and
-`symgame.symbolic.solve`) ask `iteration_ticker` for a callback and call it after every
-sweep; every `TICK_SECONDS` it prints the phase (the model), the sweep and the current
+`symgame.symbolic.solve`) ask `iteration_ticker` for a `Ticker` and ask it after every
+sweep whether a line is due; every `TICK_SECONDS` it prints the phase (the model), the sweep and the current
 bounds at the initial state. A `Progress` without a stream (``-q``) prints nothing.
 """
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TextIO
 
@@ -26,9 +26,6 @@ TICK_SECONDS = 5.0
 
 _active = threading.local()
 """Per thread, the stack of open phases with a stream: ``(progress, name)``."""
-
-Ticker = Callable[[int, float, float], None]
-"""``ticker(sweep, lower, upper)``: called by an iteration after each sweep."""
 
 
 class Progress:
@@ -94,23 +91,34 @@ def _phases() -> list[tuple[Progress, str]]:
     return _active.stack
 
 
-def iteration_ticker(every: float = TICK_SECONDS) -> Ticker | None:
-    """Return a callback for a long iteration in the innermost open phase, or None if nothing prints.
+class Ticker:
+    """Progress lines of one long iteration: `due` says whether a line is wanted now (one clock read)."""
 
-    The callback, ``ticker(sweep, lower, upper)``, is cheap (one clock read); every
-    ``every`` seconds it prints ``<phase>: sweep N, initial state [lower, upper]`` on the
-    phase's stream (the line the CLI shows while a model is solved; quiet with ``-q``).
+    def __init__(self, progress: Progress, name: str, every: float) -> None:
+        self.progress = progress
+        self.name = name
+        self.every = every
+        self.next = time.perf_counter() + every
+
+    def due(self) -> bool:
+        """Return whether the next line is due (then `report` is expected)."""
+        return time.perf_counter() >= self.next
+
+    def report(self, sweep: int, lower: float, upper: float) -> None:
+        """Print ``<phase>: sweep N, initial state [lower, upper]`` and wait ``every`` seconds for the next."""
+        self.next = time.perf_counter() + self.every
+        self.progress.note(f"{self.name}: sweep {sweep:,}, initial state [{lower:.7f}, {upper:.7f}]")
+
+
+def iteration_ticker(every: float | None = None) -> Ticker | None:
+    """Return a `Ticker` for a long iteration in the innermost open phase, or None if nothing prints.
+
+    The iteration calls ``ticker.due()`` after every sweep and, when it is true,
+    ``ticker.report(sweep, lower, upper)`` with its bounds at the initial state: a line
+    every ``every`` seconds (default `TICK_SECONDS`) on the phase's stream (quiet with ``-q``).
     """
     stack = _phases()
     if not stack:
         return None
     progress, name = stack[-1]
-    due = [time.perf_counter() + every]
-
-    def tick(sweep: int, lower: float, upper: float) -> None:
-        now = time.perf_counter()
-        if now >= due[0]:
-            due[0] = now + every
-            progress.note(f"{name}: sweep {sweep:,}, initial state [{lower:.7f}, {upper:.7f}]")
-
-    return tick
+    return Ticker(progress, name, TICK_SECONDS if every is None else every)

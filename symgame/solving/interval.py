@@ -379,9 +379,9 @@ def interval_iteration(
     ticker = iteration_ticker()
 
     def tick() -> None:
-        if ticker is not None:
+        if ticker is not None and ticker.due():
             at = watch if watch is not None else int(np.argmax(best - low.values))
-            ticker(low.sweeps, float(low.values[at]), float(best[at]))
+            ticker.report(low.sweeps, float(low.values[at]), float(best[at]))
 
     if game:
         # a reply to the zero vector is arbitrary: first let the lower iterate find its shape.

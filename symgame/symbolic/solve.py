@@ -40,6 +40,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from symgame.progress import iteration_ticker
 from symgame.solving.certify import Certified, certify_rounds
 from symgame.solving.numeric import Extrapolation
 from symgame.solving.strategy import TIE_FACTOR
@@ -749,11 +750,14 @@ def certify_chain(
         up = bdd_to_add(mgr, undecided)
         lo, hi = initial_value(low), initial_value(up)
         goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)  # room for the widening
+        ticker = iteration_ticker()
         while hi - lo > goal and sweeps < max_iterations:
             # L <- F(L) from 0, U <- F(U) from 1: both monotone, L <= value <= U throughout
             low, up = system.apply(low), system.apply(up)
             sweeps += 1
             lo, hi = initial_value(low), initial_value(up)
+            if ticker is not None and ticker.due():
+                ticker.report(sweeps, lo, hi)
     slack = ROUNDING_SLACK
     return ChainInterval(lower=max(lo - slack, 0.0), upper=min(hi + slack, 1.0), iterations=sweeps,
                          lower_values=one + low, seconds=time.perf_counter() - start)
@@ -911,6 +915,7 @@ def interval_symbolic(
     else:
         system = SymbolicBellman.build(model, view, undecided, one)
         goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)  # room for the final widening
+        ticker = iteration_ticker()
         if game:
             # a reply to L = 0 is arbitrary: let L find its shape first (|F(L) - L| <= precision)
             while lower_sweeps < max_iterations:
@@ -918,6 +923,8 @@ def interval_symbolic(
                 lower_sweeps += 1
                 if low.equal_sup_norm(previous, precision):
                     break
+                if ticker is not None and ticker.due():
+                    ticker.report(lower_sweeps, at_start(low), 1.0)
 
         def upper_for(target: SymbolicModel) -> tuple[SymbolicBellman, SymbolicDeflation | None]:
             if chain:
@@ -950,6 +957,8 @@ def interval_symbolic(
             up = new
             lo = at_start(low)
             hi = at_start(up if kept is None else up.minimum(kept))
+            if ticker is not None and ticker.due():
+                ticker.report(lower_sweeps, lo, hi)
             if stalled and hi - lo > goal and upper_sweeps >= next_reply:
                 # U has (nearly) reached the value of the MDP against this reply, still too
                 # high: reply again to the improved L (every reply's U is sound; keep the least).
