@@ -78,6 +78,8 @@ class Run:
     peak_mb: float
     doc: dict = field(default_factory=dict)
     error: str = ""
+    cpu: float = 0.0
+    """CPU seconds of the child (user + system): on a loaded machine steadier than ``wall``."""
 
 
 BUILD_SCRIPT = r"""
@@ -116,9 +118,9 @@ def _rss_mb(pid: int) -> float:
 
 
 def measure(cmd: list[str], timeout: float | None = None, mem_limit_mb: float | None = None,
-            env: dict[str, str] | None = None, cwd: Path | None = None) -> tuple[int, str, str, float, float]:
+            env: dict[str, str] | None = None, cwd: Path | None = None) -> tuple[int, str, str, float, float, float]:
     """Run ``cmd`` (in ``env`` and ``cwd``, default this process's); return (status, stdout, stderr, wall seconds,
-    peak RSS in MB of the child).
+    peak RSS in MB of the child, CPU seconds of the child).
 
     The child is killed after ``timeout`` seconds (status -1, "timeout" in stderr) or when
     its resident memory passes ``mem_limit_mb`` (status -2), checked ten times a second.
@@ -148,10 +150,11 @@ def measure(cmd: list[str], timeout: float | None = None, mem_limit_mb: float | 
         wall = time.perf_counter() - start
         out.seek(0)
         err.seek(0)
+        cpu = usage.ru_utime + usage.ru_stime
         if reason:
-            return (-1 if "time" in reason else -2), "", reason, wall, usage.ru_maxrss / 1024.0
+            return (-1 if "time" in reason else -2), "", reason, wall, usage.ru_maxrss / 1024.0, cpu
         code = os.waitstatus_to_exitcode(status)
-        return code, out.read().decode(), err.read().decode(), wall, usage.ru_maxrss / 1024.0
+        return code, out.read().decode(), err.read().decode(), wall, usage.ru_maxrss / 1024.0, cpu
 
 
 @dataclass(frozen=True)
@@ -176,17 +179,18 @@ def run_symgame(engine: str, size: int, refine: str, mdp: bool, limits: Limits =
     env, cwd = None, None
     if checkout is not None:  # `python -m` puts the working directory first on sys.path: run there
         env, cwd = {**os.environ, "PYTHONPATH": str(checkout)}, checkout
-    code, out, err, wall, peak = measure(cmd, limits.timeout, limits.mem_limit_mb, env=env, cwd=cwd)
+    code, out, err, wall, peak, cpu = measure(cmd, limits.timeout, limits.mem_limit_mb, env=env, cwd=cwd)
     if code != 0:
-        return Run(engine, size, False, wall, peak, error=err.strip().splitlines()[-1] if err.strip() else f"exit {code}")
-    return Run(engine, size, True, wall, peak, json.loads(out))
+        return Run(engine, size, False, wall, peak, error=err.strip().splitlines()[-1] if err.strip() else f"exit {code}",
+                   cpu=cpu)
+    return Run(engine, size, True, wall, peak, json.loads(out), cpu=cpu)
 
 
 def run_build(engine: str, size: int, refine: str, limits: Limits = Limits()) -> Run:
     """Build (not solve) the SC1 game with ``engine``'s construction in a fresh process."""
     kind = "explicit" if engine == "explicit" else "symbolic"  # hybrid and symbolic share the construction
     cmd = [sys.executable, "-c", BUILD_SCRIPT, kind, str(SCENARIO), str(size), refine]
-    code, out, err, wall, peak = measure(cmd, limits.timeout, limits.mem_limit_mb)
+    code, out, err, wall, peak, _ = measure(cmd, limits.timeout, limits.mem_limit_mb)
     if code != 0:
         return Run(kind, size, False, wall, peak, error=err.strip().splitlines()[-1] if err.strip() else f"exit {code}")
     return Run(kind, size, True, wall, peak, json.loads(out))
@@ -196,11 +200,11 @@ def run_storm(size: int) -> Run:
     """Export the world MDP of SC1 size x size and build + solve it with Storm in a fresh process."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "mdp.prism"
-        code, _, err, _, _ = measure([sys.executable, "-m", "symgame.cli", "export", str(SCENARIO), "-c", f"W={size}",
+        code, _, err, _, _, _ = measure([sys.executable, "-m", "symgame.cli", "export", str(SCENARIO), "-c", f"W={size}",
                                       "-c", f"H={size}", "--format", "prism-mdp", "-o", str(path)])
         if code != 0:
             return Run("storm", size, False, 0.0, 0.0, error=err.strip()[-200:])
-        code, out, err, wall, peak = measure([sys.executable, "-c", STORM_SCRIPT, str(path)])
+        code, out, err, wall, peak, _ = measure([sys.executable, "-c", STORM_SCRIPT, str(path)])
         if code != 0:
             return Run("storm", size, False, wall, peak, error=err.strip()[-200:])
         return Run("storm", size, True, wall, peak, json.loads(out))
@@ -286,18 +290,20 @@ def table(runs: list[Run], storm: list[Run], builds: list[Run] = ()) -> str:
 def cost_table(pairs: list[tuple[Run, Run]]) -> str:
     """Return the Markdown table of certified against uncertified runs (``pairs``: certified, uncertified)."""
     lines = ["| N | engine | game width | game sweeps L / U | game solve s certified | uncertified | ratio | "
-             "end to end s certified | uncertified | ratio |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "end to end s certified | uncertified | ratio | end to end CPU s certified | uncertified | ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for cert, old in pairs:
         if not (cert.ok and old.ok):
             why = cert.error if not cert.ok else f"uncertified: {old.error}"
-            lines.append(f"| {cert.size} | {cert.engine} | failed: {why} | | | | | | | |")
+            lines.append(f"| {cert.size} | {cert.engine} | failed: {why} | | | | | | | | | | |")
             continue
         g, h = cert.doc["game"], old.doc["game"]
         solve_ratio = g["solve_seconds"] / h["solve_seconds"] if h["solve_seconds"] > 0 else float("nan")
+        cpu_ratio = cert.cpu / old.cpu if old.cpu > 0 else float("nan")
         lines.append(f"| {cert.size} | {cert.engine} | {_width(g)} | {_sweeps(g)} | {_fmt(g['solve_seconds'])} | "
                      f"{_fmt(h['solve_seconds'])} ({h.get('iterations', '-')} sweeps) | {solve_ratio:.2f} | "
-                     f"{_fmt(cert.wall)} | {_fmt(old.wall)} | {cert.wall / old.wall:.2f} |")
+                     f"{_fmt(cert.wall)} | {_fmt(old.wall)} | {cert.wall / old.wall:.2f} | "
+                     f"{_fmt(cert.cpu)} | {_fmt(old.cpu)} | {cpu_ratio:.2f} |")
     return "\n".join(lines)
 
 
