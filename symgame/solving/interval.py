@@ -72,6 +72,10 @@ MEASURE_EVERY = 4
 GUESS_SWEEPS = 8
 """Sweeps `verified_guess` runs from its guess before it gives up."""
 
+GAME_GUESS_SWEEPS = 2
+"""Sweeps of a game's guess (verified by the game's operator, no MEC levelling): a guess that does
+not verify within two sweeps rarely does later, and a failed try would cost `GUESS_SWEEPS` sweeps."""
+
 GUESS_EVERY = 16
 """Lower sweeps between two tries of `verified_guess` once the upper iterate is slow."""
 
@@ -84,7 +88,7 @@ SLOW_FACTOR = 10
 SLOW_AFTER = 8 * SLOW_WINDOW
 """The slow test waits for half the lower sweeps before the first reply, but never longer than this."""
 
-__all__ = ["GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_AFTER", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation",
+__all__ = ["GAME_GUESS_SWEEPS", "GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_AFTER", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation",
            "IntervalRun", "Sweeper", "closed_rows", "end_components", "interval_iteration", "local_rows",
            "player2_reply", "restrict", "upper_is_slow", "verified_guess"]
 
@@ -435,7 +439,7 @@ def interval_iteration(
                 # read off an early lower iterate and may be suboptimal, and then no guess near
                 # the game's value is a pre-fixpoint of its MDP (docs/certified.md, SC3 components)
                 if game:
-                    guess = verified_guess(system, low.parts, None, low.values, 0.9 * goal)
+                    guess = verified_guess(system, low.parts, None, low.values, 0.9 * goal, sweeps=GAME_GUESS_SWEEPS)
                 else:
                     guess = verified_guess(up.system, up.parts, deflation, low.values, 0.9 * goal)
                 if guess is not None:
