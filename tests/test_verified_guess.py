@@ -7,9 +7,11 @@ When the upper iterate from 1 is far slower than the lower one, `interval_iterat
 from __future__ import annotations
 
 import numpy as np
+import pytest
+from test_certified import exact_game_values, inside
 from test_solving_games import make_game
 
-from symgame.solving import solve_game
+from symgame.solving import interval, solve_game
 from symgame.solving.bellman import BellmanSystem
 from symgame.solving.interval import verified_guess
 from symgame.solving.qualitative import ChoiceGraph, almost_sure_attractor, positive_attractor
@@ -76,3 +78,42 @@ def test_a_game_guess_is_verified_by_the_game_operator_not_by_a_stale_reply():
     assert sol.converged, sol.stopping_rule
     assert lo <= 0.55 <= hi and hi - lo <= 1e-3
     assert sol.replies == 1  # the reply was never taken again: the guess alone closed the gap
+
+
+def loopy_game(rng: np.random.Generator):
+    """A random game of 4-6 undecided states whose choices mostly stay put (0.9 to 0.99), plus goal
+    and bad: the iterates creep, so a forced slow-upper rule really has to guess."""
+    n = int(rng.integers(4, 7))
+    goal, bad = n, n + 1
+    players = rng.choice([1, 2], size=n).tolist() + [1, 1]
+    choices = []
+    for s in range(n):
+        rows = []
+        for _ in range(int(rng.integers(1, 3))):
+            stay = float(rng.choice([0.9, 0.97, 0.99]))
+            other = int(rng.integers(0, n))
+            split = float(rng.uniform(0.1, 0.9)) * (1 - stay)
+            row = {s: stay, goal: split, bad: 1 - stay - split}
+            if other != s and rng.random() < 0.5:  # sometimes move on instead of ending
+                row[other], row[bad] = row[bad], 0.0
+            rows.append({t: p for t, p in row.items() if p > 0})
+        choices.append(rows)
+    return make_game(players, choices + [[{goal: 1.0}], [{bad: 1.0}]], goal=[goal], bad=[bad])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_forced_game_guesses_still_contain_the_exact_value(seed: int, monkeypatch) -> None:
+    # the upper iterate counts as slow from round 4 on: only verified guesses lower the bound
+    monkeypatch.setattr(interval, "upper_is_slow", lambda *args: True)
+    monkeypatch.setattr(interval, "SLOW_WINDOW", 1)
+    monkeypatch.setattr(interval, "SLOW_AFTER", 1)
+    monkeypatch.setattr(interval, "GUESS_EVERY", 1)
+    game = loopy_game(np.random.default_rng(5000 + seed))
+    exact = exact_game_values(game)
+    precision = [1e-3, 1e-6][seed % 2]
+    sol = solve_game(game, precision=precision, method="gauss-seidel", max_iterations=20_000)
+    assert sol.converged, sol.stopping_rule
+    for s in range(game.n_states):
+        lo, hi = sol.interval(s)
+        assert inside(exact[s], lo, hi), (s, exact[s], lo, hi)
+        assert hi - lo <= precision
