@@ -302,14 +302,15 @@ def verified_guess(system: BellmanSystem, parts: list[Block] | None, deflation: 
                    lower: np.ndarray, delta: float, sweeps: int = GUESS_SWEEPS) -> np.ndarray | None:
     """Return a proven upper bound near ``lower + delta``, or None if none was found in ``sweeps`` sweeps.
 
-    The guess ``u0 = min(1, lower + delta)``, raised to its largest entry on every MEC, is
-    swept by the Bellman operator ``F`` of ``system`` (Gauss-Seidel over ``parts``):
-    ``u1, u2, ...``. As soon as a sweep does not increase any state (``u_k+1 <= u_k``),
-    ``u_k+1`` is a pre-fixpoint: every state was computed from values ``>= u_k+1``, so
-    ``F(u_k+1) <= u_k+1``, and by Knaster-Tarski the value (the least fixpoint) lies below
-    it. A game's ``system`` fixes a Player-2 reply, whose operator is above the game's, so
-    the bound holds for the game too. The bound is then deflated on the MECs (sound for any
-    upper bound). A sweep that puts some state below ``lower`` means the guess was too low.
+    The guess ``u0 = min(1, lower + delta)``, raised to its largest entry on every MEC of
+    ``deflation`` (if given), is swept by the Bellman operator ``F`` of ``system``
+    (Gauss-Seidel over ``parts``): ``u1, u2, ...``. As soon as a sweep does not increase any
+    state (``u_k+1 <= u_k``), ``u_k+1`` is a pre-fixpoint: every state was computed from
+    values ``>= u_k+1``, so ``F(u_k+1) <= u_k+1``, and by Knaster-Tarski the value (the least
+    fixpoint) lies below it. ``system`` may be a game (Player 2 minimising: `interval_iteration`
+    passes the game itself, with ``deflation`` None) or an MDP (Player 1 only); for an MDP
+    the bound is then deflated on the MECs (sound for any upper bound of that MDP). A sweep
+    that puts some state below ``lower`` means the guess was too low.
     This is optimistic value iteration (Hartmanns and Kaminski, CAV 2020), used when the
     upper iterate from 1 is slow (docs/certified.md).
     """
