@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from symgame.symbolic import _cudd
-from symgame.symbolic.dd_adapter import var_index
+from symgame.symbolic.dd_adapter import var_index, walk_nodes
 from symgame.symbolic.add import (
     ADD,
     EXACT_EPSILON,
@@ -402,7 +402,7 @@ def test_count_minterm_and_support(mgr, seed):
         if not np.array_equal(a.take([0], axis=i), a.take([1], axis=i))
     )
     assert f.support() == depends
-    assert f.dag_size() == sum(1 for _ in f._nodes())
+    assert f.dag_size() == len(walk_nodes(f.node).pointer)
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -22,6 +22,7 @@ from symgame.symbolic.dd_adapter import (
     swap,
     var_index,
     var_names_by_index,
+    walk_nodes,
 )
 
 
@@ -118,3 +119,49 @@ def test_bdd_to_add_after_dd_reordered_the_bdd(seed):
     assert add_to_bdd(f, bdd) == u
     del f
     mgr.close()
+
+
+def _walk_value(walk, bits):
+    """Return the leaf the walk's table reaches under variable assignment ``bits`` (ADD: no complement)."""
+    i = 0
+    while walk.index[i] != CONST_INDEX:
+        i = walk.then[i] if bits[walk.index[i]] else walk.else_[i]
+    return walk.leaf[i]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_walk_nodes_reads_every_add_node_once_with_its_leaves(seed):
+    rng = np.random.default_rng(seed)
+    table = rng.integers(0, 3, size=(2,) * 5).astype(float) / 2
+    mgr = AddManager(5)
+    f = mgr.from_dense(table, list(range(5)))
+    seen: list[int] = []
+
+    def hook(node: int) -> float:
+        seen.append(node)
+        return LIB.Cudd_V(node) * 10
+
+    walk = walk_nodes(f.node, hook)
+    assert len(walk.pointer) == len(set(walk.pointer)) == f.dag_size()
+    assert walk.pointer[0] == f.node
+    # the hook runs once per constant node, and its answers are the walk's leaves
+    constants = [p for p, i in zip(walk.pointer, walk.index) if i == CONST_INDEX]
+    assert sorted(seen) == sorted(constants) and len(constants) == f.count_leaves()
+    assert sorted(v / 10 for v, i in zip(walk.leaf, walk.index) if i == CONST_INDEX) == f.leaf_values()
+    assert not any(walk.neg)  # ADD edges carry no complement bit
+    for i, p in enumerate(walk.pointer):
+        if walk.index[i] != CONST_INDEX:
+            assert walk.pointer[walk.then[i]] == LIB.Cudd_T(p) and walk.pointer[walk.else_[i]] == LIB.Cudd_E(p)
+    for bits in itertools.product((0, 1), repeat=5):
+        assert _walk_value(walk, bits) == table[bits] * 10
+    del f
+    mgr.close()
+
+
+def test_bdd_nodes_is_the_walk_of_the_regular_root():
+    bdd, names = manager(4)
+    u = ~((bdd.var("v0") & bdd.var("v2")) | bdd.var("v3"))
+    walk = walk_nodes(node_pointer(u) & ~1)
+    nodes = bdd_nodes(u)
+    assert (nodes.index, nodes.then, nodes.else_, nodes.neg) == (walk.index, walk.then, walk.else_, walk.neg)
+    assert nodes.root_neg == 1 and any(walk.neg)

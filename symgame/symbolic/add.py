@@ -12,6 +12,12 @@ abstraction, cofactors, permutation.  Python loops over nodes only occur in
 conversions (`bdd_to_add`, `add_to_bdd`, `to_dense`, `from_dense`,
 `leaf_values`) and cost O(DAG size), never O(minterms).
 
+The layer is four modules, one job each: this one constructs ADDs (the manager, its
+references, constants, variables, cubes, ``ite``) and converts between dd BDDs and ADDs;
+`symgame.symbolic.add_ops` holds the pointwise arithmetic, comparisons, abstraction and
+substitution, `symgame.symbolic.add_tables` the leaf walks and dense tables (`ADD` and
+`AddManager` inherit both), `symgame.symbolic.add_errors` the errors and argument checks.
+
 Reference discipline: each `ADD` object owns exactly one CUDD reference to its
 node (taken right after the CUDD call that returned the node, released in
 `__del__`), and keeps its `AddManager` alive.  `AddManager.close()` checks
@@ -26,22 +32,30 @@ import math
 import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from ctypes import POINTER, byref, c_int
-from typing import TYPE_CHECKING, Any, Final, Union
-
-import numpy as np
-import numpy.typing as npt
+from typing import TYPE_CHECKING, Any, Union
 
 from symgame.symbolic._cudd import (
     CUDD_CACHE_SLOTS,
     CUDD_UNIQUE_SLOTS,
     LIB,
-    OPS,
     AddError,
     CuddSymbolError,
     int_array,
     libc_free,
     node_array,
 )
+from symgame.symbolic.add_errors import (
+    EXACT_EPSILON,
+    AddArgumentError,
+    AddLeakError,
+    AddManagerError,
+    CuddCallError,
+    check_index,
+    check_indices,
+    cudd_error_name,
+)
+from symgame.symbolic.add_ops import AddOps
+from symgame.symbolic.add_tables import AddTables, ManagerTables
 from symgame.symbolic.dd_adapter import CONST_INDEX, bdd_nodes, index_levels
 from symgame.symbolic.dd_adapter import var_names_by_index as dd_names_by_index
 
@@ -66,74 +80,10 @@ __all__ = [
 ]
 
 
-class AddArgumentError(AddError, ValueError):
-    """An argument to an ADD operation is out of range or malformed."""
-
-
-class AddManagerError(AddError):
-    """The manager is closed, or ADDs of two different managers were mixed."""
-
-
-class AddLeakError(AddError):
-    """CUDD references were still held when the manager was closed."""
-
-
-class CuddCallError(AddError):
-    """A CUDD call returned NULL (out of memory, invalid argument, ...)."""
-
-
-# Smallest positive double.  CUDD merges two constants a, b when a == b or
-# |a - b| < epsilon, and maps |v| < epsilon to 0.  With epsilon 0 the second
-# rule never fires, so -0.0 (e.g. from 0 - f, which CUDD computes by negating
-# leaves) becomes a constant node distinct from the zero node, and every
-# operator that tests `f == zero` by pointer (times, cmpl, ite, ...) then
-# misbehaves.  With the smallest subnormal, |a - b| < eps holds iff a == b
-# (IEEE subtraction is exact near 0), so comparison stays exact and -0.0
-# folds into 0.0.
-EXACT_EPSILON: Final = math.ulp(0.0)
-
-# Cudd_ErrorType, cudd.h (CUDD 3.0).
-_CUDD_ERRORS: Final = (
-    "CUDD_NO_ERROR",
-    "CUDD_MEMORY_OUT",
-    "CUDD_TOO_MANY_NODES",
-    "CUDD_MAX_MEM_EXCEEDED",
-    "CUDD_TIMEOUT_EXPIRED",
-    "CUDD_TERMINATION",
-    "CUDD_INVALID_ARG",
-    "CUDD_INTERNAL_ERROR",
-)
-
-_PLUS: Final = OPS["Cudd_addPlus"]
-_TIMES: Final = OPS["Cudd_addTimes"]
-_MINUS: Final = OPS["Cudd_addMinus"]
-_DIVIDE: Final = OPS["Cudd_addDivide"]
-_MAXIMUM: Final = OPS["Cudd_addMaximum"]
-_MINIMUM: Final = OPS["Cudd_addMinimum"]
-_OR: Final = OPS["Cudd_addOr"]
-_NOR: Final = OPS["Cudd_addNor"]
-_GREATER: Final = OPS["Cudd_addOneZeroMaximum"]  # [f > g]
-_KEEP_GEQ: Final = OPS["Cudd_addThreshold"]  # f if f >= g else 0
-
 Operand = Union["ADD", float]
 
 
-def _check_index(i: object, what: str = "variable index") -> int:
-    """Return `i` as an int after checking it is a non-negative integer."""
-    if isinstance(i, bool) or not isinstance(i, numbers.Integral) or int(i) < 0:
-        raise AddArgumentError(f"{what} must be a non-negative int, got {i!r}")
-    return int(i)
-
-
-def _check_indices(indices: Iterable[int], what: str = "variable index") -> list[int]:
-    """Return `indices` as a list of distinct non-negative ints."""
-    result = [_check_index(i, what) for i in indices]
-    if len(set(result)) != len(result):
-        raise AddArgumentError(f"{what}es must be distinct, got {result}")
-    return result
-
-
-class AddManager:
+class AddManager(ManagerTables):
     """Own one CUDD manager for ADDs: exact constants, no dynamic reordering.
 
     Variables are identified by their CUDD index; index i sits at level i
@@ -149,7 +99,7 @@ class AddManager:
         max_memory: int = 0,
     ) -> None:
         """Create a manager with `n_vars` variables (more appear on demand)."""
-        n_vars = _check_index(n_vars, "n_vars")
+        n_vars = check_index(n_vars, "n_vars")
         self._lib = LIB
         self._deref = LIB.Cudd_RecursiveDeref  # kept for __del__ at shutdown
         self._live = 0  # ADD objects alive (each owns one reference)
@@ -242,7 +192,7 @@ class AddManager:
     def _raise_null(self, op: str) -> None:
         code = int(self._lib.Cudd_ReadErrorCode(self.ptr))
         self._lib.Cudd_ClearErrorCode(self.ptr)
-        name = _CUDD_ERRORS[code] if 0 <= code < len(_CUDD_ERRORS) else str(code)
+        name = cudd_error_name(code)
         raise CuddCallError(f"{op} returned NULL, CUDD error code {name}")
 
     def _coerce(self, x: Operand) -> ADD:
@@ -272,7 +222,7 @@ class AddManager:
 
     def ensure_vars(self, n: int) -> None:
         """Make sure variables 0 .. n-1 exist."""
-        n = _check_index(n, "number of variables")
+        n = check_index(n, "number of variables")
         if n > self.n_vars:
             # BDD projection functions are owned by the manager: no Ref.
             if not self._lib.Cudd_bddIthVar(self.ptr, n - 1):
@@ -280,7 +230,7 @@ class AddManager:
 
     def level_of(self, i: int) -> int:
         """Return the level (position in the order) of variable `i`."""
-        i = _check_index(i)
+        i = check_index(i)
         self.ensure_vars(i + 1)
         return int(self._lib.Cudd_ReadPerm(self.ptr, i))
 
@@ -310,7 +260,7 @@ class AddManager:
 
     def var(self, i: int) -> ADD:
         """Return the 0/1 ADD of variable `i` (1 where x_i is true)."""
-        i = _check_index(i)
+        i = check_index(i)
         return self._wrap(self._lib.Cudd_addIthVar(self.ptr, i), "Cudd_addIthVar")
 
     def cube(self, assignment: Mapping[int, bool] | Iterable[int]) -> ADD:
@@ -320,9 +270,9 @@ class AddManager:
         indices means all positive.
         """
         if isinstance(assignment, Mapping):
-            items = [(_check_index(i), bool(b)) for i, b in assignment.items()]
+            items = [(check_index(i), bool(b)) for i, b in assignment.items()]
         else:
-            items = [(i, True) for i in _check_indices(assignment)]
+            items = [(i, True) for i in check_indices(assignment)]
         if not items:
             return self.one
         self.ensure_vars(max(i for i, _ in items) + 1)
@@ -345,50 +295,8 @@ class AddManager:
         node = self._lib.Cudd_addIte(self.ptr, cond._node, then._node, else_._node)
         return self._wrap(node, "Cudd_addIte")
 
-    def from_dense(self, values: npt.ArrayLike, var_indices: Sequence[int]) -> ADD:
-        """Return the ADD whose value table over `var_indices` is `values`.
 
-        `values` has shape (2,) * k; axis j is variable `var_indices[j]`, and
-        index 0 on it means that variable is false.  Built bottom-up one level
-        at a time with numpy: O(2^k) array work plus one CUDD call per node.
-        """
-        indices = _check_indices(var_indices)
-        arr = np.asarray(values, dtype=float)
-        k = len(indices)
-        if arr.shape != (2,) * k:
-            raise AddArgumentError(
-                f"values must have shape {(2,) * k} for {k} variables, got {arr.shape}"
-            )
-        if np.isnan(arr).any():
-            raise AddArgumentError("ADD values must not be NaN")
-        if k == 0:
-            return self.constant(float(arr))
-        self.ensure_vars(max(indices) + 1)
-        order = sorted(range(k), key=lambda j: self.level_of(indices[j]))
-        flat = np.transpose(arr, order).reshape(-1)  # last axis = bottom level
-        leaf_values, ids = np.unique(flat, return_inverse=True)
-        # `owned` holds every intermediate node as an ADD, so that CUDD's
-        # garbage collector (which may run inside any call) cannot free it.
-        owned: list[ADD] = [self.constant(float(v)) for v in leaf_values]
-        ids = ids.astype(np.int64)
-        for axis in reversed(order):
-            lo, hi = ids[0::2], ids[1::2]
-            split = lo != hi
-            new_ids = lo.copy()
-            if split.any():
-                width = len(owned)  # every id is < width: pack (lo, hi) in one int
-                codes, inverse = np.unique(lo[split] * width + hi[split], return_inverse=True)
-                x = self.var(indices[axis])
-                base = len(owned)
-                for code in codes.tolist():
-                    lo_id, hi_id = divmod(code, width)
-                    owned.append(x.ite(owned[hi_id], owned[lo_id]))
-                new_ids[split] = base + inverse.reshape(-1)
-            ids = new_ids
-        return owned[int(ids[0])]
-
-
-class ADD:
+class ADD(AddOps, AddTables):
     """One CUDD ADD node, holding exactly one CUDD reference.
 
     Create ADDs through `AddManager` methods, never directly.  `==` and
@@ -453,264 +361,6 @@ class ADD:
             return f"<ADD constant {self.value!r}>"
         return f"<ADD dag_size={self.dag_size()} support={list(self.support())}>"
 
-    # -- arithmetic (pointwise) --------------------------------------------
-
-    def __add__(self, other: Operand) -> ADD:
-        return self._mgr._apply(_PLUS, self, other, "Cudd_addPlus")
-
-    __radd__ = __add__
-
-    def __mul__(self, other: Operand) -> ADD:
-        return self._mgr._apply(_TIMES, self, other, "Cudd_addTimes")
-
-    __rmul__ = __mul__
-
-    def __sub__(self, other: Operand) -> ADD:
-        return self._mgr._apply(_MINUS, self, other, "Cudd_addMinus")
-
-    def __rsub__(self, other: Operand) -> ADD:
-        return self._mgr._apply_r(_MINUS, other, self, "Cudd_addMinus")
-
-    def __truediv__(self, other: Operand) -> ADD:
-        return self._mgr._apply(_DIVIDE, self, other, "Cudd_addDivide")
-
-    def __rtruediv__(self, other: Operand) -> ADD:
-        return self._mgr._apply_r(_DIVIDE, other, self, "Cudd_addDivide")
-
-    def __neg__(self) -> ADD:
-        mgr = self._mgr
-        return mgr._wrap(mgr._lib.Cudd_addNegate(mgr.ptr, self._node), "Cudd_addNegate")
-
-    def maximum(self, other: Operand) -> ADD:
-        """Return the pointwise maximum max(f, g)."""
-        return self._mgr._apply(_MAXIMUM, self, other, "Cudd_addMaximum")
-
-    def minimum(self, other: Operand) -> ADD:
-        """Return the pointwise minimum min(f, g)."""
-        return self._mgr._apply(_MINIMUM, self, other, "Cudd_addMinimum")
-
-    def abs(self) -> ADD:
-        """Return the pointwise absolute value |f| = max(f, -f)."""
-        return self.maximum(-self)
-
-    def keep_at_least(self, t: Operand) -> ADD:
-        """Return f where f >= t, and 0 elsewhere (Cudd_addThreshold)."""
-        return self._mgr._apply(_KEEP_GEQ, self, t, "Cudd_addThreshold")
-
-    def ite(self, then: Operand, else_: Operand) -> ADD:
-        """Return `then` where this 0/1 ADD is 1 and `else_` where it is 0."""
-        return self._mgr.ite(self, then, else_)
-
-    # -- comparisons and logic: results are 0/1 ADDs -------------------------
-
-    def greater(self, other: Operand) -> ADD:
-        """Return [f > g]."""
-        return self._mgr._apply(_GREATER, self, other, "Cudd_addOneZeroMaximum")
-
-    def less(self, other: Operand) -> ADD:
-        """Return [f < g]."""
-        return self._mgr._apply_r(_GREATER, other, self, "Cudd_addOneZeroMaximum")
-
-    def greater_equal(self, other: Operand) -> ADD:
-        """Return [f >= g] = not [g > f]."""
-        return self.less(other).logical_not()
-
-    def less_equal(self, other: Operand) -> ADD:
-        """Return [f <= g] = not [f > g]."""
-        return self.greater(other).logical_not()
-
-    def equal(self, other: Operand) -> ADD:
-        """Return [f == g] = nor([f > g], [g > f])."""
-        return self.greater(other)._nor(self.less(other))
-
-    def not_equal(self, other: Operand) -> ADD:
-        """Return [f != g] = or([f > g], [g > f])."""
-        return self.greater(other).logical_or(self.less(other))
-
-    def equal_const(self, c: float) -> ADD:
-        """Return [f == c]."""
-        return self.equal(c)
-
-    def threshold(self, t: float) -> ADD:
-        """Return [f >= t]."""
-        return self.greater_equal(t)
-
-    def strict_threshold(self, t: float) -> ADD:
-        """Return [f > t]."""
-        return self.greater(t)
-
-    def interval(self, lo: float, hi: float) -> ADD:
-        """Return [lo <= f <= hi] = nor([lo > f], [f > hi])."""
-        return self.less(lo)._nor(self.greater(hi))
-
-    def nonzero(self) -> ADD:
-        """Return [f != 0]."""
-        return self.logical_not().logical_not()
-
-    def logical_not(self) -> ADD:
-        """Return [f == 0] (Cudd_addCmpl): the complement of a 0/1 ADD."""
-        mgr = self._mgr
-        return mgr._wrap(mgr._lib.Cudd_addCmpl(mgr.ptr, self._node), "Cudd_addCmpl")
-
-    def logical_and(self, other: Operand) -> ADD:
-        """Return the conjunction of two 0/1 ADDs (their product)."""
-        return self * other
-
-    def logical_or(self, other: Operand) -> ADD:
-        """Return the disjunction of two 0/1 ADDs (Cudd_addOr)."""
-        return self._mgr._apply(_OR, self, other, "Cudd_addOr")
-
-    def _nor(self, other: ADD) -> ADD:
-        return self._mgr._apply(_NOR, self, other, "Cudd_addNor")
-
-    # -- abstraction -------------------------------------------------------
-
-    def _abstract(self, fn_name: str, variables: Iterable[int] | ADD) -> ADD:
-        mgr = self._mgr
-        if isinstance(variables, ADD):
-            # a cube prepared once by the caller (`AddManager.cube`): a loop that
-            # abstracts the same variables every sweep need not build it again
-            cube = mgr._coerce(variables)
-        else:
-            cube = mgr.cube(_check_indices(variables))
-        fn = getattr(mgr._lib, fn_name)
-        return mgr._wrap(fn(mgr.ptr, self._node, cube._node), fn_name)
-
-    def exist(self, variables: Iterable[int] | ADD) -> ADD:
-        """Return the sum over all values of `variables` (sum_x f).
-
-        `variables` is an iterable of indices, or their positive cube from
-        `AddManager.cube` (built once when the same sum is taken repeatedly).
-        """
-        return self._abstract("Cudd_addExistAbstract", variables)
-
-    def univ_abstract(self, variables: Iterable[int]) -> ADD:
-        """Return the product over all values of `variables` (prod_x f)."""
-        return self._abstract("Cudd_addUnivAbstract", variables)
-
-    def or_abstract(self, variables: Iterable[int]) -> ADD:
-        """Return the disjunction over `variables` of a 0/1 ADD (exists_x f)."""
-        return self._abstract("Cudd_addOrAbstract", variables)
-
-    def _extremum_abstract(self, op: int, name: str, variables: Iterable[int]) -> ADD:
-        # CUDD has no max/min abstraction.  For each variable x in the
-        # support: f := op(f|x=0, f|x=1), all in C.  Two ways:
-        # * top-down, when every abstracted variable lies above every other
-        #   support variable (max_value, or action bits on top of the order):
-        #   while f's top variable is abstracted, f := op(else, then) -- the
-        #   cofactors are f's children (Cudd_T/Cudd_E, no call that builds
-        #   nodes), so each variable costs one apply;
-        # * otherwise bottom level first: two Cudd_Cofactor calls and one apply
-        #   per variable, each O(|f|) in practice (the cofactors then touch only
-        #   the part of f above the variable).
-        # Both give the same ADD (max and min are exact and associative).
-        mgr = self._mgr
-        wanted = set(_check_indices(variables))
-        if not wanted:
-            return mgr._wrap(self._node, "copy")
-        support = self.support()
-        todo = [i for i in support if i in wanted]
-        if not todo:
-            return mgr._wrap(self._node, "copy")
-        deepest = max(mgr.level_of(i) for i in todo)
-        kept = [mgr.level_of(i) for i in support if i not in wanted]
-        if not kept or deepest < min(kept):
-            return self._extremum_top_down(op, name, wanted)
-        # Bottom level first: the cofactors then touch only the lower part.
-        todo.sort(key=mgr.level_of, reverse=True)
-        f = self
-        for i in todo:
-            pos = mgr.var(i)
-            neg = pos.logical_not()
-            f1 = mgr._wrap(mgr._lib.Cudd_Cofactor(mgr.ptr, f._node, pos._node), "Cudd_Cofactor")
-            f0 = mgr._wrap(mgr._lib.Cudd_Cofactor(mgr.ptr, f._node, neg._node), "Cudd_Cofactor")
-            f = mgr._apply(op, f0, f1, name)
-        return f
-
-    def _extremum_top_down(self, op: int, name: str, wanted: set[int]) -> ADD:
-        """Return op-abstraction over `wanted`, which must lie above all other support vars."""
-        mgr = self._mgr
-        lib = mgr._lib
-        f = self
-        while not lib.Cudd_IsConstant(f._node) and int(lib.Cudd_NodeReadIndex(f._node)) in wanted:
-            node = f._node
-            # the children stay referenced through f while they are wrapped
-            high = mgr._wrap(lib.Cudd_T(node), "Cudd_T")
-            low = mgr._wrap(lib.Cudd_E(node), "Cudd_E")
-            f = mgr._apply(op, low, high, name)
-        if f is self:
-            return mgr._wrap(self._node, "copy")
-        return f
-
-    def max_abstract(self, variables: Iterable[int]) -> ADD:
-        """Return max over all values of `variables` of f."""
-        return self._extremum_abstract(_MAXIMUM, "Cudd_addMaximum", variables)
-
-    def min_abstract(self, variables: Iterable[int]) -> ADD:
-        """Return min over all values of `variables` of f."""
-        return self._extremum_abstract(_MINIMUM, "Cudd_addMinimum", variables)
-
-    # -- substitution ------------------------------------------------------
-
-    def cofactor(self, assignment: Mapping[int, bool]) -> ADD:
-        """Return f with the variables of `assignment` fixed to its values."""
-        mgr = self._mgr
-        cube = mgr.cube(assignment)
-        return mgr._wrap(mgr._lib.Cudd_Cofactor(mgr.ptr, self._node, cube._node), "Cudd_Cofactor")
-
-    def permute(self, perm: Sequence[int] | Mapping[int, int]) -> ADD:
-        """Return f with variable i renamed to perm[i] (a bijection).
-
-        A sequence gives perm[i] for i = 0 .. len-1; a mapping gives only the
-        moved variables.  Unlisted variables stay put.
-        """
-        mgr = self._mgr
-        items = perm.items() if isinstance(perm, Mapping) else enumerate(perm)
-        moves = {_check_index(i): _check_index(p) for i, p in items}
-        size = max([mgr.n_vars, *[i + 1 for i in moves], *[p + 1 for p in moves.values()]])
-        mgr.ensure_vars(size)
-        full = list(range(size))
-        for i, p in moves.items():
-            full[i] = p
-        if sorted(full) != list(range(size)):
-            raise AddArgumentError(
-                f"permute needs a bijection on variable indices, got {dict(moves)}; "
-                "use swap() to exchange two sets of variables"
-            )
-        node = mgr._lib.Cudd_addPermute(mgr.ptr, self._node, int_array(full))
-        return mgr._wrap(node, "Cudd_addPermute")
-
-    def swap(self, x_vars: Sequence[int], y_vars: Sequence[int]) -> ADD:
-        """Return f with variables x_vars[k] and y_vars[k] exchanged."""
-        mgr = self._mgr
-        xs, ys = _check_indices(x_vars), _check_indices(y_vars)
-        if len(xs) != len(ys) or set(xs) & set(ys):
-            raise AddArgumentError(
-                f"swap needs two disjoint lists of equal length, got {xs} and {ys}"
-            )
-        if not xs:
-            return mgr._wrap(self._node, "copy")
-        x_adds, y_adds = [mgr.var(i) for i in xs], [mgr.var(i) for i in ys]
-        node = mgr._lib.Cudd_addSwapVariables(
-            mgr.ptr,
-            self._node,
-            node_array([v._node for v in x_adds]),
-            node_array([v._node for v in y_adds]),
-            len(xs),
-        )
-        return mgr._wrap(node, "Cudd_addSwapVariables")
-
-    def compose(self, substitution: Mapping[int, ADD]) -> ADD:
-        """Return f with each variable i replaced by the 0/1 ADD substitution[i]."""
-        mgr = self._mgr
-        subs = {_check_index(i): mgr._coerce(g) for i, g in substitution.items()}
-        if subs:
-            mgr.ensure_vars(max(subs) + 1)
-        vector = [subs[i] if i in subs else mgr.var(i) for i in range(mgr.n_vars)]
-        node = mgr._lib.Cudd_addVectorCompose(
-            mgr.ptr, self._node, node_array([g._node for g in vector])
-        )
-        return mgr._wrap(node, "Cudd_addVectorCompose")
 
     # -- inspection --------------------------------------------------------
 
@@ -759,7 +409,7 @@ class ADD:
         The support of f must lie within those `n_vars` variables.
         """
         mgr = self._mgr
-        n_vars = _check_index(n_vars, "n_vars")
+        n_vars = check_index(n_vars, "n_vars")
         support = self.support()
         if len(support) > n_vars:
             raise AddArgumentError(
@@ -781,7 +431,7 @@ class ADD:
             )
         inputs = [0] * mgr.n_vars
         for i, b in assignment.items():
-            i = _check_index(i)
+            i = check_index(i)
             if i < len(inputs):
                 inputs[i] = int(bool(b))
         leaf = mgr._lib.Cudd_Eval(mgr.ptr, self._node, int_array(inputs))
@@ -792,69 +442,6 @@ class ADD:
         mgr = self._mgr
         other = mgr._coerce(other)
         return bool(mgr._lib.Cudd_EqualSupNorm(mgr.ptr, self._node, other._node, float(tol), 0))
-
-    def _nodes(self) -> Iterable[int]:
-        """Yield every node reachable from f once (Python loop over the DAG)."""
-        lib = self._mgr._lib
-        self._mgr.ptr
-        seen = {self._node}
-        stack = [self._node]
-        while stack:
-            node = stack.pop()
-            yield node
-            if not lib.Cudd_IsConstant(node):
-                for child in (lib.Cudd_T(node), lib.Cudd_E(node)):
-                    if child not in seen:
-                        seen.add(child)
-                        stack.append(child)
-
-    def leaf_values(self) -> list[float]:
-        """Return the sorted distinct values of f (traversal, O(DAG size))."""
-        lib = self._mgr._lib
-        return sorted(float(lib.Cudd_V(n)) for n in self._nodes() if lib.Cudd_IsConstant(n))
-
-    def max_value(self) -> float:
-        """Return max over all assignments of f."""
-        return self.max_abstract(self.support()).value
-
-    def min_value(self) -> float:
-        """Return min over all assignments of f."""
-        return self.min_abstract(self.support()).value
-
-    def to_dense(self, var_indices: Sequence[int]) -> np.ndarray:
-        """Return the value table of f over `var_indices`, shape (2,) * k.
-
-        Axis j is variable var_indices[j] (index 0 = false); the support of f
-        must lie within var_indices.  O(2^k) numpy work, top-down by level.
-        """
-        mgr = self._mgr
-        lib = mgr._lib
-        indices = _check_indices(var_indices)
-        outside = [i for i in self.support() if i not in set(indices)]
-        if outside:
-            raise AddArgumentError(
-                f"f depends on variables {outside} outside var_indices {indices}"
-            )
-        k = len(indices)
-        order = sorted(range(k), key=lambda j: mgr.level_of(indices[j]))
-        current = np.array([self._node], dtype=np.uint64)
-        for axis in order:
-            var = indices[axis]
-            nodes, inverse = np.unique(current, return_inverse=True)
-            lo = np.empty_like(nodes)
-            hi = np.empty_like(nodes)
-            for pos, node in enumerate(nodes.tolist()):
-                if not lib.Cudd_IsConstant(node) and lib.Cudd_NodeReadIndex(node) == var:
-                    lo[pos], hi[pos] = lib.Cudd_E(node), lib.Cudd_T(node)
-                else:
-                    lo[pos] = hi[pos] = node
-            inverse = inverse.reshape(-1)
-            current = np.stack([lo[inverse], hi[inverse]], axis=1).reshape(-1)
-        nodes, inverse = np.unique(current, return_inverse=True)
-        values = np.array([lib.Cudd_V(n) for n in nodes.tolist()], dtype=float)
-        table = values[inverse.reshape(-1)].reshape((2,) * k)
-        # axes of `table` are in level order; put them back in var_indices order
-        return np.transpose(table, np.argsort(order)) if k else table.reshape(())
 
 
 def ite(cond: ADD, then: Operand, else_: Operand) -> ADD:

@@ -11,7 +11,8 @@ offers only through private attributes, or through facts about its memory layout
 * a renaming done as one variable swap (`swap`; ``BDD._swap``, i.e. ``Cudd_bddSwapVariables``);
 * the raw ``DdNode *`` behind a ``Function`` (`node_pointer`: dd's ``int(u)`` is that
   pointer plus 2), and reading a BDD's nodes through it with the CUDD functions bound by
-  `symgame.symbolic._cudd` (`bdd_nodes`), which works because dd's extension module and
+  `symgame.symbolic._cudd` (`bdd_nodes`, over the one node walk `walk_nodes` that ADDs
+  use too), which works because dd's extension module and
   `_cudd` share one copy of CUDD.
 
 `tests/test_dd_adapter.py` tests each of these against dd's public interface or CUDD.
@@ -19,7 +20,7 @@ offers only through private attributes, or through facts about its memory layout
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,12 +29,14 @@ from symgame.symbolic._cudd import LIB
 __all__ = [
     "CONST_INDEX",
     "BddNodes",
+    "NodeWalk",
     "bdd_nodes",
     "index_levels",
     "node_pointer",
     "swap",
     "var_index",
     "var_names_by_index",
+    "walk_nodes",
 ]
 
 CONST_INDEX = 1 << 31
@@ -88,15 +91,47 @@ class BddNodes:
 
 def bdd_nodes(u: Any) -> BddNodes:
     """Return the node table of dd BDD ``u``, read with raw CUDD calls (one Python step per node)."""
-    lib = LIB
     ptr = node_pointer(u)
-    root = ptr & ~1
+    walk = walk_nodes(ptr & ~1)
+    return BddNodes(walk.index, walk.then, walk.else_, walk.neg, ptr & 1)
+
+
+@dataclass(frozen=True)
+class NodeWalk:
+    """The regular nodes reachable from a raw CUDD node, numbered breadth-first (root = 0).
+
+    ``pointer[i]`` is node ``i``'s ``DdNode *`` (complement bit cleared), ``index[i]``
+    its variable index (`CONST_INDEX` for a constant node); ``then[i]`` and ``else_[i]``
+    number its children (0 for a constant), ``neg[i]`` is 1 when its else-edge is
+    complemented (a BDD's; an ADD's edges never are). ``leaf[i]`` is the per-node hook's
+    answer for a constant node (``Cudd_V``, its value, by default) and 0.0 for the others.
+    """
+
+    pointer: list[int]
+    index: list[int]
+    then: list[int]
+    else_: list[int]
+    neg: list[int]
+    leaf: list[float]
+
+
+def walk_nodes(root: int, leaf: Callable[[int], float] | None = None) -> NodeWalk:
+    """Return the breadth-first walk of the nodes below the regular ``DdNode *`` ``root``.
+
+    The one walk over CUDD nodes of the symbolic engine (a BDD's node table,
+    `bdd_nodes`, an ADD's path table, `symgame.symbolic.minterms.add_table`, and an
+    ADD's leaves): one Python step per node, raw CUDD reads only. ``leaf`` is called
+    once on each constant node (default ``Cudd_V``). The caller keeps ``root`` referenced.
+    """
+    lib = LIB
+    read_leaf = lib.Cudd_V if leaf is None else leaf
     ids: dict[int, int] = {root: 0}
     order = [root]
     index: list[int] = []
     then_: list[int] = []
     else_: list[int] = []
     neg: list[int] = []
+    values: list[float] = []
     k = 0
     while k < len(order):
         node = order[k]
@@ -106,8 +141,10 @@ def bdd_nodes(u: Any) -> BddNodes:
             then_.append(0)
             else_.append(0)
             neg.append(0)
+            values.append(read_leaf(node))
             continue
         index.append(lib.Cudd_NodeReadIndex(node))
+        values.append(0.0)
         t = lib.Cudd_T(node)  # CUDD keeps then-edges regular
         e = lib.Cudd_E(node)
         for child, out in ((t, then_), (e & ~1, else_)):
@@ -117,4 +154,4 @@ def bdd_nodes(u: Any) -> BddNodes:
                 order.append(child)
             out.append(cid)
         neg.append(e & 1)
-    return BddNodes(index, then_, else_, neg, ptr & 1)
+    return NodeWalk(order, index, then_, else_, neg, values)

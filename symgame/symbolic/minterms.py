@@ -23,9 +23,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from symgame.symbolic._cudd import LIB
 from symgame.symbolic.add import ADD
-from symgame.symbolic.dd_adapter import CONST_INDEX, bdd_nodes
+from symgame.symbolic.dd_adapter import CONST_INDEX, bdd_nodes, walk_nodes
 from symgame.symbolic.variables import EncodingError
 
 
@@ -172,37 +171,12 @@ class NodeTable:
 
 
 def add_table(f: ADD) -> NodeTable:
-    """Return the table of ADD ``f`` (one Python step per node, raw CUDD reads)."""
-    lib = LIB
-    root = f.node
-    ids: dict[int, int] = {root: 0}
-    order = [root]
-    index: list[int] = []
-    then_: list[int] = []
-    else_: list[int] = []
-    value: list[float] = []
-    k = 0
-    while k < len(order):
-        node = order[k]
-        k += 1
-        if lib.Cudd_IsConstant(node):
-            index.append(CONST_INDEX)
-            then_.append(0)
-            else_.append(0)
-            value.append(lib.Cudd_V(node))
-            continue
-        index.append(lib.Cudd_NodeReadIndex(node))
-        value.append(0.0)
-        for child, out in ((lib.Cudd_T(node), then_), (lib.Cudd_E(node), else_)):
-            cid = ids.get(child)
-            if cid is None:
-                cid = ids[child] = len(order)
-                order.append(child)
-            out.append(cid)
-    idx = np.repeat(np.array(index, dtype=np.int64), 2)
-    t = 2 * np.repeat(np.array(then_, dtype=np.int64), 2)
-    e = 2 * np.repeat(np.array(else_, dtype=np.int64), 2)
-    val = np.repeat(np.array(value, dtype=np.float64), 2)
+    """Return the table of ADD ``f`` (`symgame.symbolic.dd_adapter.walk_nodes`: one Python step per node)."""
+    walk = walk_nodes(f.node)
+    idx = np.repeat(np.array(walk.index, dtype=np.int64), 2)
+    t = 2 * np.repeat(np.array(walk.then, dtype=np.int64), 2)
+    e = 2 * np.repeat(np.array(walk.else_, dtype=np.int64), 2)
+    val = np.repeat(np.array(walk.leaf, dtype=np.float64), 2)
     zero = (idx == CONST_INDEX) & (val == 0.0)
     return NodeTable(idx, t, e, zero, val, 0)
 
