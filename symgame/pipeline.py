@@ -111,6 +111,9 @@ class Checked:
     details: dict[str, Any]
     stopping_rule: str = ""
     strategy: Any = None
+    values: Any = None
+    """Games: the lower values of every state in the checker's form: an array over the sparse
+    game's states (sparse), or an ADD over the state bits (MTBDD)."""
 
 
 class Builder(Protocol):
@@ -138,6 +141,13 @@ class Builder(Protocol):
 
     def naive(self, context: Any) -> Built:
         """Return the chain of the naive shortest-route strategy."""
+        ...
+
+    def far_values(self, context: Any, game: Built, values: Any) -> np.ndarray:
+        """Return per R position the game's lower value at its far block (see `SolveResult.far_values`).
+
+        ``values`` are the checker's lower values of the game (`Checked.values`).
+        """
         ...
 
 
@@ -203,6 +213,8 @@ def run(scenario: Scenario, options: SolveOptions, progress: Progress, *, name: 
     result.game = _model_result(game, solved, t["build game"] + t.get("convert game", 0.0), t["solve game"])
     strategy = builder.strategy(context, game, solved.strategy)
     result.strategy = strategy
+    if options.far_values:
+        result.far_values = builder.far_values(context, game, solved.values)
 
     def model(kind: str, build: Callable[[], Built], solve: Callable[[Built, float], Checked]) -> ModelResult | None:
         with clock.phase(f"build {kind}"):
@@ -294,7 +306,7 @@ class SparseChecker:
         actions = built.block_actions(certified.strategy)
         return Checked(value=certified.lower, lower=certified.lower, upper=certified.upper,
                        details={"iterations": int(sol.iterations), "upper_iterations": int(sol.upper_iterations)},
-                       stopping_rule=certified.stopping_rule, strategy=actions)
+                       stopping_rule=certified.stopping_rule, strategy=actions, values=sol.values)
 
     def chain(self, built: Built, precision: float) -> Checked:
         """Return the certified interval of a Markov chain at its initial state."""

@@ -49,6 +49,9 @@ class SolveOptions:
     naive: bool = True
     precision: float = DEFAULT_PRECISION
     tolerance: float | None = None
+    far_values: bool = False
+    """Also return the game's lower value at every R position with every mover far
+    (`SolveResult.far_values`, the values ``symgame render --values`` draws)."""
 
     def __post_init__(self) -> None:
         if self.tolerance is not None:
@@ -91,6 +94,10 @@ class SolveResult:
     checks: list[str] = field(default_factory=list)
     strategy: "Strategy | None" = None
     """The game's Player-1 strategy (`symgame.strategy.Strategy`: table, controller, evaluation)."""
+    far_values: Any = None
+    """With ``SolveOptions.far_values``: per R position (``World.robot`` numbering), the game's lower
+    value at its block at R's turn with every mover far and the least informative history
+    (docs/semantics.md sections 6-7), NaN where the game never reaches that block."""
 
     def to_json(self) -> dict[str, Any]:
         """Return the machine-readable form (``null`` for models not computed)."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from symgame.world.cells import CellTables, cell_tables
-from symgame.explicit.explore import TooManyStates
+from symgame.explicit.explore import TooManyStates, index_of_keys
 from symgame.explicit.game import AbstractGame, build_abstract_game, is_absorbing
 from symgame.explicit.controllers import controller_from_lifted, evaluate_controller
 from symgame.explicit.lifting import LiftedChain, block_actions, build_lifted_chain
@@ -26,6 +26,7 @@ from symgame.pipeline import Built, PipelineEngine, SparseChecker
 from symgame.results import InternalError, ModelTooLarge, UnsupportedError, SolveOptions
 from symgame.strategy import ObservationStrategy
 from symgame.world import World
+from symgame.world.history import make_history
 
 
 @dataclass(eq=False)
@@ -112,6 +113,27 @@ class ExplicitBuilder:
         """Return the chain of the naive shortest-route strategy."""
         g = build_fixed_policy_chain(ctx.world, naive_actions(ctx.world)).game
         return Built(model=g, states=g.n_states, choices=None, transitions=g.n_transitions, sparse=g)
+
+    def far_values(self, ctx: ExplicitContext, game: Built, values: np.ndarray) -> np.ndarray:
+        """Return per R position the lower value of its far block (`far_blocks`), NaN where unreached."""
+        blocks = far_blocks(ctx.world, ctx.tables, game.model)
+        return np.where(blocks >= 0, np.asarray(values)[np.maximum(blocks, 0)], np.nan)
+
+
+def far_blocks(world: World, tables: CellTables, abstract: AbstractGame) -> np.ndarray:
+    """Return, per R position, its block at R's turn with every mover far (least informed history), -1 if unreached.
+
+    docs/semantics.md sections 6-7: each mover's status is far with the history of a mover
+    that starts hidden from R's cell (`History.initial_info`).
+    """
+    space = abstract.space
+    history = abstract.history or make_history(world, tables, abstract.refinement)
+    p = np.arange(world.robot.n_positions, dtype=np.int64)
+    cell = world.robot.cell[p]
+    info = np.array([history.initial_info(int(c)) for c in range(world.grid.n_free)], dtype=np.int64)[cell]
+    status = np.repeat((space.far + info)[:, None], space.n_movers, axis=1)
+    keys = space.encode(p, np.zeros(p.size, np.int64), status)
+    return index_of_keys(abstract.block_keys, keys)
 
 
 class ExplicitEngine(PipelineEngine):

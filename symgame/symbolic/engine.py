@@ -113,6 +113,17 @@ class SymbolicBuilder:
         """Return the symbolic chain of the naive shortest-route strategy."""
         return self._model(build_naive_chain(ctx.sw, naive_actions(ctx.world)))
 
+    def far_values(self, ctx: SymbolicContext, game: Built, values: Any) -> np.ndarray:
+        """Return per R position the lower value of its far block (`symgame.symbolic.far_blocks`).
+
+        ``values``: the MTBDD checker's value ADD, or the sparse checker's array over the
+        conversion's states (hybrid engine).
+        """
+        from symgame.symbolic.far_blocks import far_values
+
+        states = None if game.view is None else game.view.states
+        return far_values(ctx.sw, game.model, values, states)
+
 
 class MtbddChecker:
     """Solve symbolic models by MTBDD interval iteration (`symgame.symbolic.solve`).
@@ -137,7 +148,7 @@ class MtbddChecker:
         return Checked(value=cert.lower, lower=cert.lower, upper=cert.upper,
                        details={"iterations": int(run.lower_sweeps), "upper_iterations": int(run.upper_sweeps),
                                 "value_add_nodes": int(run.lower_values.dag_size())},
-                       stopping_rule=cert.stopping_rule, strategy=cert.strategy)
+                       stopping_rule=cert.stopping_rule, strategy=cert.strategy, values=run.lower_values)
 
     def chain(self, built: Built, precision: float) -> Checked:
         """Return the certified interval of a chain (lower and upper ADD iterated to ``precision``)."""

@@ -1,77 +1,34 @@
 """What the pictures show: the game's values per cell and R's strategy (no drawing here, no matplotlib).
 
-`solve_for_pictures` builds and solves the explicit abstract game of docs/semantics.md
-sections 6 and 7 and keeps what `symgame solve` throws away: the value of every block.
-From it, `value_map` gives the game's lower value per R cell (best heading, every mover
-far away). `strategy_arrows` draws any engine's strategy (`symgame.strategy.Strategy`):
-R's move per cell and heading at the observation "no mover seen" (for the none and
-one-step refinements the memoryless strategy's table there; for the others the
-controller's move where all its memories at that observation agree).
+Both come from any engine's solve (docs/semantics.md sections 6 to 8). `value_map` gives the
+game's lower value per R cell (best heading, every mover far away) from the engine's
+`symgame.results.SolveResult.far_values` (asked for with ``SolveOptions.far_values``, read
+by the engine's builder from its checker's values). `strategy_arrows` draws any engine's
+strategy (`symgame.strategy.Strategy`): R's move per cell and heading at the observation
+"no mover seen" (for the none and one-step refinements the memoryless strategy's table
+there; for the others the controller's move where all its memories at that observation
+agree).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from symgame.explicit.explore import index_of_keys
-from symgame.explicit.game import AbstractGame, build_abstract_game
-from symgame.model import Refinement, Scenario
-from symgame.solving import solve_game
 from symgame.strategy import Strategy
 from symgame.viz.frame import ARROW_NONE, TURN
-from symgame.world import World, build_world
-from symgame.world.cells import CellTables, cell_tables
+from symgame.world import World
 from symgame.world.graphs import FWD, LEFT
-from symgame.world.history import make_history
 
 
-@dataclass(eq=False)
-class SolvedGame:
-    """The solved explicit game: its blocks' values."""
+def value_map(world: World, far_values: np.ndarray) -> np.ndarray:
+    """Return ``(height, width)``: per R cell the best over headings of ``far_values``, NaN where none.
 
-    world: World
-    tables: CellTables
-    abstract: AbstractGame
-    block_values: np.ndarray
-
-    @property
-    def value(self) -> float:
-        """Return the game value of the initial block."""
-        return float(self.block_values[self.abstract.game.initial])
-
-
-def solve_for_pictures(scenario: Scenario, refinement: Refinement, history_cap: int | None = None,
-                       tolerance: float = 1e-8) -> SolvedGame:
-    """Return the explicit abstract game of ``scenario`` under ``refinement``, solved."""
-    world = build_world(scenario)
-    tables = cell_tables(world)
-    extra = {} if history_cap is None else {"history_cap": history_cap}
-    abstract = build_abstract_game(world, tables, refinement, **extra)
-    sol = solve_game(abstract.game, tolerance=tolerance, method="gauss-seidel")
-    return SolvedGame(world, tables, abstract, np.asarray(sol.values[: abstract.n_blocks]))
-
-
-def far_blocks(solved: SolvedGame) -> np.ndarray:
-    """Return, per R position ``p = cell * 4 + heading``, the block at R's turn with every mover far
-    (least informed history), or -1 when the game never reaches it."""
-    world, space = solved.world, solved.abstract.space
-    history = solved.abstract.history or make_history(world, solved.tables, solved.abstract.refinement)
-    p = np.arange(world.robot.n_positions, dtype=np.int64)
-    cell = world.robot.cell[p]
-    info = np.array([history.initial_info(int(c)) for c in range(world.grid.n_free)], dtype=np.int64)[cell]
-    status = np.repeat((space.far + info)[:, None], space.n_movers, axis=1)
-    keys = space.encode(p, np.zeros(p.size, np.int64), status)
-    return index_of_keys(solved.abstract.block_keys, keys)
-
-
-def value_map(solved: SolvedGame) -> np.ndarray:
-    """Return ``(height, width)``: the best value over headings of R's far blocks, NaN where none."""
-    world = solved.world
-    blocks = far_blocks(solved)  # per position (cell and heading, or cell alone for a compass robot)
+    ``far_values`` is any engine's `symgame.results.SolveResult.far_values`: per R position,
+    the game's lower value at its block with every mover far (NaN where unreached).
+    """
+    finite = np.where(np.isnan(far_values), -np.inf, far_values)
     v = np.full(world.grid.n_free, -np.inf)
-    np.maximum.at(v, world.robot.cell, np.where(blocks >= 0, solved.block_values[np.maximum(blocks, 0)], -np.inf))
+    np.maximum.at(v, world.robot.cell, finite)
     out = np.full((world.scenario.height, world.scenario.width), np.nan)
     xy = world.grid.free_cells
     out[xy[:, 1], xy[:, 0]] = np.where(np.isfinite(v), v, np.nan)

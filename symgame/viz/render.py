@@ -3,8 +3,9 @@
 The pixels come from `symgame.viz.frame.draw_frame` (docs/semantics.md sections 1-4, the
 visible cells from the world layer's visibility relation); this module adds what a reader
 needs around them with matplotlib: a title saying what is shown, a legend, axis ticks in
-cell coordinates and, for ``--values``, a colour bar. The values come from the solved
-explicit game, the arrows from the strategy of any engine (``--engine``) through the
+cell coordinates and, for ``--values``, a colour bar. The values and the arrows come from
+one solve with the engine of ``--engine``: the values from the engine's far-block values
+(`symgame.results.SolveResult.far_values`), the arrows from its strategy through the
 `symgame.strategy.Strategy` protocol (`symgame.viz.layers`, sections 6 to 8).
 """
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from symgame.errors import UnsupportedError
 from symgame.model import Heading, Refinement, Scenario
+from symgame.results import SolveResult
 from symgame.viz import frame as fr
 from symgame.viz import require
 
@@ -128,10 +130,9 @@ def save_figure(img: np.ndarray, scenario: Scenario, path: str | Path, title: st
 
 def run(args: argparse.Namespace) -> int:
     """Run ``symgame render``."""
-    from symgame.cli import _load, _options, _solve
+    from symgame.cli import _load
     from symgame.files import check_output
-    from symgame.results import SolveOptions
-    from symgame.viz.layers import solve_for_pictures, strategy_arrows, value_map
+    from symgame.viz.layers import strategy_arrows, value_map
     from symgame.world import build_world
 
     suffix = Path(args.output).suffix.lower()
@@ -150,16 +151,12 @@ def run(args: argparse.Namespace) -> int:
     name = scenario.name or Path(args.file).stem
     parts = [name]
     refinement = Refinement(args.refine) if args.refine else (scenario.refinement or Refinement.ONE_STEP)
+    result = solve_for_picture(args, scenario)
     if args.values:
-        solved = solve_for_pictures(scenario, refinement, args.cap if args.cap is not None else scenario.history_cap)
-        values = value_map(solved)
+        values = value_map(world, result.far_values)
         parts.append(f"game value per R cell (best heading, movers far), {refinement.value}; "
-                     f"initial {solved.value:.4f}")
+                     f"initial {result.game.value:.4f}, {result.engine} engine")
     if args.strategy:
-        base = _options(args, scenario)
-        result = _solve(args, scenario, SolveOptions(refinement=base.refinement, history_cap=base.history_cap,
-                                                     lift=not base.refinement.memoryless, mdp=False, naive=False,
-                                                     precision=base.precision))
         arrows = strategy_arrows(result.strategy.world, result.strategy)
         memo = "" if refinement.memoryless else " where the memory does not matter"
         parts.append(f"R's move per cell and heading with no mover seen{memo}, {refinement.value}, "
@@ -177,10 +174,28 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def solve_for_picture(args: argparse.Namespace, scenario: Scenario) -> SolveResult | None:
+    """Return the solve that ``--values`` and ``--strategy`` draw, with the engine of ``--engine``.
+
+    One solve: the game, with its far-block values for ``--values`` and, for a history
+    refinement's ``--strategy``, its lifted chain (the controller reads it). None when the
+    picture shows neither.
+    """
+    from symgame.cli import _options, _solve
+    from symgame.results import SolveOptions
+
+    if not (args.values or args.strategy):
+        return None
+    base = _options(args, scenario)
+    return _solve(args, scenario, SolveOptions(refinement=base.refinement, history_cap=base.history_cap,
+                                               lift=args.strategy and not base.refinement.memoryless, mdp=False,
+                                               naive=False, precision=base.precision, far_values=args.values))
+
+
 def _run_graph(args: argparse.Namespace, scenario: Scenario) -> int:
     """Run ``symgame render`` on a graph world (docs/semantics.md section 10.4): ``--view NODE``."""
     from symgame.viz.graph_picture import save_graph_figure
-    from symgame.viz.layers import far_blocks, solve_for_pictures, value_map
+    from symgame.viz.layers import far_actions, value_map
     from symgame.world import build_world
 
     g = scenario.graph
@@ -196,16 +211,14 @@ def _run_graph(args: argparse.Namespace, scenario: Scenario) -> int:
         parts.append(f"nodes visible from {args.view}")
     values = actions = None
     refinement = Refinement(args.refine) if args.refine else (scenario.refinement or Refinement.ONE_STEP)
-    if args.values or args.strategy:
-        solved = solve_for_pictures(scenario, refinement, args.cap if args.cap is not None else scenario.history_cap)
-        if args.values:
-            values = value_map(solved)[0]
-            parts.append(f"game value per R node (movers far), {refinement.value}; initial {solved.value:.4f}")
-        if args.strategy:
-            blocks = far_blocks(solved)
-            ok = (blocks >= 0) & ~world.robot.goal
-            actions = np.where(ok, solved.actions[np.maximum(blocks, 0)], -1)
-            parts.append(f"R's action per node (movers far), {refinement.value}")
+    result = solve_for_picture(args, scenario)
+    if args.values:
+        values = value_map(world, result.far_values)[0]
+        parts.append(f"game value per R node (movers far), {refinement.value}; initial {result.game.value:.4f}, "
+                     f"{result.engine} engine")
+    if args.strategy:
+        actions = far_actions(world, result.strategy)
+        parts.append(f"R's action per node (movers far), {refinement.value}, {result.engine} engine")
     save_graph_figure(world, args.output, "\n".join(parts), view=view, values=values, actions=actions)
     print(f"wrote {args.output} (graph of {g.n_nodes} nodes)")
     return 0
