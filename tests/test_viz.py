@@ -20,7 +20,7 @@ from symgame.model import Heading, Refinement
 from symgame.progress import Progress
 from symgame.results import SolveOptions
 from symgame.viz import frame as fr
-from symgame.viz.layers import solve_for_pictures, strategy_arrows, value_map
+from symgame.viz.layers import strategy_arrows, value_map
 from symgame.world import build_world
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -94,16 +94,17 @@ def test_arrows_point_the_strategy_way():
 
 def test_value_map_holds_the_game_values():
     scenario = lang.load_file(EX / "sc1_grid.sg", {"W": "6", "H": "6"})
-    game = ExplicitEngine().solve(scenario, SolveOptions(lift=False, mdp=False, naive=False), Progress(None)).game
-    solved = solve_for_pictures(scenario, Refinement.ONE_STEP)
-    values = value_map(solved)
+    result = ExplicitEngine().solve(scenario, SolveOptions(lift=False, mdp=False, naive=False, far_values=True),
+                                    Progress(None))
+    game, world = result.game, result.strategy.world
+    values = value_map(world, result.far_values)
     # R starts at (0, 0) facing E with the mover out of view: that far block is the initial one,
     # and the map shows the best heading, so at least the game value
     assert values[0, 0] >= game.value - 1e-9
     finite = values[np.isfinite(values)]
     assert finite.size >= 30 and np.all((finite >= 0) & (finite <= 1 + 1e-9))
     lo, hi = 0.5, 1.0
-    img = fr.draw_frame(solved.world, cell_px=PX, values=values, value_range=(lo, hi), mover_starts=False,
+    img = fr.draw_frame(world, cell_px=PX, values=values, value_range=(lo, hi), mover_starts=False,
                         robot=fr.Pose(5, 5, 0))
     for y in range(6):
         for x in range(6):
@@ -192,14 +193,84 @@ def test_arrows_of_the_symbolic_engine():
 
 
 def test_history_arrows_are_the_moves_of_the_far_blocks():
-    from symgame.viz.layers import SolvedGame, far_actions, far_blocks
+    from symgame.explicit.engine import far_blocks
+    from symgame.viz.layers import far_actions
 
     strategy = _strategy("explicit", "sc5_corridor_components.sg", Refinement.COMPONENTS, L=8)
     got = far_actions(strategy.world, strategy)
-    blocks = far_blocks(SolvedGame(strategy.world, strategy.tables, strategy.abstract, np.zeros(0)))
+    blocks = far_blocks(strategy.world, strategy.tables, strategy.abstract)
     old = np.where(blocks >= 0, strategy.actions[np.maximum(blocks, 0)], -1)
     decided = got >= 0
     assert np.count_nonzero(decided) >= 8
     # where every memory at "no mover seen" agrees, the least informed far block (a memory there) agrees too
     reached = decided & (blocks >= 0)
     assert np.count_nonzero(reached) >= 8 and np.array_equal(got[reached], old[reached])
+
+
+SMALL = """scenario "small"; grid 4 x 3; robot at (0, 0) facing E; goal (3, 2); mover VC at (3, 0); view 1;"""
+"""A world where R sees little (view 1), so most far blocks carry a history under the history refinements."""
+
+
+def _far_values(engine: str, refinement: Refinement) -> tuple[np.ndarray, float]:
+    from symgame.engines import get_engine
+
+    options = SolveOptions(refinement=refinement, lift=False, mdp=False, naive=False, far_values=True)
+    result = get_engine(engine).solve(lang.load_string(SMALL), options, Progress(None))
+    return result.far_values, result.game.value
+
+
+def _same_values(got: np.ndarray, want: np.ndarray, slack: float) -> None:
+    assert np.array_equal(np.isnan(got), np.isnan(want))  # the same far blocks are reached
+    assert np.nanmax(np.abs(got - want)) <= slack
+
+
+def test_far_values_of_the_hybrid_engine_are_the_explicit_ones():
+    for refinement in (Refinement.ONE_STEP, Refinement.COMPONENTS):  # multi-step: the render test below
+        want, value = _far_values("explicit", refinement)
+        assert np.count_nonzero(~np.isnan(want)) >= 30, refinement
+        assert np.nanmin(want) <= value <= np.nanmax(want)  # the initial block is a far one here
+        got, _ = _far_values("hybrid", refinement)
+        _same_values(got, want, 1e-9)
+
+
+def test_far_values_of_the_symbolic_engine_are_the_explicit_ones():
+    # the MTBDD checker's value ADD, read at the far blocks (components: history bits per mover)
+    want, _ = _far_values("explicit", Refinement.COMPONENTS)
+    got, _ = _far_values("symbolic", Refinement.COMPONENTS)
+    _same_values(got, want, 1e-6)
+
+
+def test_render_values_come_from_the_chosen_engine(tmp_path, monkeypatch):
+    from symgame.cli import main
+    from symgame.explicit import engine as explicit_engine
+    from symgame.viz import render
+
+    def no_explicit_game(*args, **kwargs):
+        raise AssertionError("render --values built the explicit game")
+
+    drawn, solved = {}, {}
+
+    def draw(world, **kwargs):
+        drawn["values"] = kwargs["values"]
+        return real_draw(world, **kwargs)
+
+    def solve(args, scenario):
+        solved["result"] = result = real_solve(args, scenario)
+        return result
+
+    want, _ = _far_values("explicit", Refinement.MULTI_STEP)  # before the explicit game is forbidden
+    real_draw, real_solve = fr.draw_frame, render.solve_for_picture
+    monkeypatch.setattr(explicit_engine, "build_abstract_game", no_explicit_game)
+    monkeypatch.setattr(fr, "draw_frame", draw)
+    monkeypatch.setattr(render, "solve_for_picture", solve)
+    path = tmp_path / "small.sg"
+    path.write_text(SMALL)
+    assert main(["render", str(path), "-o", str(tmp_path / "v.png"), "--values", "--engine", "hybrid",
+                 "--refine", "multi-step", "-q"]) == 0
+    result = solved["result"]
+    assert result.engine == "hybrid"
+    picture = drawn["values"]
+    assert np.array_equal(picture, value_map(result.strategy.world, result.far_values), equal_nan=True)
+    assert np.count_nonzero(np.isfinite(picture)) >= 8
+    _same_values(result.far_values, want, 1e-9)
+
