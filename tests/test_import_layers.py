@@ -1,5 +1,11 @@
 """Imports point one way (docs/architecture.md): no two symgame modules import each other.
 
+`LAYER_RULES` says, for the modules split by job, which project modules each may import:
+the checker's modules of `lang` (each job on the shared state only, `lang.check` over
+them), the ADD layer of `symgame.symbolic` (errors, then operations and tables, then
+`add`), the one CUDD node walk (`dd_adapter`, on the C bindings alone) and the picture
+layers (the values and arrows of any engine, no explicit construction).
+
 Every ``import`` statement counts, at module level or inside a function (a lazy import
 still ties the two modules together). A package's ``__init__`` importing its own
 submodules is the package's interface, not a cycle between modules, so edges into a
@@ -75,6 +81,52 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
         if v not in index:
             visit(v)
     return found
+
+
+_CHECKS = {"lang.syntax", "lang.check_state", "lang.errors", "lang.limits", "lang.parse", "symgame.model"}
+"""What one job of the scenario checker may import: the syntax tree, the shared state, errors, limits,
+the keywords and the typed model, and no other job (they meet only in `lang.check`)."""
+
+_ADD_LAYER = "symgame.symbolic."
+
+LAYER_RULES: dict[str, set[str]] = {
+    "lang.check_state": {"lang.syntax", "symgame.model"},
+    "lang.names": _CHECKS,
+    "lang.world_check": _CHECKS,
+    "lang.graph_check": _CHECKS,
+    "lang.agents": _CHECKS,
+    "lang.sensors": _CHECKS,
+    "lang.spec": _CHECKS,
+    "lang.check": _CHECKS | {"lang.names", "lang.world_check", "lang.graph_check", "lang.agents", "lang.sensors",
+                             "lang.spec"},
+    _ADD_LAYER + "dd_adapter": {_ADD_LAYER + "_cudd"},
+    _ADD_LAYER + "add_errors": {_ADD_LAYER + "_cudd"},
+    _ADD_LAYER + "add_ops": {_ADD_LAYER + "_cudd", _ADD_LAYER + "add_errors"},
+    _ADD_LAYER + "add_tables": {_ADD_LAYER + "add_errors", _ADD_LAYER + "dd_adapter"},
+    _ADD_LAYER + "add": {_ADD_LAYER + m for m in ("_cudd", "add_errors", "add_ops", "add_tables", "dd_adapter")},
+    _ADD_LAYER + "minterms": {_ADD_LAYER + m for m in ("add", "dd_adapter", "variables")},
+    _ADD_LAYER + "far_blocks": {"symgame.results"} | {_ADD_LAYER + m for m in ("add", "construct", "encoding", "model")},
+    "symgame.viz.layers": {"symgame.strategy", "symgame.viz.frame", "symgame.world", "symgame.world.graphs"},
+}
+"""Per module, every project module it may import (anywhere in its text)."""
+
+
+def layer_violations(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """Return, per module of `LAYER_RULES`, the imports its rule does not allow."""
+    return {m: graph[m] - allowed for m, allowed in LAYER_RULES.items() if graph[m] - allowed}
+
+
+def test_the_split_modules_keep_their_layers():
+    graph = import_graph()
+    assert set(LAYER_RULES) <= set(graph)  # every rule names a module that exists
+    assert layer_violations(graph) == {}
+
+
+def test_a_planted_layer_violation_is_found():
+    graph = import_graph()
+    graph["lang.agents"].add("lang.names")  # one job of the checker importing another
+    graph["symgame.viz.layers"].add("symgame.explicit.game")  # a picture building the explicit game
+    assert layer_violations(graph) == {"lang.agents": {"lang.names"}, "symgame.viz.layers": {"symgame.explicit.game"}}
 
 
 def test_the_graph_sees_lazy_imports():
