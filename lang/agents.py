@@ -15,23 +15,19 @@ import numpy as np
 
 from lang import syntax as S
 from lang.check_state import (
-    CheckState,
     DEFAULT_ROBOT_NAME,
+    CheckerPart,
+    MoverModel,
     fmt_cell,
     fmt_fraction,
-    MoverModel,
     where,
 )
 from lang.errors import InvalidValueError, PlacementError
 from symgame.model import Cell, Heading, MoverRule
 
 
-class AgentChecks:
+class AgentChecks(CheckerPart):
     """The robot and the movers of one checker run (a mixin of `lang.check`)."""
-
-    state: CheckState
-    file: S.ScenarioFile
-    nodes: dict[str, int] | None
 
     def _stmt_RobotStmt(self, st: S.RobotStmt) -> None:
         self._once("robot", st.span)

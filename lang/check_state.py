@@ -155,3 +155,16 @@ def first_cell(cells: frozenset[Cell] | set[Cell]) -> Cell:
 def where(span: S.Span) -> str:
     """Return ``line:col`` of ``span``, for messages that point at another statement."""
     return f"{span.line}:{span.column}"
+
+
+class CheckerPart:
+    """What every job of the checker reads (`lang.check` mixes the jobs into one checker).
+
+    ``state`` is what the first pass collects, ``file`` the parsed file and ``nodes`` the
+    node numbers of a graph world (None on a grid). A job calls the others' methods through
+    ``self``: `lang.names.NameChecks.integer`, ``_cell``, ``_declare``, ``_once`` and so on.
+    """
+
+    state: CheckState
+    file: S.ScenarioFile
+    nodes: dict[str, int] | None

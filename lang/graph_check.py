@@ -9,17 +9,13 @@ goals along its edges, and no grid, obstacles, heading, ``moves`` or ``fov`` bes
 from __future__ import annotations
 
 from lang import syntax as S
-from lang.check_state import CheckState, GraphBlock, where
+from lang.check_state import CheckerPart, GraphBlock, where
 from lang.errors import DuplicateNameError, InvalidValueError, PlacementError, StructureError
 from symgame.model import Movement, Mover, Robot, Scenario, WorldGraph
 
 
-class GraphChecks:
+class GraphChecks(CheckerPart):
     """The graph block and the second pass of a graph scenario (a mixin of `lang.check`)."""
-
-    state: CheckState
-    file: S.ScenarioFile
-    nodes: dict[str, int] | None
 
     def _stmt_GraphStmt(self, st: S.GraphStmt) -> None:
         self._once("graph", st.span)

@@ -13,7 +13,7 @@ import operator
 import re
 
 from lang import syntax as S
-from lang.check_state import CheckState, Item, where
+from lang.check_state import CheckerPart, Item, where
 from lang.errors import (
     DuplicateNameError,
     InvalidValueError,
@@ -29,12 +29,8 @@ from symgame.model import Cell
 _INTEGER_TEXT = re.compile(r"[+-]?[0-9]+\Z")
 
 
-class NameChecks:
+class NameChecks(CheckerPart):
     """Constants, expressions, names and cells of one checker run (a mixin of `lang.check`)."""
-
-    state: CheckState
-    file: S.ScenarioFile
-    nodes: dict[str, int] | None
     declared_constants: dict[str, S.ConstStmt]
     overrides: dict[str, int]
 

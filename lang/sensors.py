@@ -9,17 +9,13 @@ cell sets by the second pass.
 from __future__ import annotations
 
 from lang import syntax as S
-from lang.check_state import CheckState, Placed
+from lang.check_state import CheckerPart, Placed
 from lang.errors import InvalidValueError
 from symgame.model import FIELDS_OF_VIEW
 
 
-class SensorChecks:
+class SensorChecks(CheckerPart):
     """R's view and the cameras of one checker run (a mixin of `lang.check`)."""
-
-    state: CheckState
-    file: S.ScenarioFile
-    nodes: dict[str, int] | None
 
     def _stmt_ViewStmt(self, st: S.ViewStmt) -> None:
         self._once("view", st.span)

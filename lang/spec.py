@@ -12,17 +12,13 @@ import itertools
 from fractions import Fraction
 
 from lang import syntax as S
-from lang.check_state import CheckState, first_cell, fmt_cell, Placed
+from lang.check_state import CheckerPart, Placed, first_cell, fmt_cell
 from lang.errors import InvalidValueError, PlacementError, StructureError
 from symgame.model import Cell, Comparison, Refinement, Region, Specification
 
 
-class SpecChecks:
+class SpecChecks(CheckerPart):
     """The specification, refinement and regions of one checker run (a mixin of `lang.check`)."""
-
-    state: CheckState
-    file: S.ScenarioFile
-    nodes: dict[str, int] | None
 
     def _stmt_RegionStmt(self, st: S.RegionStmt) -> None:
         name = st.name.text

@@ -13,18 +13,14 @@ import numpy as np
 from scipy import ndimage
 
 from lang import syntax as S
-from lang.check_state import CheckState, first_cell, fmt_cell, Item, MapBlock, Placed
+from lang.check_state import CheckerPart, Item, MapBlock, Placed, first_cell, fmt_cell
 from lang.errors import InvalidValueError, PlacementError, StructureError
 from lang.limits import MAX_GRID_CELLS
 from symgame.model import Cell, Movement, Mover, Robot, Scenario
 
 
-class WorldChecks:
+class WorldChecks(CheckerPart):
     """The grid and its cells, and the second pass of a grid scenario (a mixin of `lang.check`)."""
-
-    state: CheckState
-    file: S.ScenarioFile
-    nodes: dict[str, int] | None
 
     def _stmt_GridStmt(self, st: S.GridStmt) -> None:
         self._once("grid", st.span)
