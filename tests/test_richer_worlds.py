@@ -34,18 +34,22 @@ TOL = 1e-6
 ALL_NEW = {"mover_models": True, "robot_moves": True, "sensors": True}
 
 
-def _solve(engine: str, scenario: Scenario, refinement: Refinement):
-    opts = SolveOptions(refinement=refinement, naive=False, precision=1e-9)
+def _solve(engine: str, scenario: Scenario, refinement: Refinement, history_cap: int | None = None):
+    opts = SolveOptions(refinement=refinement, naive=False, precision=1e-9, history_cap=history_cap)
     return get_engine(engine).solve(scenario, opts, silent())
 
 
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(worlds(max_side=3, movers=2, several_movers_up_to=6, **ALL_NEW),
-       st.sampled_from([r for r in Refinement if r is not Refinement.REGIONS]))
-def test_three_engines_agree_with_every_new_parameter(scenario, refinement):
-    ref = _solve("explicit", scenario, refinement)
+       st.sampled_from([r for r in Refinement if r is not Refinement.REGIONS]), st.integers(1, 3))
+def test_three_engines_agree_with_every_new_parameter(scenario, refinement, cap):
+    # Uncapped, the multi-step history of two movers multiplies the game by every last-seen
+    # cell and age of each (hundreds of thousands of states on a 3x3 grid, minutes in the
+    # symbolic engine); two movers get a small cap, as in test_certified.py.
+    history_cap = cap if refinement is Refinement.MULTI_STEP and len(scenario.movers) > 1 else None
+    ref = _solve("explicit", scenario, refinement, history_cap)
     for name in ("symbolic", "hybrid"):
-        other = _solve(name, scenario, refinement)
+        other = _solve(name, scenario, refinement, history_cap)
         for model in ("game", "lifted", "mdp"):
             a, b = getattr(ref, model), getattr(other, model)
             assert (a.states, a.transitions) == (b.states, b.transitions), (name, model)
