@@ -9,14 +9,43 @@ and one refinement.
 
 from __future__ import annotations
 
+import functools
+import os
+
 import pytest
 
-from engine_contract import EVERY_WORLD, EngineContract, TableContract
+from engine_contract import EVERY_WORLD, EngineContract, TableContract, solved
 from symgame.model import Refinement
+from symgame.results import SolveResult
+from symgame.solving.kernels import KERNEL_ENV
 
 
 class TestExplicitEngine(TableContract):
     ENGINE = "explicit"
+
+
+@functools.lru_cache(maxsize=None)
+def solved_with_kernel(kernel: str, engine: str, world: str, refinement: Refinement, **options) -> SolveResult:
+    """Return `solved` (uncached) with the sweep kernel ``kernel`` (symgame/solving/kernels.py)."""
+    before = os.environ.get(KERNEL_ENV)
+    os.environ[KERNEL_ENV] = kernel
+    try:
+        return solved.__wrapped__(engine, world, refinement, **options)
+    finally:
+        if before is None:
+            del os.environ[KERNEL_ENV]
+        else:
+            os.environ[KERNEL_ENV] = before
+
+
+class TestExplicitEngineNumpyKernel(TableContract):
+    """The explicit engine with the numpy sweep kernel (the default class runs the compiled one);
+    the oracle stays the default explicit engine."""
+
+    ENGINE = "explicit"
+
+    def result(self, world: str, refinement: Refinement = Refinement.ONE_STEP, **options) -> SolveResult:
+        return solved_with_kernel("numpy", self.ENGINE, world, refinement, **options)
 
 
 class TestHybridEngine(TableContract):

@@ -50,6 +50,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from symgame.solving.bellman import Block, BellmanSystem, extended_zeros, ranges
+from symgame.solving.kernels import CompiledSweep, compiled_sweep
 from symgame.solving.qualitative import ChoiceGraph, attractor, first_in_group
 
 ROUNDING_PER_SWEEP = 16 * 2.0**-52
@@ -101,10 +102,12 @@ class Sweeper:
     """An iterate of a `BellmanSystem`, advanced by block Gauss-Seidel (``parts``) or Jacobi sweeps.
 
     ``x`` is the extended iterate of `extended_zeros` (the constant 1 in its last entry).
+    ``parts`` is the compiled kernel of `symgame.solving.kernels` when numba is there, else
+    the numpy blocks of `BellmanSystem.blocks_at`.
     """
 
     system: BellmanSystem
-    parts: list[Block] | None
+    parts: list[Block] | CompiledSweep | None
     x: np.ndarray
     sweeps: int = 0
 
@@ -113,7 +116,10 @@ class Sweeper:
         """Return a sweeper from the constant ``value`` (0: lower, 1: upper); Jacobi if ``bounds`` is None."""
         x = extended_zeros(system.states.size)
         x[:-1] = value
-        return cls(system, None if bounds is None else system.blocks_at(bounds), x)
+        if bounds is None:
+            return cls(system, None, x)
+        compiled = compiled_sweep(system, bounds)
+        return cls(system, system.blocks_at(bounds) if compiled is None else compiled, x)
 
     @property
     def values(self) -> np.ndarray:
@@ -133,6 +139,8 @@ class Sweeper:
             largest = float(np.abs(new - self.values).max(initial=0.0)) if measure else 0.0
             self.x[:-1] = new
             return largest
+        if isinstance(self.parts, CompiledSweep):
+            return self.parts.sweep(self.x, measure)
         largest = 0.0
         x = self.x
         for part in self.parts:
@@ -290,7 +298,7 @@ def upper_is_slow(before: float, now: float, goal: float, limit: float) -> bool:
     return float(np.log(goal / now) / np.log(rate)) > limit
 
 
-def verified_guess(system: BellmanSystem, parts: list[Block] | None, deflation: Deflation | None,
+def verified_guess(system: BellmanSystem, parts: list[Block] | CompiledSweep | None, deflation: Deflation | None,
                    lower: np.ndarray, delta: float, sweeps: int = GUESS_SWEEPS) -> np.ndarray | None:
     """Return a proven upper bound near ``lower + delta``, or None if none was found in ``sweeps`` sweeps.
 
