@@ -48,6 +48,7 @@ class MeasuringProgress(Progress):
         self.peak: dict[str, int] = {}
         self.end: dict[str, int] = {}
         self.profiles: dict[str, str] = {}
+        self.cpu: dict[str, float] = {}
         self._profile = profile
         self._current: str | None = None
         self._stop = threading.Event()
@@ -69,6 +70,7 @@ class MeasuringProgress(Progress):
     def phase(self, name: str) -> Iterator[None]:
         outer, self._current = self._current, name
         profiler = cProfile.Profile() if self._profile else None
+        cpu0 = time.process_time()
         try:
             with super().phase(name):
                 if profiler is not None:
@@ -80,6 +82,7 @@ class MeasuringProgress(Progress):
                         profiler.disable()
         finally:
             now = rss_bytes()
+            self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - cpu0
             self.end[name] = now
             self.peak[name] = max(self.peak.get(name, 0), now)
             self._current = outer
@@ -111,26 +114,26 @@ def main(argv: list[str] | None = None) -> int:
                            precision=args.precision)
     progress = MeasuringProgress(profile=args.profile)
     start_rss = rss_bytes()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = ExplicitEngine().solve(scenario, options, progress)
-    total = time.perf_counter() - t0
+    total, total_cpu = time.perf_counter() - t0, time.process_time() - c0
     progress.close()
     states = result.game.states if result.game else 0
     peak = max(progress.peak.values(), default=start_rss)
     doc = {"size": args.size, "game_states": states,
            "lifted_states": result.lifted.states if result.lifted else None,
-           "total_seconds": total, "start_mb": start_rss / 2**20, "peak_mb": peak / 2**20,
+           "total_seconds": total, "total_cpu_seconds": total_cpu, "start_mb": start_rss / 2**20, "peak_mb": peak / 2**20,
            "bytes_per_game_state": peak / states if states else None,
-           "phases": {name: {"seconds": progress.times[name], "peak_mb": progress.peak[name] / 2**20,
+           "phases": {name: {"seconds": progress.times[name], "cpu_seconds": progress.cpu.get(name, 0.0), "peak_mb": progress.peak[name] / 2**20,
                              "end_mb": progress.end[name] / 2**20} for name in progress.times}}
     if args.json:
         print(json.dumps(doc))
         return 0
-    print(f"SC1 {args.size}x{args.size}: {states:,} game states, total {total:.1f} s, "
+    print(f"SC1 {args.size}x{args.size}: {states:,} game states, total {total:.1f} s ({total_cpu:.1f} s CPU), "
           f"peak {doc['peak_mb']:.0f} MB ({doc['bytes_per_game_state'] or 0:.0f} bytes per game state)")
-    print(f"{'phase':<14} {'seconds':>8} {'peak MB':>8} {'end MB':>8}")
+    print(f"{'phase':<14} {'seconds':>8} {'CPU s':>8} {'peak MB':>8} {'end MB':>8}")
     for name, ph in doc["phases"].items():
-        print(f"{name:<14} {ph['seconds']:8.2f} {ph['peak_mb']:8.0f} {ph['end_mb']:8.0f}")
+        print(f"{name:<14} {ph['seconds']:8.2f} {ph['cpu_seconds']:8.2f} {ph['peak_mb']:8.0f} {ph['end_mb']:8.0f}")
     for name, text in progress.profiles.items():
         print(f"\n--- {name} ---")
         print("\n".join(line for line in text.splitlines() if line.strip())[-2000:])

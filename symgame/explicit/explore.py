@@ -149,29 +149,72 @@ def explore(initial: np.ndarray, successors: SuccessorFn, key_space: int, max_st
     ``key_space`` bounds the keys (all keys are in ``range(key_space)``). The first states of
     the result are ``initial`` in the given order. With ``max_states``, exploration stops
     with `TooManyStates` as soon as more states than that have been found.
+
+    Memory (docs/performance.md): per BFS layer only narrow copies of the entries are kept
+    (``src`` as int32, ``action`` and ``branch`` in the smallest integer type that holds
+    them, the probability as a `ProbabilityTable` code); the destination keys are
+    translated to int32 state indices layer by layer once all states are known, and each
+    field is concatenated on its own, freeing its chunks, so no full-size int64 copy of
+    the entries is ever made. ``src``, ``action``, ``branch`` and ``dst`` come back in
+    these narrow types, ``prob`` as float64 (decoded bit for bit).
     """
     initial = np.asarray(initial, dtype=np.int64)
     seen = _KeySet(key_space)
+    table: ProbabilityTable | None = ProbabilityTable()
     key_chunks: list[np.ndarray] = []
-    entry_chunks: list[Entries] = []
+    fields: dict[str, list[np.ndarray | None]] = {f: [] for f in ("src", "action", "branch", "dst", "prob")}
     offset = 0
     for frontier, e in _layers(initial, successors, seen, max_states):
         key_chunks.append(frontier)
-        entry_chunks.append(Entries(e.src + offset, e.action, e.branch, e.dst, e.prob))
+        src_type = np.int32 if offset + frontier.size < 2**31 else np.int64
+        fields["src"].append(np.add(e.src, offset, dtype=np.int64).astype(src_type))
+        fields["action"].append(narrow(e.action))
+        fields["branch"].append(narrow(e.branch))
+        fields["dst"].append(e.dst)
+        codes = table.encode(e.prob) if table is not None else None
+        if codes is None and table is not None:  # too many distinct values: decode what was coded
+            fields["prob"] = [table.values[c] for c in fields["prob"]]
+            table = None
+        fields["prob"].append(e.prob if codes is None else codes)
         offset += frontier.size
+        del e, codes
     keys = np.concatenate(key_chunks) if key_chunks else np.zeros(0, dtype=np.int64)
-    entries = Entries.concat(entry_chunks)
-    del entry_chunks
-    # translate destination keys to state indices: a dense table when the key space is
-    # small, else the rank of the key among all seen keys
-    if key_space <= _BITMAP_LIMIT // 2:
-        table = np.empty(key_space, dtype=np.int64 if keys.size >= 2**31 else np.int32)
-        table[keys] = np.arange(keys.size, dtype=table.dtype)
-        dst_index = table[entries.dst].astype(np.int64)
-    else:
-        dst_index = seen.indexer(keys)(entries.dst).astype(np.int64)
-    entries = Entries(entries.src, entries.action, entries.branch, dst_index, entries.prob)
-    return Explored(keys=keys, entries=entries, layers=len(key_chunks))
+    layers = len(key_chunks)
+    del key_chunks
+    # translate destination keys to state indices (the rank of the key among all seen
+    # keys), layer by layer: each int64 key chunk goes as soon as its int32 indices exist
+    index = seen.indexer(keys)
+    dst = fields["dst"]
+    for k in range(len(dst)):  # one iteration per BFS layer
+        dst[k] = index(dst[k])
+    del index, seen
+    out: dict[str, np.ndarray] = {}
+    for name, chunks in fields.items():
+        if not chunks:
+            out[name] = np.zeros(0, dtype=np.float64 if name == "prob" else np.int64)
+            continue
+        if name == "prob" and table is not None:
+            codes = np.concatenate(chunks)
+            chunks.clear()
+            out[name] = table.values[codes]
+            del codes
+            continue
+        out[name] = np.concatenate(chunks)
+        chunks.clear()
+    entries = Entries(out["src"], out["action"], out["branch"], out["dst"], out["prob"])
+    return Explored(keys=keys, entries=entries, layers=layers)
+
+
+def narrow(a: np.ndarray) -> np.ndarray:
+    """Return the integer array ``a`` in the smallest signed type that holds its values (``a`` itself if int64 is needed)."""
+    if a.size == 0:
+        return a.astype(np.int8)
+    lo, hi = int(a.min()), int(a.max())
+    for t in (np.int8, np.int16, np.int32):
+        info = np.iinfo(t)
+        if info.min <= lo and hi <= info.max:
+            return a.astype(t)
+    return a
 
 
 @dataclass(frozen=True, eq=False)

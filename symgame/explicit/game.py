@@ -464,20 +464,30 @@ def _assemble(e: Entries, nb: int) -> tuple[SparseGame, np.ndarray, np.ndarray, 
     actions get a Player-2 state of their own. Values are unchanged: max over one
     option, or min over one option, is that option.
     """
+    # every temporary of the entries' size is int32 where that suffices and goes as soon as it
+    # is used (docs/performance.md): the entries are the largest arrays of the build
+    n_entries = e.src.size
+    itype = np.int32 if max(n_entries, 2 * nb) < 2**31 - 1 else np.int64
     order, gid = group_rows(e.src, e.action)
     first = np.ones(order.size, dtype=bool)
     first[1:] = gid[1:] != gid[:-1]
-    g_block = e.src[order][first]
-    g_action = e.action[order][first]
+    g_block = e.src[order[first]].astype(np.int64)
+    g_action = e.action[order[first]].astype(np.int64)
+    del first
     n_groups = g_block.size
     n_actions = np.bincount(g_block, minlength=nb)
-    entry_group = np.empty(order.size, dtype=np.int64)
+    entry_group = np.empty(order.size, dtype=itype)
     entry_group[order] = gid
+    del order, gid
     # distinct (group, branch) pairs: the distributions
     b_order, b_gid = group_rows(entry_group, e.branch)
     b_first = np.ones(b_order.size, dtype=bool)
     b_first[1:] = b_gid[1:] != b_gid[:-1]
-    bg_group = entry_group[b_order][b_first]
+    bg_group = entry_group[b_order[b_first]].astype(np.int64)
+    del entry_group, b_first
+    entry_bg = np.empty(b_order.size, dtype=itype)
+    entry_bg[b_order] = b_gid
+    del b_order, b_gid
     n_branches = np.bincount(bg_group, minlength=n_groups)
     single = n_branches == 1
     block_is_p2 = np.zeros(nb, dtype=bool)
@@ -500,15 +510,34 @@ def _assemble(e: Entries, nb: int) -> tuple[SparseGame, np.ndarray, np.ndarray, 
     row_key = np.concatenate([np.arange(n_bg), relay_key])
     row_label = np.concatenate([bg_label, g_action[relay]])
     row_order = lexsort_rows(row_owner, row_key, np.concatenate([np.ones(n_bg, np.int64), np.zeros(relay.size, np.int64)]))
-    row_index = np.empty(row_order.size, dtype=np.int64)
-    row_index[row_order] = np.arange(row_order.size)
-    entry_bg = np.empty(b_order.size, dtype=np.int64)
-    entry_bg[b_order] = b_gid
-    matrix = sp.csr_array(
-        (np.concatenate([e.prob, np.ones(relay.size)]),
-         (np.concatenate([row_index[entry_bg], row_index[n_bg:]]), np.concatenate([e.dst, p2_id[relay]]))),
-        shape=(row_order.size, n),
-    )
+    del row_key
+    row_index = np.empty(row_order.size, dtype=itype)
+    row_index[row_order] = np.arange(row_order.size, dtype=itype)
+    # the CSR arrays as scipy's COO conversion would make them (entries in input order within
+    # each row: a stable sort by row), without the COO copies; sum_duplicates then sums
+    # repeated destinations exactly as before
+    entry_row = row_index[entry_bg]
+    del entry_bg
+    relay_row = row_index[n_bg:]
+    del row_index
+    counts = np.bincount(entry_row, minlength=row_order.size) + np.bincount(relay_row, minlength=row_order.size)
+    by_row = np.argsort(np.concatenate([entry_row, relay_row]), kind="stable")
+    del entry_row
+    indptr = np.zeros(row_order.size + 1, dtype=itype)
+    np.cumsum(counts, out=indptr[1:])
+    del counts
+    relay_at = by_row >= n_entries  # positions taken by the relay entries
+    indices = np.empty(by_row.size, dtype=itype)
+    data = np.empty(by_row.size)
+    entry_pos = by_row[~relay_at]
+    indices[~relay_at] = e.dst[entry_pos]
+    data[~relay_at] = e.prob[entry_pos]
+    del entry_pos
+    indices[relay_at] = p2_id[relay][by_row[relay_at] - n_entries]
+    data[relay_at] = 1.0
+    del by_row, relay_at
+    matrix = sp.csr_array((data, indices, indptr), shape=(row_order.size, n))
+    del data, indices, indptr
     matrix.sum_duplicates()
     row_start = np.concatenate([[0], np.cumsum(np.bincount(row_owner, minlength=n))]).astype(np.int64)
     player = np.concatenate([np.where(block_is_p2, PLAYER2, PLAYER1).astype(np.int8), np.full(n - nb, PLAYER2, np.int8)])

@@ -139,7 +139,7 @@ def to_sparse_game(ex: Explored, goal: np.ndarray, bad: np.ndarray) -> SparseGam
     # one combined sort key (src, action): a stable sort of one int64 array is far cheaper
     # than a lexsort, and entries arrive as runs already sorted by src
     n_labels = int(e.action.max(initial=0)) + 1
-    key = e.src * n_labels + e.action
+    key = e.src.astype(np.int64) * n_labels + e.action  # explore's src is int32: no overflow
     order = np.argsort(key, kind="stable")
     key = key[order]
     first = np.ones(order.size, dtype=bool)
