@@ -38,14 +38,15 @@ def solved_with_kernel(kernel: str, engine: str, world: str, refinement: Refinem
             os.environ[KERNEL_ENV] = before
 
 
-class TestExplicitEngineNumpyKernel(TableContract):
-    """The explicit engine with the numpy sweep kernel (the default class runs the compiled one);
+class TestExplicitEngineCompiledKernel(TableContract):
+    """The explicit engine with the compiled sweep kernel on every game (the default ``auto``
+    compiles only large ones, so the default class runs the numpy kernel on these worlds);
     the oracle stays the default explicit engine."""
 
     ENGINE = "explicit"
 
     def result(self, world: str, refinement: Refinement = Refinement.ONE_STEP, **options) -> SolveResult:
-        return solved_with_kernel("numpy", self.ENGINE, world, refinement, **options)
+        return solved_with_kernel("numba", self.ENGINE, world, refinement, **options)
 
 
 class TestHybridEngine(TableContract):

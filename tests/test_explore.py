@@ -144,3 +144,29 @@ def test_explore_chain_keeps_probabilities_past_the_code_limit(monkeypatch, max_
     expected = np.concatenate([np.r_[1.0 / (2 + k), 1 - 1.0 / (2 + k)] for k in chain.keys % 97])
     order = np.argsort(np.repeat(np.arange(n), 2), kind="stable")  # entries of each source, in order
     assert chain.data.tobytes() == expected[order].tobytes()
+
+
+@pytest.mark.parametrize("max_codes", [1, 65535])
+@pytest.mark.parametrize("space", [300, (1 << 28) + 8])
+def test_explore_keeps_narrow_entries_and_exact_probabilities(monkeypatch, max_codes, space):
+    # explore stores int32 sources and destinations, small labels and coded probabilities,
+    # and gives back every entry of every layer unchanged (probabilities bit for bit)
+    def successors(keys):
+        k = keys % 97
+        src = np.r_[np.arange(keys.size), np.arange(keys.size)]
+        p = 1.0 / (2 + k)
+        return ex.Entries(src, np.r_[k % 3, k % 3], np.r_[np.zeros(keys.size, np.int64), np.ones(keys.size, np.int64)],
+                          np.r_[(keys + 1) % 300, (keys * 7 + 3) % 300], np.r_[p, 1 - p])
+
+    monkeypatch.setattr(ex.ProbabilityTable, "MAX_CODES", max_codes)
+    got = ex.explore(np.array([0]), successors, space)
+    e = got.entries
+    assert e.src.dtype == e.dst.dtype == np.int32 and e.action.dtype == e.branch.dtype == np.int8
+    position = {int(key): i for i, key in enumerate(got.keys)}
+    expected = []
+    for i, key in enumerate(got.keys.tolist()):
+        k = key % 97
+        expected += [(i, k % 3, 0, position[(key + 1) % 300], 1.0 / (2 + k)),
+                     (i, k % 3, 1, position[(key * 7 + 3) % 300], 1 - 1.0 / (2 + k))]
+    rows = list(zip(e.src.tolist(), e.action.tolist(), e.branch.tolist(), e.dst.tolist(), e.prob.tolist()))
+    assert sorted(rows) == sorted(expected)

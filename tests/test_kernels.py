@@ -4,7 +4,8 @@
   counts bit for bit, on random games and on a grid game;
 * ``numba-inplace`` (true Gauss-Seidel) keeps every lower iterate below and every upper
   iterate above the exact values (the certified intervals contain them);
-* the kernel is chosen by ``SYMGAME_KERNEL``; an unknown name is an error.
+* the kernel is chosen by ``SYMGAME_KERNEL`` (``auto``: compiled from `COMPILED_MIN_STATES`
+  states on); an unknown name is an error.
 """
 
 from __future__ import annotations
@@ -20,14 +21,14 @@ from symgame.model import Refinement
 from symgame.progress import Progress
 from symgame.results import SolveOptions
 from symgame.solving import solve_game
-from symgame.solving.kernels import KERNEL_ENV, kernel_name
+from symgame.solving.kernels import COMPILED_MIN_STATES, KERNEL_ENV, kernel_name
 
 pytest.importorskip("numba")
 
 
 def _solve(game, kernel: str, monkeypatch: pytest.MonkeyPatch, **options):
     monkeypatch.setenv(KERNEL_ENV, kernel)
-    assert kernel_name() == kernel
+    assert kernel_name(game.n_states) == kernel
     return solve_game(game, method="gauss-seidel", **options)
 
 
@@ -67,7 +68,11 @@ def test_the_grid_game_is_solved_alike_by_both_kernels(monkeypatch: pytest.Monke
 
 def test_the_kernel_comes_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv(KERNEL_ENV, raising=False)
-    assert kernel_name() == "numba"
+    # auto: compiled only for large systems (numba's import costs more than it saves on small ones)
+    assert kernel_name() == kernel_name(COMPILED_MIN_STATES) == "numba"
+    assert kernel_name(COMPILED_MIN_STATES - 1) == "numpy"
+    monkeypatch.setenv(KERNEL_ENV, "numba")
+    assert kernel_name(10) == "numba"
     monkeypatch.setenv(KERNEL_ENV, "fortran")
     with pytest.raises(ValueError, match="numba, numba-inplace, numpy"):
         kernel_name()

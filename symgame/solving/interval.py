@@ -191,9 +191,12 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
     n = system.states.size
     m = system.matrix
     n_rows = m.shape[0]
-    owner = np.repeat(np.arange(n), system.counts)
+    # int32 where it suffices: the temporaries here are the game solve's memory peak
+    # (docs/performance.md); the decomposition itself is the same
+    itype = np.int32 if max(n, n_rows) < 2**31 - 1 else np.int64
+    owner = np.repeat(np.arange(n, dtype=itype), system.counts)
     lengths = np.diff(m.indptr)
-    target_all = m.indices.astype(np.int64)
+    target_all = m.indices
     positive_all = m.data > 0
     # only the rows still in the running are looked at: they shrink quickly, round by round
     rows = np.flatnonzero(np.asarray(closed, dtype=bool) & (lengths > 0))
@@ -201,13 +204,16 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
     universal = np.zeros(n, dtype=bool)
     while rows.size:
         lens = lengths[rows]
-        entries = ranges(m.indptr[rows].astype(np.int64), lens)
+        entries = ranges(m.indptr[rows].astype(np.int64), lens.astype(np.int64))
         keep_entry = positive_all[entries]
         target = target_all[entries][keep_entry]
-        row_of = np.repeat(np.arange(rows.size), lens)[keep_entry]
+        del entries
+        row_of = np.repeat(np.arange(rows.size, dtype=itype), lens)[keep_entry]
+        del keep_entry
         source = owner[rows][row_of]
         graph = sp.csr_array((np.ones(target.size, dtype=np.int8), (source, target)), shape=(n, n))
         _, label = connected_components(graph, directed=True, connection="strong")
+        del graph
         # a row stays when every successor (with positive probability) lies in its owner's SCC
         leaves = np.bincount(row_of[label[target] != label[source]], minlength=rows.size) > 0
         # then peel in one work-efficient sweep: a state without staying rows is out, and so is
@@ -218,6 +224,7 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
         per_state = np.bincount(owner[sub_rows], minlength=n)
         structure = sp.csr_array((np.ones(sub_target.size, dtype=np.int8), (renumber[sub_row_of], sub_target)),
                                  shape=(sub_rows.size, n))
+        del renumber, source, target, staying
         transposed = structure.tocsc()
         peel = ChoiceGraph(row_start=np.concatenate([[0], np.cumsum(per_state)]).astype(np.int64),
                            owner=owner[sub_rows], existential=universal, succ_indptr=structure.indptr,

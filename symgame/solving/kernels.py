@@ -22,8 +22,10 @@ Two orders inside a block:
   the operator is monotone, so a state computed from values between the iterate and the
   fixpoint lands between them too.
 
-numba is imported lazily; without it (or with ``SYMGAME_KERNEL=numpy`` in the environment,
-`KERNEL_ENV`) `compiled_sweep` returns None and the callers keep the numpy kernel.
+numba is imported lazily, only for a system of at least `COMPILED_MIN_STATES` states (or
+always with ``SYMGAME_KERNEL=numba``, `KERNEL_ENV`); without it, for a smaller system or
+with ``SYMGAME_KERNEL=numpy``, `compiled_sweep` returns None and the callers keep the
+numpy kernel.
 """
 
 from __future__ import annotations
@@ -37,20 +39,29 @@ import numpy as np
 from symgame.solving.bellman import BellmanSystem
 
 KERNEL_ENV = "SYMGAME_KERNEL"
-"""Environment variable choosing the sweep kernel: one of `KERNELS` (default ``numba`` when installed)."""
+"""Environment variable choosing the sweep kernel: one of `KERNELS` (default ``auto``)."""
 
-KERNELS = ("numba", "numba-inplace", "numpy")
+KERNELS = ("auto", "numba", "numba-inplace", "numpy")
 """``numba``: compiled, Jacobi inside a block (bit for bit the numpy kernel); ``numba-inplace``:
-compiled, true Gauss-Seidel inside a block; ``numpy``: `symgame.solving.bellman.Block`."""
+compiled, true Gauss-Seidel inside a block; ``numpy``: `symgame.solving.bellman.Block`;
+``auto``: ``numba`` for systems of at least `COMPILED_MIN_STATES` states, else ``numpy``."""
+
+COMPILED_MIN_STATES = 200_000
+"""``auto`` compiles from this many undecided states on. Importing numba and loading the
+cached kernel costs about 115 MB and 1-3 s per process (docs/performance.md), more than
+the kernel saves on a small game; both kernels give the same values bit for bit."""
 
 _compiled: Any = None
 
 
-def kernel_name() -> str:
-    """Return the kernel the solvers use, one of `KERNELS` (`KERNEL_ENV`; ``numpy`` if numba does not import)."""
-    wanted = os.environ.get(KERNEL_ENV, "numba").strip().lower()
+def kernel_name(n_states: int | None = None) -> str:
+    """Return the kernel for a system of ``n_states`` states (None: a large one): ``numba``,
+    ``numba-inplace`` or ``numpy``, from `KERNEL_ENV` (``numpy`` if numba does not import)."""
+    wanted = os.environ.get(KERNEL_ENV, "auto").strip().lower() or "auto"
     if wanted not in KERNELS:
         raise ValueError(f"{KERNEL_ENV} must be one of {', '.join(KERNELS)}, got {wanted!r}")
+    if wanted == "auto":
+        wanted = "numba" if n_states is None or n_states >= COMPILED_MIN_STATES else "numpy"
     if wanted == "numpy" or _kernel() is None:
         return "numpy"
     return wanted
@@ -146,7 +157,7 @@ class CompiledSweep:
 
 def compiled_sweep(system: BellmanSystem, bounds: np.ndarray, inplace: bool | None = None) -> CompiledSweep | None:
     """Return the compiled sweep of ``system`` over the blocks ``bounds``, or None to use the numpy kernel."""
-    name = kernel_name()
+    name = kernel_name(system.states.size)
     if name == "numpy":
         return None
     inplace = name == "numba-inplace" if inplace is None else inplace
