@@ -101,17 +101,19 @@ def explicit_fits(scenario: Scenario) -> bool:
 
 GIB = 1024**3
 
-BYTES_PER_GAME_STATE = 360
+BYTES_PER_GAME_STATE = 280
 """Peak bytes per abstract-game state of the explicit engine while it builds and solves the game.
 
-Measured on SC1 100 x 100 (one-step): 4,107 MB at the peak of 'build game' for 11,956,896
-states (343 bytes), `bench/phases.py`, docs/performance.md.
+Measured on SC1 100 x 100 (one-step, `bench/phases.py --no-lift`, docs/performance.md):
+2,998 MB at the peak of 'solve game' for 11,956,896 states (251 bytes over the base; build
+game 2,218 MB). Before the narrow exploration of 2026-12-18: 4,107 MB (343 bytes).
 """
 
-BYTES_KEPT_PER_GAME_STATE = 180
+BYTES_KEPT_PER_GAME_STATE = 130
 """Bytes per game state that stay allocated once the game is solved (its solution, the strategy).
 
-Measured on SC1 100 x 100: 2,007 MB resident at the end of 'solve game' (168 bytes per state).
+Measured on SC1 100 x 100: 1,355-1,421 MB resident at the end of 'solve game' (106 bytes per
+state over the base; 168 before the int32 game matrix of 2026-12-18).
 """
 
 BYTES_PER_CHAIN_STATE = 140
