@@ -39,9 +39,8 @@ def solved_with_kernel(kernel: str, engine: str, world: str, refinement: Refinem
 
 
 class TestExplicitEngineCompiledKernel(TableContract):
-    """The explicit engine with the compiled sweep kernel on every game (the default ``auto``
-    compiles only large ones, so the default class runs the numpy kernel on these worlds);
-    the oracle stays the default explicit engine."""
+    """The explicit engine with the compiled sweep kernel on every game (the default class runs
+    the default numpy kernel); the oracle stays the default explicit engine."""
 
     ENGINE = "explicit"
 

@@ -22,10 +22,11 @@ Two orders inside a block:
   the operator is monotone, so a state computed from values between the iterate and the
   fixpoint lands between them too.
 
-numba is imported lazily, only for a system of at least `COMPILED_MIN_STATES` states (or
-always with ``SYMGAME_KERNEL=numba``, `KERNEL_ENV`); without it, for a smaller system or
-with ``SYMGAME_KERNEL=numpy``, `compiled_sweep` returns None and the callers keep the
-numpy kernel.
+The kernel is chosen by ``SYMGAME_KERNEL`` (`KERNEL_ENV`): ``numpy`` by default (the
+compiled sweep did not pay at 100 x 100, docs/performance.md), ``numba`` or
+``numba-inplace`` always compiled, ``auto`` compiled from `COMPILED_MIN_STATES` states on.
+numba (the optional ``fast`` extra) is imported lazily, only when a compiled sweep is
+asked for; without it `compiled_sweep` returns None and the callers keep the numpy kernel.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ import numpy as np
 from symgame.solving.bellman import BellmanSystem
 
 KERNEL_ENV = "SYMGAME_KERNEL"
-"""Environment variable choosing the sweep kernel: one of `KERNELS` (default ``auto``)."""
+"""Environment variable choosing the sweep kernel: one of `KERNELS` (default ``numpy``)."""
 
 KERNELS = ("auto", "numba", "numba-inplace", "numpy")
 """``numba``: compiled, Jacobi inside a block (bit for bit the numpy kernel); ``numba-inplace``:
@@ -49,7 +50,11 @@ compiled, true Gauss-Seidel inside a block; ``numpy``: `symgame.solving.bellman.
 COMPILED_MIN_STATES = 200_000
 """``auto`` compiles from this many undecided states on. Importing numba and loading the
 cached kernel costs about 115 MB and 1-3 s per process (docs/performance.md), more than
-the kernel saves on a small game; both kernels give the same values bit for bit."""
+the kernel saves on a small game; both kernels give the same values bit for bit.
+
+The default is ``numpy``: measured side by side at SC1 100 x 100 the compiled sweep is
+not faster (both are bound by memory bandwidth there; docs/performance.md), so numba is
+an optional dependency (the ``fast`` extra) rather than a core one."""
 
 _compiled: Any = None
 
@@ -57,7 +62,7 @@ _compiled: Any = None
 def kernel_name(n_states: int | None = None) -> str:
     """Return the kernel for a system of ``n_states`` states (None: a large one): ``numba``,
     ``numba-inplace`` or ``numpy``, from `KERNEL_ENV` (``numpy`` if numba does not import)."""
-    wanted = os.environ.get(KERNEL_ENV, "auto").strip().lower() or "auto"
+    wanted = os.environ.get(KERNEL_ENV, "numpy").strip().lower() or "numpy"
     if wanted not in KERNELS:
         raise ValueError(f"{KERNEL_ENV} must be one of {', '.join(KERNELS)}, got {wanted!r}")
     if wanted == "auto":
