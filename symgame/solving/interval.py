@@ -102,8 +102,8 @@ class Sweeper:
     """An iterate of a `BellmanSystem`, advanced by block Gauss-Seidel (``parts``) or Jacobi sweeps.
 
     ``x`` is the extended iterate of `extended_zeros` (the constant 1 in its last entry).
-    ``parts`` is the compiled kernel of `symgame.solving.kernels` when numba is there, else
-    the numpy blocks of `BellmanSystem.blocks_at`.
+    ``parts`` is the compiled kernel of `symgame.solving.kernels` when ``SYMGAME_KERNEL`` asks
+    for it (and numba is installed), else the numpy blocks of `BellmanSystem.blocks_at`.
     """
 
     system: BellmanSystem
