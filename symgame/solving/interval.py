@@ -51,6 +51,7 @@ from scipy.sparse.csgraph import connected_components
 
 from symgame.progress import iteration_ticker
 from symgame.solving.bellman import Block, BellmanSystem, extended_zeros, ranges
+from symgame.solving.kernels import CompiledSweep, compiled_sweep
 from symgame.solving.qualitative import ChoiceGraph, attractor, first_in_group
 
 ROUNDING_PER_SWEEP = 16 * 2.0**-52
@@ -109,10 +110,12 @@ class Sweeper:
     """An iterate of a `BellmanSystem`, advanced by block Gauss-Seidel (``parts``) or Jacobi sweeps.
 
     ``x`` is the extended iterate of `extended_zeros` (the constant 1 in its last entry).
+    ``parts`` is the compiled kernel of `symgame.solving.kernels` when ``SYMGAME_KERNEL`` asks
+    for it (and numba is installed), else the numpy blocks of `BellmanSystem.blocks_at`.
     """
 
     system: BellmanSystem
-    parts: list[Block] | None
+    parts: list[Block] | CompiledSweep | None
     x: np.ndarray
     sweeps: int = 0
 
@@ -121,7 +124,10 @@ class Sweeper:
         """Return a sweeper from the constant ``value`` (0: lower, 1: upper); Jacobi if ``bounds`` is None."""
         x = extended_zeros(system.states.size)
         x[:-1] = value
-        return cls(system, None if bounds is None else system.blocks_at(bounds), x)
+        if bounds is None:
+            return cls(system, None, x)
+        compiled = compiled_sweep(system, bounds)
+        return cls(system, system.blocks_at(bounds) if compiled is None else compiled, x)
 
     @property
     def values(self) -> np.ndarray:
@@ -141,6 +147,8 @@ class Sweeper:
             largest = float(np.abs(new - self.values).max(initial=0.0)) if measure else 0.0
             self.x[:-1] = new
             return largest
+        if isinstance(self.parts, CompiledSweep):
+            return self.parts.sweep(self.x, measure)
         largest = 0.0
         x = self.x
         for part in self.parts:
@@ -191,9 +199,12 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
     n = system.states.size
     m = system.matrix
     n_rows = m.shape[0]
-    owner = np.repeat(np.arange(n), system.counts)
+    # int32 where it suffices: the temporaries here are the game solve's memory peak
+    # (docs/performance.md); the decomposition itself is the same
+    itype = np.int32 if max(n, n_rows) < 2**31 - 1 else np.int64
+    owner = np.repeat(np.arange(n, dtype=itype), system.counts)
     lengths = np.diff(m.indptr)
-    target_all = m.indices.astype(np.int64)
+    target_all = m.indices
     positive_all = m.data > 0
     # only the rows still in the running are looked at: they shrink quickly, round by round
     rows = np.flatnonzero(np.asarray(closed, dtype=bool) & (lengths > 0))
@@ -201,13 +212,16 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
     universal = np.zeros(n, dtype=bool)
     while rows.size:
         lens = lengths[rows]
-        entries = ranges(m.indptr[rows].astype(np.int64), lens)
+        entries = ranges(m.indptr[rows].astype(np.int64), lens.astype(np.int64))
         keep_entry = positive_all[entries]
         target = target_all[entries][keep_entry]
-        row_of = np.repeat(np.arange(rows.size), lens)[keep_entry]
+        del entries
+        row_of = np.repeat(np.arange(rows.size, dtype=itype), lens)[keep_entry]
+        del keep_entry
         source = owner[rows][row_of]
         graph = sp.csr_array((np.ones(target.size, dtype=np.int8), (source, target)), shape=(n, n))
         _, label = connected_components(graph, directed=True, connection="strong")
+        del graph
         # a row stays when every successor (with positive probability) lies in its owner's SCC
         leaves = np.bincount(row_of[label[target] != label[source]], minlength=rows.size) > 0
         # then peel in one work-efficient sweep: a state without staying rows is out, and so is
@@ -218,6 +232,7 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
         per_state = np.bincount(owner[sub_rows], minlength=n)
         structure = sp.csr_array((np.ones(sub_target.size, dtype=np.int8), (renumber[sub_row_of], sub_target)),
                                  shape=(sub_rows.size, n))
+        del renumber, source, target, staying
         transposed = structure.tocsc()
         peel = ChoiceGraph(row_start=np.concatenate([[0], np.cumsum(per_state)]).astype(np.int64),
                            owner=owner[sub_rows], existential=universal, succ_indptr=structure.indptr,
@@ -298,7 +313,7 @@ def upper_is_slow(before: float, now: float, goal: float, limit: float) -> bool:
     return float(np.log(goal / now) / np.log(rate)) > limit
 
 
-def verified_guess(system: BellmanSystem, parts: list[Block] | None, deflation: Deflation | None,
+def verified_guess(system: BellmanSystem, parts: list[Block] | CompiledSweep | None, deflation: Deflation | None,
                    lower: np.ndarray, delta: float, sweeps: int = GUESS_SWEEPS) -> np.ndarray | None:
     """Return a proven upper bound near ``lower + delta``, or None if none was found in ``sweeps`` sweeps.
 
