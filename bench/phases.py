@@ -2,8 +2,7 @@
 
 Runs ``symgame solve`` in this process with a `Progress` that also samples the resident set
 size (``/proc/self/statm``, every 10 ms) and records, per phase, its wall time, the resident
-memory when it ends and the peak while it ran, and the CPU seconds of the process (``time.process_time``: on a
-loaded machine the CPU seconds compare runs, the wall times do not). With ``--profile N`` each phase is also run
+memory when it ends and the peak while it ran. With ``--profile N`` each phase is also run
 under cProfile and its N most expensive functions (own time) are printed. The breakdown in
 docs/performance.md was measured with this script.
 
@@ -48,8 +47,8 @@ class MeasuringProgress(Progress):
         super().__init__(stream=None)
         self.peak: dict[str, int] = {}
         self.end: dict[str, int] = {}
-        self.cpu: dict[str, float] = {}
         self.profiles: dict[str, str] = {}
+        self.cpu: dict[str, float] = {}
         self._profile = profile
         self._current: str | None = None
         self._stop = threading.Event()
@@ -82,8 +81,8 @@ class MeasuringProgress(Progress):
                     if profiler is not None:
                         profiler.disable()
         finally:
-            self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - cpu0
             now = rss_bytes()
+            self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - cpu0
             self.end[name] = now
             self.peak[name] = max(self.peak.get(name, 0), now)
             self._current = outer
@@ -125,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
            "lifted_states": result.lifted.states if result.lifted else None,
            "total_seconds": total, "total_cpu_seconds": total_cpu, "start_mb": start_rss / 2**20, "peak_mb": peak / 2**20,
            "bytes_per_game_state": peak / states if states else None,
-           "phases": {name: {"seconds": progress.times[name], "cpu_seconds": progress.cpu[name], "peak_mb": progress.peak[name] / 2**20,
+           "phases": {name: {"seconds": progress.times[name], "cpu_seconds": progress.cpu.get(name, 0.0), "peak_mb": progress.peak[name] / 2**20,
                              "end_mb": progress.end[name] / 2**20} for name in progress.times}}
     if args.json:
         print(json.dumps(doc))

@@ -134,6 +134,9 @@ class Checked:
     details: dict[str, Any]
     stopping_rule: str = ""
     strategy: Any = None
+    values: Any = None
+    """Games: the lower values of every state in the checker's form: an array over the sparse
+    game's states (sparse), or an ADD over the state bits (MTBDD)."""
 
 
 class Builder(Protocol):
@@ -161,6 +164,13 @@ class Builder(Protocol):
 
     def naive(self, context: Any) -> Built:
         """Return the chain of the naive shortest-route strategy."""
+        ...
+
+    def far_values(self, context: Any, game: Built, values: Any) -> np.ndarray:
+        """Return per R position the game's lower value at its far block (see `SolveResult.far_values`).
+
+        ``values`` are the checker's lower values of the game (`Checked.values`).
+        """
         ...
 
 
@@ -226,6 +236,8 @@ def run(scenario: Scenario, options: SolveOptions, progress: Progress, *, name: 
     result.game = _model_result(game, solved, t["build game"] + t.get("convert game", 0.0), t["solve game"])
     strategy = builder.strategy(context, game, solved.strategy)
     result.strategy = strategy
+    if options.far_values:
+        result.far_values = builder.far_values(context, game, solved.values)
     # the game and its solution are reported by their counts from here on: dropping them
     # frees the game's matrices (and a converted sparse copy) before the lifted chain is
     # built, when the strategy keeps only the blocks it needs (docs/performance.md)
@@ -324,7 +336,7 @@ class SparseChecker:
         actions = built.block_actions(certified.strategy)
         return Checked(value=certified.lower, lower=certified.lower, upper=certified.upper,
                        details={"iterations": int(sol.iterations), "upper_iterations": int(sol.upper_iterations)},
-                       stopping_rule=certified.stopping_rule, strategy=actions)
+                       stopping_rule=certified.stopping_rule, strategy=actions, values=sol.values)
 
     def chain(self, built: Built, precision: float) -> Checked:
         """Return the certified interval of a Markov chain at its initial state."""

@@ -316,12 +316,13 @@ def test_three_engines_agree_on_random_sensor_worlds(scenario, refinement):
     _assert_engines_agree(scenario, (refinement,))
 
 
-def test_the_game_export_refuses_a_field_of_view():
+def test_the_game_export_takes_a_field_of_view():
+    # formerly refused; tests/test_export_smg_steps.py checks the file against Storm and the game
     from symgame.export.prism import export
 
     s = lang.load_string(BASE + "view 2 fov 90;")
-    with pytest.raises(UnsupportedError, match="field of view"):
-        export(s, "prism-smg", SolveOptions(refinement=Refinement.ONE_STEP))
+    text = export(s, "prism-smg", SolveOptions(refinement=Refinement.ONE_STEP))
+    assert "formula new_left_" in text or "formula hides_left" in text  # a turn changes R's view
 
 
 STORM_SENSOR_WORLDS = {
@@ -406,6 +407,15 @@ def test_three_engines_agree_for_a_compass_robot_with_a_field_of_view(model):
 
 
 def test_a_compass_robot_with_a_field_of_view_and_slip_is_refused():
-    s = lang.load_string(COMPASS_FOV.format(model="", fov=90).replace("moves compass", "moves compass slip 1/4"))
+    from lang.errors import InvalidValueError
+
+    text = COMPASS_FOV.format(model="", fov=90).replace("moves compass", "moves compass slip 1/4")
+    with pytest.raises(InvalidValueError, match="slip 1/4 with a compass robot and fov 90 is not supported") as err:
+        lang.load_string(text)
+    span = err.value.span  # file:line:col at the field of view
+    assert span is not None and text.splitlines()[span.line - 1][span.column - 1:].startswith("90")
+    # a scenario built in Python (no file) is refused by the world tables
+    s = lang.load_string(COMPASS_FOV.format(model="", fov=90))
+    s = dataclasses.replace(s, robot=dataclasses.replace(s.robot, slip=Fraction(1, 4)))
     with pytest.raises(UnsupportedError, match="slip 1/4 with a compass robot and a field of view"):
         build_world(s)

@@ -35,7 +35,7 @@ import numpy as np
 
 try:
     import numba
-except ImportError:  # pragma: no cover - numba is a dependency; this only guards broken installs
+except ImportError:  # numba is optional (the `fast` extra): the numpy blocks then solve chains
     numba = None
 
 AVAILABLE = numba is not None

@@ -49,7 +49,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from symgame.progress import iteration_ticker
 from symgame.solving.bellman import Block, BellmanSystem, extended_zeros, ranges
+from symgame.solving.kernels import CompiledSweep, compiled_sweep
 from symgame.solving.qualitative import ChoiceGraph, attractor, first_in_group
 
 ROUNDING_PER_SWEEP = 16 * 2.0**-52
@@ -71,6 +73,10 @@ MEASURE_EVERY = 4
 GUESS_SWEEPS = 8
 """Sweeps `verified_guess` runs from its guess before it gives up."""
 
+GAME_GUESS_SWEEPS = 2
+"""Sweeps of a game's guess (verified by the game's operator, no MEC levelling): a guess that does
+not verify within two sweeps rarely does later, and a failed try would cost `GUESS_SWEEPS` sweeps."""
+
 GUESS_EVERY = 16
 """Lower sweeps between two tries of `verified_guess` once the upper iterate is slow."""
 
@@ -80,7 +86,10 @@ SLOW_WINDOW = 16
 SLOW_FACTOR = 10
 """The upper iterate counts as slow when it needs more than this many times the sweeps run so far."""
 
-__all__ = ["GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation",
+SLOW_AFTER = 8 * SLOW_WINDOW
+"""The slow test waits for half the lower sweeps before the first reply, but never longer than this."""
+
+__all__ = ["GAME_GUESS_SWEEPS", "GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_AFTER", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation",
            "IntervalRun", "Sweeper", "closed_rows", "end_components", "interval_iteration", "local_rows",
            "player2_reply", "restrict", "upper_is_slow", "verified_guess"]
 
@@ -101,10 +110,12 @@ class Sweeper:
     """An iterate of a `BellmanSystem`, advanced by block Gauss-Seidel (``parts``) or Jacobi sweeps.
 
     ``x`` is the extended iterate of `extended_zeros` (the constant 1 in its last entry).
+    ``parts`` is the compiled kernel of `symgame.solving.kernels` when ``SYMGAME_KERNEL`` asks
+    for it (and numba is installed), else the numpy blocks of `BellmanSystem.blocks_at`.
     """
 
     system: BellmanSystem
-    parts: list[Block] | None
+    parts: list[Block] | CompiledSweep | None
     x: np.ndarray
     sweeps: int = 0
 
@@ -113,7 +124,10 @@ class Sweeper:
         """Return a sweeper from the constant ``value`` (0: lower, 1: upper); Jacobi if ``bounds`` is None."""
         x = extended_zeros(system.states.size)
         x[:-1] = value
-        return cls(system, None if bounds is None else system.blocks_at(bounds), x)
+        if bounds is None:
+            return cls(system, None, x)
+        compiled = compiled_sweep(system, bounds)
+        return cls(system, system.blocks_at(bounds) if compiled is None else compiled, x)
 
     @property
     def values(self) -> np.ndarray:
@@ -133,6 +147,8 @@ class Sweeper:
             largest = float(np.abs(new - self.values).max(initial=0.0)) if measure else 0.0
             self.x[:-1] = new
             return largest
+        if isinstance(self.parts, CompiledSweep):
+            return self.parts.sweep(self.x, measure)
         largest = 0.0
         x = self.x
         for part in self.parts:
@@ -183,9 +199,12 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
     n = system.states.size
     m = system.matrix
     n_rows = m.shape[0]
-    owner = np.repeat(np.arange(n), system.counts)
+    # int32 where it suffices: the temporaries here are the game solve's memory peak
+    # (docs/performance.md); the decomposition itself is the same
+    itype = np.int32 if max(n, n_rows) < 2**31 - 1 else np.int64
+    owner = np.repeat(np.arange(n, dtype=itype), system.counts)
     lengths = np.diff(m.indptr)
-    target_all = m.indices.astype(np.int64)
+    target_all = m.indices
     positive_all = m.data > 0
     # only the rows still in the running are looked at: they shrink quickly, round by round
     rows = np.flatnonzero(np.asarray(closed, dtype=bool) & (lengths > 0))
@@ -193,13 +212,16 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
     universal = np.zeros(n, dtype=bool)
     while rows.size:
         lens = lengths[rows]
-        entries = ranges(m.indptr[rows].astype(np.int64), lens)
+        entries = ranges(m.indptr[rows].astype(np.int64), lens.astype(np.int64))
         keep_entry = positive_all[entries]
         target = target_all[entries][keep_entry]
-        row_of = np.repeat(np.arange(rows.size), lens)[keep_entry]
+        del entries
+        row_of = np.repeat(np.arange(rows.size, dtype=itype), lens)[keep_entry]
+        del keep_entry
         source = owner[rows][row_of]
         graph = sp.csr_array((np.ones(target.size, dtype=np.int8), (source, target)), shape=(n, n))
         _, label = connected_components(graph, directed=True, connection="strong")
+        del graph
         # a row stays when every successor (with positive probability) lies in its owner's SCC
         leaves = np.bincount(row_of[label[target] != label[source]], minlength=rows.size) > 0
         # then peel in one work-efficient sweep: a state without staying rows is out, and so is
@@ -210,6 +232,7 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
         per_state = np.bincount(owner[sub_rows], minlength=n)
         structure = sp.csr_array((np.ones(sub_target.size, dtype=np.int8), (renumber[sub_row_of], sub_target)),
                                  shape=(sub_rows.size, n))
+        del renumber, source, target, staying
         transposed = structure.tocsc()
         peel = ChoiceGraph(row_start=np.concatenate([[0], np.cumsum(per_state)]).astype(np.int64),
                            owner=owner[sub_rows], existential=universal, succ_indptr=structure.indptr,
@@ -290,18 +313,19 @@ def upper_is_slow(before: float, now: float, goal: float, limit: float) -> bool:
     return float(np.log(goal / now) / np.log(rate)) > limit
 
 
-def verified_guess(system: BellmanSystem, parts: list[Block] | None, deflation: Deflation | None,
+def verified_guess(system: BellmanSystem, parts: list[Block] | CompiledSweep | None, deflation: Deflation | None,
                    lower: np.ndarray, delta: float, sweeps: int = GUESS_SWEEPS) -> np.ndarray | None:
     """Return a proven upper bound near ``lower + delta``, or None if none was found in ``sweeps`` sweeps.
 
-    The guess ``u0 = min(1, lower + delta)``, raised to its largest entry on every MEC, is
-    swept by the Bellman operator ``F`` of ``system`` (Gauss-Seidel over ``parts``):
-    ``u1, u2, ...``. As soon as a sweep does not increase any state (``u_k+1 <= u_k``),
-    ``u_k+1`` is a pre-fixpoint: every state was computed from values ``>= u_k+1``, so
-    ``F(u_k+1) <= u_k+1``, and by Knaster-Tarski the value (the least fixpoint) lies below
-    it. A game's ``system`` fixes a Player-2 reply, whose operator is above the game's, so
-    the bound holds for the game too. The bound is then deflated on the MECs (sound for any
-    upper bound). A sweep that puts some state below ``lower`` means the guess was too low.
+    The guess ``u0 = min(1, lower + delta)``, raised to its largest entry on every MEC of
+    ``deflation`` (if given), is swept by the Bellman operator ``F`` of ``system``
+    (Gauss-Seidel over ``parts``): ``u1, u2, ...``. As soon as a sweep does not increase any
+    state (``u_k+1 <= u_k``), ``u_k+1`` is a pre-fixpoint: every state was computed from
+    values ``>= u_k+1``, so ``F(u_k+1) <= u_k+1``, and by Knaster-Tarski the value (the least
+    fixpoint) lies below it. ``system`` may be a game (Player 2 minimising: `interval_iteration`
+    passes the game itself, with ``deflation`` None) or an MDP (Player 1 only); for an MDP
+    the bound is then deflated on the MECs (sound for any upper bound of that MDP). A sweep
+    that puts some state below ``lower`` means the guess was too low.
     This is optimistic value iteration (Hartmanns and Kaminski, CAV 2020), used when the
     upper iterate from 1 is slow (docs/certified.md).
     """
@@ -372,6 +396,13 @@ def interval_iteration(
     low = Sweeper.start(system, bounds, 0.0)
     best = np.ones(n)
     game = system.has_minimiser
+    ticker = iteration_ticker()
+
+    def tick() -> None:
+        if ticker is not None and ticker.due():
+            at = watch if watch is not None else int(np.argmax(best - low.values))
+            ticker.report(low.sweeps, float(low.values[at]), float(best[at]))
+
     if game:
         # a reply to the zero vector is arbitrary: first let the lower iterate find its shape.
         # Its change is measured only every MEASURE_EVERY sweeps (the reply may come a few
@@ -380,6 +411,7 @@ def interval_iteration(
             measure = (low.sweeps + 1) % MEASURE_EVERY == 0
             if low.sweep(measure=measure) <= precision and measure:
                 break
+            tick()
     keep = player2_reply(system, low.values) if game else None
 
     def upper_for(keep: np.ndarray | None) -> tuple[Sweeper, Deflation | None]:
@@ -410,12 +442,22 @@ def interval_iteration(
         if width() <= goal or low.sweeps >= max_sweeps:
             break
         rounds += 1
-        low.sweep(measure=False)
+        try_guess = guessing and rounds % GUESS_EVERY == 0
+        change = low.sweep(measure=try_guess)
+        tick()
         if guessing:
-            # the upper iterate from 1 is too slow to be worth its sweeps: only guesses from now on
-            if rounds % GUESS_EVERY == 0:
-                # 0.9: room for the rounding of lower + delta - lower
-                guess = verified_guess(up.system, up.parts, deflation, low.values, 0.9 * goal)
+            # the upper iterate from 1 is too slow to be worth its sweeps: only guesses from now on.
+            # A guess lower + delta cannot be a pre-fixpoint while a lower sweep still moves some
+            # state by more than delta: such tries are skipped (they would cost GUESS_SWEEPS sweeps)
+            if try_guess and change <= 0.9 * goal:
+                # 0.9: room for the rounding of lower + delta - lower. A game's guess is verified
+                # by the game's own operator, not by the MDP against the reply: that reply was
+                # read off an early lower iterate and may be suboptimal, and then no guess near
+                # the game's value is a pre-fixpoint of its MDP (docs/certified.md, SC3 components)
+                if game:
+                    guess = verified_guess(system, low.parts, None, low.values, 0.9 * goal, sweeps=GAME_GUESS_SWEEPS)
+                else:
+                    guess = verified_guess(up.system, up.parts, deflation, low.values, 0.9 * goal)
                 if guess is not None:
                     guessed = True
                     np.minimum(best, guess, out=best)
@@ -430,7 +472,7 @@ def interval_iteration(
         np.minimum(best, up.values, out=best)  # every upper iterate is sound: keep the least
         if not guessing and rounds % SLOW_WINDOW == 0:
             now = width()
-            guessing = rounds >= max(4 * SLOW_WINDOW, settle // 2) and last_width is not None and upper_is_slow(
+            guessing = rounds >= max(4 * SLOW_WINDOW, min(settle // 2, SLOW_AFTER)) and last_width is not None and upper_is_slow(
                 last_width, now, goal, SLOW_FACTOR * (settle + rounds))
             last_width = now
         if game and moved <= precision / 4 and width() > goal:
