@@ -44,6 +44,7 @@ import scipy.sparse as sp
 
 from symgame.export import ExportError
 from symgame.export.expr import cells_expr, conjoin, disjoin
+from symgame.export.reveal import contains, far_outcomes, rim_keys, sparse_keys as _sparse_keys
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Movement, Refinement, Scenario
 from symgame.world.history import FAR, KNOWN, VISIBLE
@@ -61,13 +62,6 @@ others are the observation kinds `VISIBLE`, `KNOWN`, `FAR` of `symgame.world.his
 
 REFINEMENTS = tuple(r for r in Refinement if r.memoryless)
 """The refinements the smg export encodes (their far blocks carry no history)."""
-
-
-def _sparse_keys(m: sp.csr_array, n: int) -> np.ndarray:
-    """Return the sorted keys ``row * n + col`` of the stored non-zeros of ``m``."""
-    coo = m.tocoo()
-    keep = coo.data != 0
-    return np.sort(coo.row[keep].astype(np.int64) * n + coo.col[keep])
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,11 +95,7 @@ class RevealTables:
 
     def _is_visible(self, keys: np.ndarray) -> np.ndarray:
         """Return whether the pairs ``q * F + c`` are visible."""
-        vk = self.visible_keys
-        if vk.size == 0:
-            return np.zeros(keys.shape, dtype=bool)
-        pos = np.minimum(np.searchsorted(vk, keys), vk.size - 1)
-        return vk[pos] == keys
+        return contains(self.visible_keys, keys)
 
     @cached_property
     def newly(self) -> list[np.ndarray]:
@@ -129,23 +119,18 @@ class RevealTables:
     @cached_property
     def hides(self) -> np.ndarray:
         """Return the ``(F, 4)`` "some cell hidden from ``q`` stays hidden after the step"."""
-        return self.fwd_ok & (self.n_hidden[:, None] > self.n_new)
+        return far_outcomes(self.fwd_ok, self.n_hidden, self.n_new)[0]
 
     @cached_property
     def outcomes(self) -> np.ndarray:
         """Return the ``(F, 4)`` number of outcomes of a far mover at R's step (0 where no step)."""
-        return np.where(self.fwd_ok, self.n_new + self.hides, 0)
+        return far_outcomes(self.fwd_ok, self.n_hidden, self.n_new)[1]
 
     @cached_property
     def rim(self) -> np.ndarray:
         """Return the sorted keys ``q * F + c``: ``c`` is hidden from ``q`` and has a free
         neighbour visible from ``q`` (a far mover on ``c`` may appear in one move)."""
-        F = self.n_cells
-        nb = self.world.mover.moves  # a far mover appears by one of its moves
-        src, d = np.nonzero(nb >= 0)
-        adjacency = sp.csr_array((np.ones(src.size), (nb[src, d], src)), shape=(F, F))  # [n, c]: n next to c
-        keys = _sparse_keys(self.world.visible @ adjacency, F)  # row q: cells next to a visible cell
-        return keys[~self._is_visible(keys)]
+        return rim_keys(self.world.visible, self.world.mover.moves, self.visible_keys)
 
     @cached_property
     def deep(self) -> np.ndarray:

@@ -35,18 +35,12 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from symgame.export.reveal import contains, far_outcomes, rim_keys, sparse_keys as _keys
 from symgame.export.expr import cells_expr, conjoin, disjoin, lookup_tree, parenthesise
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Refinement, Scenario
 from symgame.world import World
 from symgame.world.history import FAR, KNOWN, VISIBLE
-
-def _keys(m: sp.csr_array, n: int) -> np.ndarray:
-    """Return the sorted keys ``row * n + col`` of the stored non-zeros of ``m``."""
-    coo = m.tocoo()
-    keep = coo.data != 0
-    return np.sort(coo.row[keep].astype(np.int64) * n + coo.col[keep])
-
 
 class StepTables:
     """What R learns at each step and in each view row (docs/semantics.md sections 4, 6, 10.3).
@@ -66,12 +60,7 @@ class StepTables:
 
     def is_visible(self, views: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """Return whether the cells are visible from the view rows (elementwise)."""
-        vk = self.visible_keys
-        keys = np.asarray(views, dtype=np.int64) * self.F + np.asarray(cells, dtype=np.int64)
-        if vk.size == 0:
-            return np.zeros(keys.shape, dtype=bool)
-        pos = np.minimum(np.searchsorted(vk, keys), vk.size - 1)
-        return vk[pos] == keys
+        return contains(self.visible_keys, np.asarray(views, dtype=np.int64) * self.F + np.asarray(cells, dtype=np.int64))
 
     @cached_property
     def ok(self) -> np.ndarray:
@@ -108,23 +97,18 @@ class StepTables:
     @cached_property
     def hides(self) -> np.ndarray:
         """Return the ``(P, A)`` "some hidden cell stays hidden after the step"."""
-        return self.ok & (self.n_hidden[:, None] > self.n_new)
+        return far_outcomes(self.ok, self.n_hidden, self.n_new)[0]
 
     @cached_property
     def outcomes(self) -> np.ndarray:
         """Return the ``(P, A)`` number of outcomes of a far mover at the step (0 where disabled)."""
-        return np.where(self.ok, self.n_new + self.hides, 0)
+        return far_outcomes(self.ok, self.n_hidden, self.n_new)[1]
 
     @cached_property
     def rim(self) -> np.ndarray:
         """Return the sorted keys ``v * F + c``: ``c`` is hidden from view row ``v`` and has a
         free neighbour visible from it (a far mover on ``c`` may appear in one move)."""
-        F = self.F
-        nb = self.world.mover.moves
-        src, d = np.nonzero(nb >= 0)
-        adjacency = sp.csr_array((np.ones(src.size), (nb[src, d], src)), shape=(F, F))  # [n, c]: n next to c
-        keys = _keys(self.world.visible @ adjacency, F)
-        return keys[~self.is_visible(keys // F, keys % F)]
+        return rim_keys(self.world.visible, self.world.mover.moves, self.visible_keys)
 
     @cached_property
     def deep(self) -> np.ndarray:
