@@ -44,7 +44,7 @@ import scipy.sparse as sp
 
 from symgame.export import ExportError
 from symgame.export.expr import cells_expr, conjoin, disjoin
-from symgame.export.reveal import contains, far_outcomes, rim_keys, sparse_keys as _sparse_keys
+from symgame.export.reveal import StepReveals, contains, mover_turn, rows_per_cell, sparse_keys as _sparse_keys
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Movement, Refinement, Scenario
 from symgame.world.history import FAR, KNOWN, VISIBLE
@@ -65,7 +65,7 @@ REFINEMENTS = tuple(r for r in Refinement if r.memoryless)
 
 
 @dataclass(frozen=True, eq=False)
-class RevealTables:
+class RevealTables(StepReveals):
     """What R learns per position, over free cells (docs/semantics.md sections 4 and 6).
 
     ``q`` is R's cell, ``c`` a mover's cell; "hidden" means not visible from ``q``.
@@ -77,6 +77,13 @@ class RevealTables:
     def n_cells(self) -> int:
         """Return the number of free cells."""
         return self.world.grid.n_free
+
+    F = n_cells  # StepReveals' rows are R's cells, its steps the four headings' forward steps
+    n_rows = n_cells
+
+    @property
+    def enabled(self) -> np.ndarray:
+        return self.fwd_ok
 
     @cached_property
     def visible_keys(self) -> np.ndarray:
@@ -110,27 +117,6 @@ class RevealTables:
             keys = _sparse_keys(step @ self.world.visible, F)  # row q: vis(q')
             out.append(keys[~self._is_visible(keys)])
         return out
-
-    @cached_property
-    def n_new(self) -> np.ndarray:
-        """Return the ``(F, 4)`` number of cells that R's step from ``q`` along ``h`` makes visible."""
-        return np.stack([np.bincount(k // self.n_cells, minlength=self.n_cells) for k in self.newly], axis=1)
-
-    @cached_property
-    def hides(self) -> np.ndarray:
-        """Return the ``(F, 4)`` "some cell hidden from ``q`` stays hidden after the step"."""
-        return far_outcomes(self.fwd_ok, self.n_hidden, self.n_new)[0]
-
-    @cached_property
-    def outcomes(self) -> np.ndarray:
-        """Return the ``(F, 4)`` number of outcomes of a far mover at R's step (0 where no step)."""
-        return far_outcomes(self.fwd_ok, self.n_hidden, self.n_new)[1]
-
-    @cached_property
-    def rim(self) -> np.ndarray:
-        """Return the sorted keys ``q * F + c``: ``c`` is hidden from ``q`` and has a free
-        neighbour visible from ``q`` (a far mover on ``c`` may appear in one move)."""
-        return rim_keys(self.world.visible, self.world.mover.moves, self.visible_keys)
 
     @cached_property
     def deep(self) -> np.ndarray:
@@ -383,17 +369,11 @@ class _GameText:
     @cached_property
     def rim_cells(self) -> dict[int, str]:
         """Return the formula name ``rim_X_Y`` per cell that is a rim cell for some R cell."""
-        F = self.rt.n_cells
-        q, c = self.rt.rim // F, self.rt.rim % F
-        order = np.lexsort((q, c))
-        q, c = q[order], c[order]
         names: dict[int, str] = {}
-        bounds = np.flatnonzero(np.r_[True, c[1:] != c[:-1], True]) if c.size else np.array([0])
-        for s, e in zip(bounds[:-1], bounds[1:]):  # output formatting: one formula per cell
-            cell = int(c[s])
+        for cell, q in rows_per_cell(self.rt.rim, self.rt.n_cells):  # output formatting: one formula per cell
             names[cell] = self.name("rim", cell)
             cx, cy = self.grid.cell(cell)
-            self.formulas.append(f"formula {names[cell]} = {self.r_cells(q[s:e], self.wt.free)}; "
+            self.formulas.append(f"formula {names[cell]} = {self.r_cells(q, self.wt.free)}; "
                                  f"// R cells from which ({cx}, {cy}) is hidden next to a visible cell")
         return names
 
@@ -500,15 +480,7 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
         out.append(f"  [reveal] {k}={PENDING} & fwd_hides -> ({k}'={FAR});")
         for c, name in new_cells.items():
             out.append(f"  [reveal] {k}={PENDING} & {name} -> {g.appear(j, c)};")
-        out.append("  // its own turn: it moves from its cell; if far, from a cell p2 picks")
-        out.append(f"  [move{j}] {k}={FAR} & deep -> true;")
-        for c in range(grid.n_free):
-            cx, cy = grid.cell(c)
-            guard = f"{k}!={FAR} & {mx}={cx} & {my}={cy}"
-            if c in rim_cells:
-                guard = f"({guard}) | ({k}={FAR} & {rim_cells[c]})"
-            for rguard, dist in g.move_commands(j, c):
-                out.append(f"  [move{j}] {guard if rguard == 'true' else f'({guard}) & {rguard}'} -> {dist};")
+        out += mover_turn(j, grid, rim_cells, g.move_commands)
         out.append("endmodule")
         mover_lines += out
 

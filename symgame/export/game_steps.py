@@ -35,14 +35,15 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from symgame.export.reveal import contains, far_outcomes, rim_keys, sparse_keys as _keys
+from symgame.export.reveal import StepReveals, contains, mover_turn, rows_per_cell, sparse_keys as _keys
 from symgame.export.expr import cells_expr, conjoin, disjoin, lookup_tree, parenthesise
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Refinement, Scenario
 from symgame.world import World
 from symgame.world.history import FAR, KNOWN, VISIBLE
 
-class StepTables:
+
+class StepTables(StepReveals):
     """What R learns at each step and in each view row (docs/semantics.md sections 4, 6, 10.3).
 
     ``p`` is R's position (`symgame.world.RobotGraph`), ``m`` one of R's actions, ``v`` a
@@ -67,6 +68,14 @@ class StepTables:
         """Return the bool ``(P, A)``: action ``m`` is enabled at position ``p``."""
         return self.world.robot.succ >= 0
 
+    @property
+    def enabled(self) -> np.ndarray:  # StepReveals' rows are R's positions, its steps R's actions
+        return self.ok
+
+    @property
+    def n_rows(self) -> int:
+        return self.n_positions
+
     def after(self, m: int) -> np.ndarray:
         """Return per position the view row after action ``m`` (-1 where it is disabled)."""
         succ = self.world.robot.succ[:, m]
@@ -88,27 +97,6 @@ class StepTables:
     def n_hidden(self) -> np.ndarray:
         """Return the number of hidden free cells per position (its view row's)."""
         return self.n_hidden_view[self.world.view_of]
-
-    @cached_property
-    def n_new(self) -> np.ndarray:
-        """Return the ``(P, A)`` number of cells that the step makes visible."""
-        return np.stack([np.bincount(k // self.F, minlength=self.n_positions) for k in self.newly], axis=1)
-
-    @cached_property
-    def hides(self) -> np.ndarray:
-        """Return the ``(P, A)`` "some hidden cell stays hidden after the step"."""
-        return far_outcomes(self.ok, self.n_hidden, self.n_new)[0]
-
-    @cached_property
-    def outcomes(self) -> np.ndarray:
-        """Return the ``(P, A)`` number of outcomes of a far mover at the step (0 where disabled)."""
-        return far_outcomes(self.ok, self.n_hidden, self.n_new)[1]
-
-    @cached_property
-    def rim(self) -> np.ndarray:
-        """Return the sorted keys ``v * F + c``: ``c`` is hidden from view row ``v`` and has a
-        free neighbour visible from it (a far mover on ``c`` may appear in one move)."""
-        return rim_keys(self.world.visible, self.world.mover.moves, self.visible_keys)
 
     @cached_property
     def deep(self) -> np.ndarray:
@@ -218,19 +206,13 @@ class StepGameText:
     def new_cells(self, m: int) -> dict[int, str]:
         """Return the formula name ``new_L_X_Y`` per cell that action ``m`` makes visible somewhere."""
         F, label = self.tables.F, self.labels[m]
-        keys = self.tables.newly[m]
-        p, c = keys // F, keys % F
-        order = np.lexsort((p, c))
-        p, c = p[order], c[order]
         names: dict[int, str] = {}
-        bounds = np.flatnonzero(np.r_[True, c[1:] != c[:-1], True]) if c.size else np.array([0])
         care = self.tables.ok[:, m]
-        for s, e in zip(bounds[:-1], bounds[1:]):  # output formatting: one formula per cell
-            cell = int(c[s])
+        for cell, p in rows_per_cell(self.tables.newly[m], F):  # output formatting: one formula per cell
             names[cell] = self.name(f"new_{label}", cell)
             cx, cy = self.grid.cell(cell)
             want = np.zeros(self.tables.n_positions, dtype=bool)
-            want[p[s:e]] = True
+            want[p] = True
             self.formulas.append(f"formula {names[cell]} = {self.positions(want, care)}; "
                                  f"// R's {label} makes ({cx}, {cy}) visible")
         return names
@@ -245,18 +227,12 @@ class StepGameText:
     @cached_property
     def rim_cells(self) -> dict[int, str]:
         """Return the formula name ``rim_X_Y`` per cell that is a rim cell from some view row."""
-        F = self.tables.F
-        v, c = self.tables.rim // F, self.tables.rim % F
-        order = np.lexsort((v, c))
-        v, c = v[order], c[order]
         names: dict[int, str] = {}
-        bounds = np.flatnonzero(np.r_[True, c[1:] != c[:-1], True]) if c.size else np.array([0])
-        for s, e in zip(bounds[:-1], bounds[1:]):  # output formatting: one formula per cell
-            cell = int(c[s])
+        for cell, v in rows_per_cell(self.tables.rim, self.tables.F):  # output formatting: one formula per cell
             names[cell] = self.name("rim", cell)
             cx, cy = self.grid.cell(cell)
             want = np.zeros(self.world.n_views, dtype=bool)
-            want[v[s:e]] = True
+            want[v] = True
             self.formulas.append(f"formula {names[cell]} = {self.views(want)}; "
                                  f"// R views from which ({cx}, {cy}) is hidden next to a visible cell")
         return names
@@ -395,15 +371,7 @@ def step_game(scenario: Scenario, world: World, refinement: Refinement, property
             out.append(f"  [reveal] pa={m + 1} & {k}={FAR} & hides_{L} -> true;")
             for c, name in new_cells[m].items():
                 out.append(f"  [reveal] pa={m + 1} & {k}={FAR} & {name} -> {g.appear(j, c)};")
-        out.append("  // its own turn: it moves from its cell; if far, from a cell p2 picks")
-        out.append(f"  [move{j}] {k}={FAR} & deep -> true;")
-        for c in range(grid.n_free):
-            cx, cy = grid.cell(c)
-            guard = f"{k}!={FAR} & {mx}={cx} & {my}={cy}"
-            if c in rim_cells:
-                guard = f"({guard}) | ({k}={FAR} & {rim_cells[c]})"
-            for rguard, dist in g.move_commands(j, c):
-                out.append(f"  [move{j}] {guard if rguard == 'true' else f'({guard}) & {rguard}'} -> {dist};")
+        out += mover_turn(j, grid, rim_cells, g.move_commands)
         out.append("endmodule")
         mover_lines += out
 

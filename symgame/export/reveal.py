@@ -8,6 +8,8 @@ pairs ``row * F + cell`` kept as sorted int64 keys.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -41,12 +43,72 @@ def rim_keys(visible: sp.csr_array, mover_moves: np.ndarray, visible_keys: np.nd
     return keys[~contains(visible_keys, keys)]
 
 
-def far_outcomes(enabled: np.ndarray, n_hidden: np.ndarray, n_new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``(hides, outcomes)`` per (row, step) of a far mover at R's step.
+def rows_per_cell(keys: np.ndarray, F: int) -> list[tuple[int, np.ndarray]]:
+    """Group the keys ``row * F + c`` by cell: ``[(c, rows of c), ...]`` in increasing ``c``."""
+    rows, cells = keys // F, keys % F
+    order = np.lexsort((rows, cells))
+    rows, cells = rows[order], cells[order]
+    bounds = np.flatnonzero(np.r_[True, cells[1:] != cells[:-1], True]) if cells.size else np.array([0])
+    return [(int(cells[s]), rows[s:e]) for s, e in zip(bounds[:-1], bounds[1:])]
 
-    ``hides``: some hidden cell stays hidden after the step (``n_hidden > n_new``); the mover
-    appears on one of the ``n_new`` newly visible cells or stays hidden, so
-    ``outcomes = n_new + hides`` where the step is enabled, 0 elsewhere.
+
+def mover_turn(j: int, grid, rim_cells: dict[int, str], move_commands) -> list[str]:
+    """Return the PRISM commands of mover ``j``'s own turn: it moves from its cell, or, when
+    far, from a rim cell Player 2 picks (a far mover in a ``deep`` view stays far).
+
+    ``move_commands(j, c)`` gives the ``(guard, distribution)`` pairs of a move from cell ``c``;
+    ``rim_cells`` the formula name per rim cell.
     """
-    hides = enabled & (n_hidden[:, None] > n_new)
-    return hides, np.where(enabled, n_new + hides, 0)
+    from symgame.export.world import mover_vars
+    from symgame.world.history import FAR
+
+    k, (mx, my) = f"k{j}", mover_vars(j)
+    out = ["  // its own turn: it moves from its cell; if far, from a cell p2 picks",
+           f"  [move{j}] {k}={FAR} & deep -> true;"]
+    for c in range(grid.n_free):
+        cx, cy = grid.cell(c)
+        guard = f"{k}!={FAR} & {mx}={cx} & {my}={cy}"
+        if c in rim_cells:
+            guard = f"({guard}) | ({k}={FAR} & {rim_cells[c]})"
+        for rguard, dist in move_commands(j, c):
+            out.append(f"  [move{j}] {guard if rguard == 'true' else f'({guard}) & {rguard}'} -> {dist};")
+    return out
+
+
+class StepReveals:
+    """What each of R's steps reveals to a far mover's reveal choice, per (row, step).
+
+    A mixin over the tables a subclass provides: ``F`` (free cells), ``n_rows`` (R's rows:
+    cells or positions), ``enabled`` (bool ``(n_rows, steps)``), ``newly`` (per step the
+    sorted keys ``row * F + c`` of the cells the step makes visible), ``n_hidden`` (per row),
+    ``visible_keys`` (keys ``view * F + c``) and ``world``.
+    """
+
+    F: int
+    n_rows: int
+    enabled: np.ndarray
+    newly: list[np.ndarray]
+    n_hidden: np.ndarray
+    visible_keys: np.ndarray
+
+    @cached_property
+    def n_new(self) -> np.ndarray:
+        """Return the ``(rows, steps)`` number of cells that the step makes visible."""
+        return np.stack([np.bincount(k // self.F, minlength=self.n_rows) for k in self.newly], axis=1)
+
+    @cached_property
+    def hides(self) -> np.ndarray:
+        """Return the ``(rows, steps)`` "some hidden cell stays hidden after the step"."""
+        return self.enabled & (self.n_hidden[:, None] > self.n_new)
+
+    @cached_property
+    def outcomes(self) -> np.ndarray:
+        """Return the ``(rows, steps)`` number of outcomes of a far mover at the step: it
+        appears on one of the ``n_new`` cells or, where ``hides``, stays hidden (0 where the
+        step is disabled)."""
+        return np.where(self.enabled, self.n_new + self.hides, 0)
+
+    @cached_property
+    def rim(self) -> np.ndarray:
+        """Return `rim_keys` of the world's visibility and the mover's moves."""
+        return rim_keys(self.world.visible, self.world.mover.moves, self.visible_keys)  # type: ignore[attr-defined]
