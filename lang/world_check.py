@@ -186,10 +186,6 @@ class WorldChecks(CheckerPart):
 
         regions = self._regions(obstacles)
         self._check_refinement(regions, obstacles)
-        if st.robot_movement is Movement.COMPASS and st.robot_slip != 0 and st.fov != 360:
-            # docs/language.md: a slip would turn R and change its view; not built yet
-            raise InvalidValueError(f"slip {st.robot_slip} with a compass robot and fov {st.fov} is not supported "
-                                    "yet; use slip 0, fov 360 or a heading robot", st.fov_span)
 
         return Scenario(
             width=width,

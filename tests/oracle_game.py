@@ -45,7 +45,7 @@ def _robot_moves(s: Scenario, pos):
     out = {}
     if s.robot.movement is Movement.COMPASS:
         # N, E, S, W; with fov < 360 R then looks the way it moved (SEMANTICS.md 10.2), else
-        # its heading is a constant label (no slip here)
+        # its heading is a constant label (a slip: `_slip_pose`)
         for d in Heading:
             dx, dy = d.delta
             if s.is_free((x + dx, y + dy)):
@@ -57,6 +57,14 @@ def _robot_moves(s: Scenario, pos):
     out["left"] = ((x, y), (h - 1) % 4)
     out["right"] = ((x, y), (h + 1) % 4)
     return out
+
+
+def _slip_pose(s: Scenario, pos, action: str):
+    """R's pose when ``action`` slips (SEMANTICS.md 10.2), None for an action that never slips."""
+    if s.robot.movement is Movement.COMPASS:
+        # it stays on its cell; with fov < 360 it faces the chosen direction anyway
+        return (pos[0], int(Heading[action])) if s.fov != 360 else pos
+    return pos if action == "fwd" else None
 
 
 def _neighbours(s: Scenario, c):
@@ -256,11 +264,18 @@ def build_oracle(s: Scenario, one_step: bool = True, sweeps: int = 20000, refine
         pos, t, statuses = block
         res = {}
         if t == 0:
+            q = float(s.robot.slip)
             for a, pos2 in _robot_moves(s, pos).items():
                 dists = []
+                fail = _slip_pose(s, pos, a) if q else None
                 for cells in concrete(block):
+                    # Player 2 picked the concrete state; both outcomes of a slip follow from it
                     b2 = (pos2, 1 % (n + 1), after_robot(pos, pos2, cells, statuses))
-                    dists.append({b2: 1.0})
+                    if fail is None:
+                        dists.append({b2: 1.0})
+                    else:
+                        b3 = (fail, 1 % (n + 1), after_robot(pos, fail, cells, statuses))
+                        dists.append({b2: 1.0 - q, b3: q})
                 res[a] = dists
         else:
             j = t - 1

@@ -155,7 +155,15 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
         cell_to = world.view_of[p2]
         edge = world.step_edge(p[rows], m)
         moving = bool(robot.moving[m])
+        # a compass robot that slips turns to the chosen direction (section 10.2): its slip
+        # outcome changes R's view too, so each branch decides both outcomes' statuses
+        joint = moving and world.slip_turns
+        if joint:
+            p_fail = robot.fail[p[rows], m]
+            view_fail = world.view_of[p_fail]
+            edge_fail = world.slip_edge(p[rows], m)
         cur = status[rows].copy()  # (R, n): statuses being rewritten mover by mover
+        cur_fail = cur.copy()  # the same after the slip outcome (joint only)
         base = np.arange(rows.size, dtype=np.int64)  # which of `rows` each expanded row came from
         for j in range(space.n_movers):
             s = cur[:, j]
@@ -167,7 +175,33 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
             still = vis & tables.visible(cell_to[base], np.where(vis, s, 0))
             lost = F + s if history.one_step else np.full(s.shape, far)
             det = np.where(still, s, lost)
-            if world.changes_view(m):
+            if joint:
+                far_rows = np.flatnonzero(hidden)
+                info = s[far_rows] - far
+                fc = cell_from[base[far_rows]]
+                ends = []
+                for e_all in (edge[base[far_rows]], edge_fail[base[far_rows]]):
+                    pos, cells_new = expand_csr(tables.edge_ptr, tables.edge_cells, e_all)
+                    keep = history.admits(info[pos], fc[pos], cells_new)
+                    ends.append(pos[keep] * F + cells_new[keep])
+                # one branch per allowed cell newly visible after either outcome, one for the
+                # allowed cells hidden after both (if any)
+                union = np.union1d(ends[0], ends[1])
+                upos, ucell = union // F, union % F
+                stays = history.count(info, fc) > np.bincount(upos, minlength=far_rows.size)
+                stay = far_rows[stays]
+                hid_s = far + history.after_robot(info, edge[base[far_rows]])
+                hid_f = far + history.after_robot(info, edge_fail[base[far_rows]])
+                code_s = np.where(np.isin(union, ends[0]), ucell, hid_s[upos])
+                code_f = np.where(np.isin(union, ends[1]), ucell, hid_f[upos])
+                still_f = vis & tables.visible(view_fail[base], np.where(vis, s, 0))
+                det_f = np.where(still_f, s, lost)
+                src_rows = np.concatenate([np.flatnonzero(vis), far_rows[upos], stay])
+                new_code = np.concatenate([det[vis], code_s, hid_s[stays]])
+                new_fail = np.concatenate([det_f[vis], code_f, hid_f[stays]])
+                cur_fail = cur_fail[src_rows]
+                cur_fail[:, j] = new_fail
+            elif world.changes_view(m):
                 # far mover, a step that changes R's view (fwd; with fov < 360 turns too): it
                 # may appear at any newly visible allowed cell, or stay hidden (if some
                 # allowed cell stays hidden) with the updated history
@@ -195,12 +229,15 @@ def _robot_turn(world: World, tables: CellTables, space: BlockSpace, history: Hi
         dst = space.encode(p2[base], np.ones(src.size, np.int64), cur)
         if moving and robot.slip_exact != 0:
             # Slip (docs/semantics.md section 10.2): Player 2 has picked the concrete state (a
-            # branch); the move then fails with probability q and R stays on its cell, seeing
-            # what it saw: every mover keeps its status. The slip successor is the same for
-            # every branch of the block, so each branch gets (1 - q, success) and (q, slip).
+            # branch); the move then fails with probability q and R stays on its cell. A
+            # heading robot sees what it saw: every mover keeps its status, and the slip
+            # successor is the same for every branch of the block. A compass robot turns, and
+            # its branch says what each outcome reveals (`joint`). Each branch gets
+            # (1 - q, success) and (q, slip).
             fail = robot.fail[p[src], m]
+            kept = cur_fail if joint else status[src]
             slips.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64),
-                                 space.encode(fail, np.ones(src.size, np.int64), status[src]),
+                                 space.encode(fail, np.ones(src.size, np.int64), kept),
                                  np.full(src.size, robot.slip)))
             parts.append(Entries(src, np.full(src.size, m), np.zeros(src.size, np.int64), dst,
                                  np.full(src.size, 1.0 - robot.slip)))

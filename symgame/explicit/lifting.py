@@ -99,17 +99,22 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
             raise LiftingError("the strategy picks a movement that is not enabled")
         if np.any(robot.succ[p[r], act] < 0):
             raise LiftingError("the strategy picks a movement that is not enabled")
-        # every outcome of R's action (docs/semantics.md 10.2: a slip leaves R's pose, and so
-        # what it sees, unchanged)
+        # every outcome of R's action (docs/semantics.md 10.2: a heading robot's slip leaves
+        # its pose, and so what it sees, unchanged; a compass robot's slip turns it)
         o, nxt, prob = robot.outcomes(p[r], act)
         ro = r[o]
         # R's view row after the step (section 10.3) and its step's edge of the cell tables
-        # (-1 for an action that keeps R's view: turns with fov 360, and every slip)
+        # (-1 for an action that keeps R's view: turns with fov 360, and a heading robot's slip)
         cell_to = world.view_of[nxt]
         edge = np.full(ro.size, -1, dtype=np.int64)
+        slipped = np.zeros(ro.size, dtype=bool)
+        slipped[r.size:] = True  # `outcomes` lists every (enabled) success first, then the slips
         for m in range(robot.n_actions):
             sel = act[o] == m
             edge[sel] = world.step_edge(p[ro][sel], m)
+            if world.slip_turns:
+                sel_f = sel & slipped
+                edge[sel_f] = world.slip_edge(p[ro][sel_f], m)
         step = (edge >= 0) & (nxt != p[ro])
         k2 = kinds[ro].copy()
         for j in range(n):

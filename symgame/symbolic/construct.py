@@ -340,6 +340,10 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
     r_part = enc.eq("t", 0) & enc.eq("t'", 1) & ~absorbing & rel.robot_step(R_POS, "a", R_POS_N) & all_choices
     r_reps = enc.eq("t", 0)
     step_cells = rel.cell_step(V, V_N)
+    # a compass robot that slips turns (section 10.2): a branch then also says what the slip
+    # outcome reveals, so Player 2's representatives are read off both outcomes
+    slip_turns = world.slip_turns
+    slip_step = rel.robot_slip_step(R_POS, "a", R_POS_N) if slip_turns else None
     for j in range(n):
         far = enc.eq(_kind(j), FAR)
         seen = rel.visible(V_N, _choice(j))
@@ -351,8 +355,14 @@ def build_game(sw: SymbolicWorld, refinement: Refinement | None = None) -> Symbo
                 | (~seen & keep & enc.eq(_kind_n(j), KNOWN) & rel.same_cell(_cell_n(j), _choice(j)) & zero_n)
                 | (~seen & ~keep & enc.eq(_kind_n(j), FAR) & origin[j] & far_history))
         r_part = r_part & succ
-        newly_seen = hidden_ok[j] & seen
-        stays_hidden = enc.lex_min(hidden_ok[j] & ~seen & step_cells, _choice(j))
+        if slip_turns:
+            # seen from the pose R is in after the slip of action ``a`` (over R_POS, a, choice)
+            seen_slip = enc.exist(R_POS_N, slip_step & seen)
+            newly_seen = hidden_ok[j] & (seen | seen_slip)
+            stays_hidden = enc.lex_min(hidden_ok[j] & ~seen & ~seen_slip & step_cells, _choice(j))
+        else:
+            newly_seen = hidden_ok[j] & seen
+            stays_hidden = enc.lex_min(hidden_ok[j] & ~seen & step_cells, _choice(j))
         r_reps = r_reps & (~far | newly_seen | stays_hidden)
     if world_slips(sw):
         # representatives are read off the successful outcome (the slip outcome is the same for all)

@@ -157,6 +157,23 @@ class WorldRelations:
             return self.enc.relation({**self._robot_columns(pos, nxt, src, dst), action: mov})
         return self.cached(("robot_step", pos, action, nxt, slips), build)
 
+    def robot_slip_step(self, pos: Position, action: str, nxt: Position) -> Any:
+        """Return the BDD of ``(pos, action, nxt)``: a slip of the moving action ``action`` leaves R on ``nxt``.
+
+        Only the slip outcomes (docs/semantics.md section 10.2); a compass robot with a field
+        of view below 360 degrees turns to the chosen direction there.
+        """
+        def build() -> Any:
+            robot = self.world.robot
+            A = robot.n_actions
+            src = np.repeat(np.arange(robot.n_positions), A)
+            mov = np.tile(np.arange(A), robot.n_positions)
+            ok = (robot.succ.reshape(-1) >= 0) & robot.moving[mov]
+            src, mov = src[ok], mov[ok]
+            dst = robot.fail[src, mov]
+            return self.enc.relation({**self._robot_columns(pos, nxt, src, dst), action: mov})
+        return self.cached(("robot_slip_step", pos, action, nxt), build)
+
     def robot_step_probability(self, pos: Position, nxt: Position) -> ADD | None:
         """Return the ADD of ``P(pos -> nxt)`` of R's step, or ``None`` when R never slips (all 1).
 

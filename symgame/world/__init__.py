@@ -101,7 +101,9 @@ class World:
         steps, as the edge ids ``e = cell * 4 + direction`` of `RobotGraph.edge` (``cell * L +
         label`` on a graph world, docs/semantics.md section 10.4; turns and
         slips keep R's cell and its view); with a smaller field of view every action, as
-        ``e = position * A + a`` (``A`` actions, turns included; a slip keeps the pose).
+        ``e = position * A + a`` (``A`` actions, turns included; a heading robot's slip keeps
+        the pose), and for a compass robot that slips (`slip_turns`) also every slip outcome,
+        as ``e = n_positions * A + position * A + a`` (`slip_edge`).
         `step_edge` maps (position, action) to its edge.
         """
         robot = self.robot
@@ -110,8 +112,33 @@ class World:
         succ = robot.succ
         src = np.repeat(self.view_of, succ.shape[1])
         nxt = succ.reshape(-1)
+        if self.slip_turns:
+            # a compass robot's slip turns it (docs/semantics.md 10.2): the slip outcomes are
+            # steps too, numbered after the successes (`slip_edge`)
+            src = np.concatenate([src, src])
+            nxt = np.concatenate([nxt, np.where(robot.moving[None, :], robot.fail, -1).reshape(-1)])
         dst = np.where(nxt >= 0, self.view_of[np.maximum(nxt, 0)], -1)
         return src, dst.astype(np.int64)
+
+    @property
+    def slip_turns(self) -> bool:
+        """Return whether a slip can change R's view row: a compass robot with ``fov < 360`` and slip.
+
+        Such a robot takes the chosen direction as its heading when it slips too
+        (docs/semantics.md section 10.2), so its slip outcome is a step of `view_steps`
+        (`slip_edge`), not a repetition of R's view.
+        """
+        return self.heading_view and self.robot.slip_exact != 0 and self.scenario.robot.movement is Movement.COMPASS
+
+    def slip_edge(self, position: np.ndarray, movement: int | np.ndarray) -> np.ndarray:
+        """Return the edge (`view_steps`) of the *slip* outcome of ``movement`` from ``position``.
+
+        Only for a world whose slips turn R (`slip_turns`): ``n_positions * A + position * A + movement``.
+        """
+        if not self.slip_turns:
+            raise ValueError("slip_edge: R's slips keep its view in this world")
+        A = self.robot.succ.shape[1]
+        return self.robot.n_positions * A + np.asarray(position, dtype=np.int64) * A + movement
 
     def step_edge(self, position: np.ndarray, movement: int) -> np.ndarray:
         """Return the edge (`view_steps`) of action ``movement`` from R's ``position``, -1 if it keeps R's view."""
@@ -167,11 +194,6 @@ def build_world(scenario: Scenario) -> World:
     # docs/semantics.md 10.3: with a field of view a compass robot looks along its last move,
     # so its positions carry that heading (`cell * 4 + heading`)
     robot = robot_graph(scenario, grid, compass_heading=scenario.fov != 360)
-    if robot.has_heading and scenario.robot.movement is Movement.COMPASS and robot.slip_exact != 0:
-        # a slip turns such a robot to the chosen direction, so a slip changes its view: the
-        # engines apply the history rules to moves and turns only (docs/semantics.md 10.3)
-        raise UnsupportedError(f"slip {scenario.robot.slip} with a compass robot and a field of view "
-                               f"(fov {scenario.fov}) is not supported yet; use slip 0, fov 360 or a heading robot")
     mover = mover_graph(scenario, grid)
     tables = move_tables(scenario, grid, mover)
     return World(
