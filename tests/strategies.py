@@ -115,8 +115,8 @@ def worlds(draw: st.DrawFn, max_side: int = 5, ends: Ends = "corner", movers: in
     ``mover_models`` a movement model per mover (`_mover_model`: stay, chase/avoid/toward),
     ``robot_moves`` R's movement (heading or compass, the latter when R's start has a free
     neighbour) and a slip from a few exact fractions, ``sensors`` a view shape and a field
-    of view. A compass robot with a field of view draws no slip (the engines refuse that
-    combination for now, `symgame.world.build_world`).
+    of view. Every combination is drawn, a compass robot with a field of view and slip
+    included.
     """
     g = draw(grids(max_side, ends))
     n_movers = draw(st.integers(1, movers)) if len(g.free) <= several_movers_up_to else 1
@@ -132,8 +132,9 @@ def worlds(draw: st.DrawFn, max_side: int = 5, ends: Ends = "corner", movers: in
         sx, sy = g.start
         open_start = any(n in g.free for n in ((sx + 1, sy), (sx - 1, sy), (sx, sy + 1), (sx, sy - 1)))
         movement = draw(st.sampled_from(GRID_MOVEMENTS if open_start else [Movement.HEADING]))
-        if movement is Movement.HEADING or fov == 360:
-            slip = draw(st.sampled_from([Fraction(0), Fraction(1, 4), Fraction(1, 3), Fraction(9, 10)]))
+        # every movement with every field of view: a compass robot below 360 degrees turns
+        # when it slips (docs/semantics.md section 10.2)
+        slip = draw(st.sampled_from([Fraction(0), Fraction(1, 4), Fraction(1, 3), Fraction(9, 10)]))
     region_list: tuple[Region, ...] = ()
     if regions:
         # label -1 leaves a cell outside every region ("rest")

@@ -170,6 +170,19 @@ def test_slip_is_drawn_before_the_selector() -> None:
     assert got == predicted_counts(s)
 
 
+def test_a_turning_slip_is_refused() -> None:
+    """A compass robot with a field of view turns when it slips (docs/semantics.md 10.2), so
+    its slip can reveal a far mover; the smg draws the slip before the adversary's reveal and
+    cannot express that, so the export refuses it with a message (docs/export.md)."""
+    from symgame.export import ExportError
+
+    s = lang.load_string(SMALL["compass-fov"].replace("moves compass", "moves compass slip 1/4"))
+    assert s.fov != 360 and s.robot.slip == Fraction(1, 4)
+    with pytest.raises(ExportError, match="compass robot with a field of view .* and slip 1/4"):
+        smg(s)
+    export(s, "prism-mdp", SolveOptions())  # the other formats export it
+
+
 def test_graph_world_numbering_and_labelled_edges() -> None:
     """office_graph.sg: R's node is x in declaration order, one command per labelled edge."""
     s = lang.load_file(EXAMPLES / "office_graph.sg")
@@ -207,6 +220,8 @@ def test_office_graph_formulas() -> None:
 def _new_parameters(scenario: Scenario) -> bool:
     """Return whether the scenario takes the step encoding (not a heading robot at 360 degrees without slip)."""
     r = scenario.robot
+    if r.movement is Movement.COMPASS and r.slip != 0 and scenario.fov != 360:
+        return False  # refused by the smg export (test_a_turning_slip_is_refused)
     return r.movement is not Movement.HEADING or r.slip != 0 or scenario.fov != 360
 
 

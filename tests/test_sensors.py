@@ -404,18 +404,3 @@ def test_three_engines_agree_for_a_compass_robot_with_a_field_of_view(model):
     _assert_engines_agree(s, (Refinement.NONE, Refinement.ONE_STEP))
     g, lv, mv = _bounds(s, Refinement.COMPONENTS)
     assert g <= lv + 1e-9 and lv <= mv + 1e-9
-
-
-def test_a_compass_robot_with_a_field_of_view_and_slip_is_refused():
-    from lang.errors import InvalidValueError
-
-    text = COMPASS_FOV.format(model="", fov=90).replace("moves compass", "moves compass slip 1/4")
-    with pytest.raises(InvalidValueError, match="slip 1/4 with a compass robot and fov 90 is not supported") as err:
-        lang.load_string(text)
-    span = err.value.span  # file:line:col at the field of view
-    assert span is not None and text.splitlines()[span.line - 1][span.column - 1:].startswith("90")
-    # a scenario built in Python (no file) is refused by the world tables
-    s = lang.load_string(COMPASS_FOV.format(model="", fov=90))
-    s = dataclasses.replace(s, robot=dataclasses.replace(s.robot, slip=Fraction(1, 4)))
-    with pytest.raises(UnsupportedError, match="slip 1/4 with a compass robot and a field of view"):
-        build_world(s)

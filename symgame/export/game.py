@@ -423,6 +423,14 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
         # sections 10.2-10.4)
         from symgame.export.game_steps import step_game
 
+        if world.slip_turns:
+            # the step encoding draws the slip in R's module before the adversary's [reveal];
+            # a slip that turns R reveals cells too, and the adversary's choice would have to
+            # fix both outcomes' reveals in one synchronised transition (docs/export.md)
+            raise ExportError(f"prism-smg export does not support a compass robot with a field of view "
+                              f"(fov {scenario.fov}) and slip {scenario.robot.slip}: its slip turns R and "
+                              f"can reveal a far mover, which the smg's slip outcome cannot express; "
+                              f"solve it with symgame, or export prism-mdp, prism-pomdp or prism-dtmc")
         return step_game(scenario, world, refinement, PROPERTY)
     g = _GameText(world, refinement is Refinement.ONE_STEP)
     wt, rt = g.wt, g.rt
