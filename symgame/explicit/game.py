@@ -17,7 +17,9 @@ Player 2's choices as the paper defines them are the concrete states of the bloc
 them lead to the same lifted distribution. The game that is *solved* merges, per Player-2
 state, concrete states that provably give the same distribution (value-preserving):
 at R's turn the outcome per far mover is "appears at a newly visible allowed cell c" or
-"stays hidden"; at a far mover's turn every allowed hidden cell with no visible neighbour
+"stays hidden" (for a compass robot whose slip turns it, section 10.2: one choice per
+allowed cell newly visible after the move or after the slip, deciding both outcomes, and
+one for the cells hidden after both); at a far mover's turn every allowed hidden cell with no visible neighbour
 gives "stays far" (with the updated history) with probability 1. The *reported* counts
 are those of the paper's definition (one Player-2 choice per concrete state), computed by
 formula; see docs/counting.md.
