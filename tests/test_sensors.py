@@ -28,7 +28,7 @@ from symgame.explicit.lifting import block_actions, build_lifted_chain
 from symgame.explicit.mdp import build_world_mdp
 from symgame.model import FIELDS_OF_VIEW, Heading, Mover, Refinement, Robot, Scenario, ViewShape
 from symgame.progress import silent
-from symgame.results import SolveOptions, UnsupportedError
+from symgame.results import SolveOptions
 from symgame.solving import reach_probabilities, solve_game
 from symgame.world import build_world, in_field_of_view, is_visible
 from symgame.world.cells import cell_tables
