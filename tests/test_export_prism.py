@@ -576,8 +576,18 @@ def _size_params() -> list:
 
 
 def test_size_table_lists_every_example() -> None:
-    """The table has a row per example file (the smg export takes every robot, slip and graph world)."""
-    assert sorted(_size_rows()) == sorted(p.name for p in EXAMPLES.glob("*.sg"))
+    """The table has a row per example file the smg export takes (every robot, slip and graph
+    world but a compass robot with a field of view that slips, which it refuses)."""
+    import lang
+
+    exported, refused = [], []
+    for path in EXAMPLES.glob("*.sg"):
+        s = lang.load_file(path)
+        (refused if build_world(s).slip_turns else exported).append(path.name)
+    assert sorted(_size_rows()) == sorted(exported)
+    assert refused == ["warehouse_camera_slip.sg"]
+    with pytest.raises(ExportError, match="compass robot with a field of view"):
+        export(lang.load_file(EXAMPLES / refused[0]), "prism-smg", SolveOptions())
 
 
 @pytest.mark.parametrize(("name", "storm"), _size_params())
