@@ -164,7 +164,7 @@ def hostile_outputs() -> Iterator[tuple[str, float, float | None]]:
 def symbolic() -> Iterator[tuple[str, float, float | None]]:
     import test_symbolic_solve as t
 
-    from symgame.symbolic.solve import solve_symbolic
+    from symgame.symbolic.value_iteration import solve_symbolic
 
     def report(label: str, game, **options) -> Iterator[tuple[str, float, float | None]]:
         start = time.perf_counter()

@@ -88,6 +88,8 @@ _CHECKS = {"lang.syntax", "lang.check_state", "lang.errors", "lang.limits", "lan
 the keywords and the typed model, and no other job (they meet only in `lang.check`)."""
 
 _ADD_LAYER = "symgame.symbolic."
+_SOLVER_BASE = ("add", "model", "qualitative")
+"""What every MTBDD solver module reads: ADDs, the model and the BDD fixpoints (`GameView`)."""
 
 LAYER_RULES: dict[str, set[str]] = {
     "lang.check_state": {"lang.syntax", "symgame.model"},
@@ -106,6 +108,16 @@ LAYER_RULES: dict[str, set[str]] = {
     _ADD_LAYER + "add": {_ADD_LAYER + m for m in ("_cudd", "add_errors", "add_ops", "add_tables", "dd_adapter")},
     _ADD_LAYER + "minterms": {_ADD_LAYER + m for m in ("add", "dd_adapter", "variables")},
     _ADD_LAYER + "far_blocks": {"symgame.results"} | {_ADD_LAYER + m for m in ("add", "construct", "encoding", "model")},
+    # the MTBDD solvers, one job each: strategies, the operator, value iteration, interval
+    # iteration, the certified game (each only on the jobs before it)
+    _ADD_LAYER + "strategy_choice": {"symgame.solving.strategy"} | {_ADD_LAYER + m for m in _SOLVER_BASE},
+    _ADD_LAYER + "operator": {_ADD_LAYER + m for m in _SOLVER_BASE + ("strategy_choice",)},
+    _ADD_LAYER + "value_iteration": {"symgame.solving.numeric"}
+    | {_ADD_LAYER + m for m in _SOLVER_BASE + ("operator", "strategy_choice")},
+    _ADD_LAYER + "interval_iteration": {"symgame.progress", "symgame.solving.interval"}
+    | {_ADD_LAYER + m for m in _SOLVER_BASE + ("operator", "strategy_choice", "value_iteration")},
+    _ADD_LAYER + "solve": {"symgame.solving.certify", "symgame.solving.interval"}
+    | {_ADD_LAYER + m for m in _SOLVER_BASE + ("interval_iteration", "strategy_choice", "value_iteration")},
     "symgame.viz.layers": {"symgame.strategy", "symgame.viz.frame", "symgame.world", "symgame.world.graphs"},
 }
 """Per module, every project module it may import (anywhere in its text)."""

@@ -1,6 +1,6 @@
 """Certified intervals of the pure symbolic engine (issue 11 item 5; docs/certified.md).
 
-The symbolic interval iteration (`symgame.symbolic.solve.interval_symbolic`: a lower and an
+The symbolic interval iteration (`symgame.symbolic.interval_iteration.interval_symbolic`: a lower and an
 upper ADD, Player-2 reply, MEC deflation on BDDs) must give intervals that
 
 * contain the exact rational value (games brute-forced in `fractions.Fraction`),
@@ -31,7 +31,9 @@ from symgame.solving import PLAYER1, PLAYER2, fix_strategies
 from symgame.symbolic.add import bdd_to_add
 from symbolic_from_sparse import decode_strategy, dense_state_values, symbolic_from_sparse
 from symgame.symbolic.qualitative import GameView, almost_sure_attractor, end_components, positive_attractor
-from symgame.symbolic.solve import SymbolicBellman, certified_symbolic_game, interval_symbolic
+from symgame.symbolic.interval_iteration import interval_symbolic
+from symgame.symbolic.operator import SymbolicBellman
+from symgame.symbolic.solve import certified_symbolic_game
 
 
 def test_symbolic_upper_add_converges_on_end_components() -> None:

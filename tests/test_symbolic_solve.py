@@ -1,4 +1,5 @@
-"""Tests of the symbolic solvers (`symgame.symbolic.qualitative`, `symgame.symbolic.solve`).
+"""Tests of the symbolic solvers (`symgame.symbolic.qualitative`, `symgame.symbolic.operator`,
+`symgame.symbolic.value_iteration`, `symgame.symbolic.strategy_choice`).
 
 The oracle is the explicit engine `symgame.solving` (itself checked against a brute force
 in ``test_solving_games.py``): random SparseGames are converted with
@@ -39,13 +40,9 @@ from symbolic_from_sparse import (
 from symgame.symbolic.qualitative import GameView, SymbolicSolvingError
 from symgame.solving.numeric import Extrapolation
 from symgame.symbolic.qualitative import almost_sure_attractor, positive_attractor
-from symgame.symbolic.solve import (
-    SymbolicBellman,
-    evaluate_chain,
-    fix_player1,
-    pick_one_action,
-    solve_symbolic,
-)
+from symgame.symbolic.operator import SymbolicBellman
+from symgame.symbolic.strategy_choice import fix_player1, pick_one_action
+from symgame.symbolic.value_iteration import evaluate_chain, solve_symbolic
 
 TOL = 1e-10
 

@@ -3,12 +3,12 @@
 `SymbolicBuilder` makes every model of docs/semantics.md sections 5-8 (world MDP, abstract
 game, lifted chain, naive chain) as BDDs/ADDs with `symgame.symbolic.construct`; the hybrid
 engine (`symgame.symbolic.hybrid`) uses it too. `MtbddChecker` solves them with
-`symgame.symbolic.solve` (BDD fixpoints for the qualitative sets, ADD value iteration
-``V(s) = max_a min_c sum_s' P(s,a,c,s') V(s')``, the strategy as a BDD; every model by
-interval iteration with a lower and an upper ADD, `symgame.symbolic.solve.interval_symbolic`).
-No model is ever enumerated state by state: sizes are minterm counts. Pure MTBDD iteration is fast when
-values compress and slow when they do not; the hybrid engine converts to sparse matrices
-instead. `symgame.pipeline` drives the phases.
+`symgame.symbolic.qualitative` (BDD fixpoints for the qualitative sets) and
+`symgame.symbolic.interval_iteration` (every model by interval iteration with a lower and an
+upper ADD of ``V(s) = max_a min_c sum_s' P(s,a,c,s') V(s')``); `symgame.symbolic.solve`
+certifies the game's strategy, a BDD. No model is ever enumerated state by state: sizes are
+minterm counts. Pure MTBDD iteration is fast when values compress and slow when they do not;
+the hybrid engine converts to sparse matrices instead. `symgame.pipeline` drives the phases.
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ from symgame.symbolic.construct import (
 )
 from symgame.symbolic.encoding import STAY, EncodingError
 from symgame.symbolic.model import SymbolicModel
-from symgame.symbolic.solve import certified_symbolic_game, certify_chain, interval_symbolic
+from symgame.symbolic.interval_iteration import certify_chain, interval_symbolic
+from symgame.symbolic.solve import certified_symbolic_game
 from symgame.symbolic.strategy import SymbolicBlockStrategy
 from symgame.world import World
 from symgame.world.routes import naive_actions
@@ -126,7 +127,7 @@ class SymbolicBuilder:
 
 
 class MtbddChecker:
-    """Solve symbolic models by MTBDD interval iteration (`symgame.symbolic.solve`).
+    """Solve symbolic models by MTBDD interval iteration (`symgame.symbolic.interval_iteration`).
 
     Every model gets a certified interval: a lower and an upper ADD iterated until
     ``upper - lower <= precision`` at the initial state (`interval_symbolic`; games with

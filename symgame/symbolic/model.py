@@ -1,7 +1,7 @@
 """Symbolic turn-based games, MDPs and Markov chains over BDD and ADD variables.
 
 The data holder between symbolic construction (`symgame.symbolic.construct`) and the
-solvers (the MTBDD value iteration of `symgame.symbolic.solve` and the sparse conversion of
+solvers (the MTBDD iterations of `symgame.symbolic.interval_iteration` and the sparse conversion of
 the hybrid engine). Paper section 2 (Definition "Probabilistic Game") in the collapsed form
 used by symbolic model checkers: Player-1 states are the model's states; a Player-2 state
 is a pair ``(s, a)`` of a state and one of its actions; Player 2's choice ``c`` then picks

@@ -25,13 +25,13 @@ Invalid encodings are masked once, in `GameView.of`: only ``reachable`` states, 
 
 `end_components` decomposes the states of a Player-1 view (an MDP, or a game with Player 2's
 reply fixed) into maximal end components, for the deflation of the upper bound in
-`symgame.symbolic.solve` (the symbolic twin of `symgame.solving.interval.end_components`).
+`symgame.symbolic.interval_iteration` (the symbolic twin of `symgame.solving.interval.end_components`).
 
 Each least fixpoint returns its BFS layers (``layers[k]`` = the states that entered in
 round ``k``; ``layers[0]`` the target) and its witness relation over ``(x, a)``: the
 actions with which each state of layer ``k >= 1`` entered, i.e. whose every choice meets
 ``layers[0] | ... | layers[k-1]``. Strategies break ties with these witnesses
-(`symgame.symbolic.solve`). A Python loop runs over layers and outer rounds only.
+(`symgame.symbolic.strategy_choice`). A Python loop runs over layers and outer rounds only.
 """
 
 from __future__ import annotations
