@@ -11,6 +11,7 @@ the smallest action encoding of each state.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -19,7 +20,7 @@ from symgame.symbolic.add import ADD, add_to_bdd, bdd_to_add
 from symgame.symbolic.model import SymbolicModel
 from symgame.symbolic.qualitative import Function, GameView, SymbolicAttractor, attractor
 
-__all__ = ["action_values", "fix_player1", "guaranteeing_strategy", "optimal_strategy", "pick_one_action"]
+__all__ = ["action_values", "fix_player1", "guaranteeing_strategy", "near_best", "optimal_strategy", "pick_one_action"]
 
 INF = math.inf
 
@@ -51,6 +52,20 @@ def pick_one_action(bdd: Any, relation: Function, a_names: tuple[str, ...]) -> F
         zero = bdd.exist(a_names, relation & ~bit)
         relation &= ~bit | ~zero
     return relation
+
+
+def near_best(model: SymbolicModel, bdd: Any, q: ADD, moves: Function, tolerance: float) -> Function:
+    """Return the pairs of ``moves(x, a)`` whose ``q(x, a)`` is within ``tolerance`` of the best
+    move of their ``x``.
+
+    Among them the lowest encoding is taken afterwards (`pick_one_action`), as in the
+    explicit rule: rounding noise between truly tied moves must not decide.
+    """
+    moves_add = bdd_to_add(model.adds, moves)
+    # score = Q on moves, -inf elsewhere
+    score = moves_add.ite(q, -INF)
+    top = score.max_abstract(model.a_bits)
+    return add_to_bdd(score.greater_equal(top - tolerance) * moves_add, bdd)
 
 
 def optimal_strategy(
@@ -97,14 +112,8 @@ def optimal_strategy(
         progress = optimal_here
     else:
         toward = attractor(view, almost_sure.states, blocked=~positive.states, allowed=optimal)
-        moves = toward.witness & undecided
-        # among progress moves the highest Q: score = Q on moves, -inf elsewhere
-        moves_add = bdd_to_add(mgr, moves)
-        score = moves_add.ite(q, -INF)
-        top = score.max_abstract(model.a_bits)
-        # the lowest of the moves within `tolerance` of the best (as the explicit rule):
-        # rounding noise between truly tied moves must not decide
-        progress = add_to_bdd(score.greater_equal(top - tolerance) * moves_add, bdd)
+        # among the progress moves the highest Q, ties within `tolerance`
+        progress = near_best(model, bdd, q, toward.witness & undecided, tolerance)
         stuck = undecided & ~toward.states
         progress |= add_to_bdd(q.greater_equal(best) * enabled, bdd) & stuck
     rest = (view.reachable & ~positive.states) | view.goal | view.fail
@@ -120,28 +129,10 @@ def fix_player1(model: SymbolicModel, strategy: Function) -> SymbolicModel:
     a model in which only Player 2 still chooses.
     """
     mgr = model.adds
-    return SymbolicModel(
-        bdd=model.bdd,
-        adds=mgr,
-        x_bits=model.x_bits,
-        y_bits=model.y_bits,
-        a_bits=model.a_bits,
-        c_bits=model.c_bits,
-        reachable=model.reachable,
-        initial=model.initial,
-        goal=model.goal,
-        bad=model.bad,
-        valid=model.valid & strategy,
-        transitions=model.transitions * bdd_to_add(mgr, strategy),
-        absorbing=model.absorbing,
-        kind=model.kind,
-        x_vars=model.x_vars,
-        a_vars=model.a_vars,
-        c_vars=model.c_vars,
-        relation=model.relation,
-        parts=model.parts,
-        layers=model.layers,
-    )
+    # every other field as it is, except the encoding and the choice representatives
+    return dataclasses.replace(model, valid=model.valid & strategy,
+                               transitions=model.transitions * bdd_to_add(mgr, strategy),
+                               encoding=None, choice_reps=None)
 
 
 def guaranteeing_strategy(
@@ -183,12 +174,8 @@ def guaranteeing_strategy(
     needed = undecided & add_to_bdd(lower.greater(0.0), bdd)
     if needed & ~toward.states != bdd.false:
         return None
-    moves = toward.witness & undecided
-    moves_add = bdd_to_add(mgr, moves)
     # among the safe progress moves the highest Q_L, ties within `tolerance`
-    score = moves_add.ite(q, -INF)
-    top = score.max_abstract(model.a_bits)
-    progress = add_to_bdd(score.greater_equal(top - tolerance) * moves_add, bdd)
+    progress = near_best(model, bdd, q, toward.witness & undecided, tolerance)
     # states the attractor did not reach have L = 0: any action guarantees that
     rest = (view.reachable & ~positive.states) | view.goal | view.fail | (undecided & ~toward.states)
     choice = almost_sure.witness | progress | (view.enabled & rest)
