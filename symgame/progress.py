@@ -7,8 +7,8 @@ large grid sees what is happening. An interrupt (Ctrl-C) that arrives inside a p
 carries the innermost phase's name as ``symgame_phase``, for the CLI's one-line message.
 
 Long iterations inside a phase (the interval iterations of `symgame.solving.interval` and
-`symgame.symbolic.interval_iteration`) ask `iteration_ticker` for a `Ticker` and ask it after every
-sweep whether a line is due; every `TICK_SECONDS` it prints the phase (the model), the sweep and the current
+`symgame.symbolic.interval_iteration`) ask `iteration_ticker` for a `Ticker` and ask it after
+every sweep whether a line is due; every `TICK_SECONDS` it prints the phase (the model), the sweep and the current
 bounds at the initial state. A `Progress` without a stream (``-q``) prints nothing.
 """
 

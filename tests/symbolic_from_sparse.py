@@ -1,9 +1,9 @@
 """Test helper: convert an explicit `SparseGame` into a `SymbolicModel`, and decode results back.
 
 Test infrastructure for the symbolic solvers (`symgame.symbolic.qualitative`,
-`symgame.symbolic.value_iteration`, `symgame.symbolic.interval_iteration`): random explicit games (paper section 2, Definition
-"Probabilistic Game") become symbolic models whose values can be compared with
-`symgame.solving.solve_game` state by state; its own "minterm arrays -> diagram" builder
+`symgame.symbolic.value_iteration`, `symgame.symbolic.interval_iteration`): random explicit
+games (paper section 2, Definition "Probabilistic Game") become symbolic models whose
+values can be compared with `symgame.solving.solve_game` state by state; its own "minterm arrays -> diagram" builder
 (`add_from_minterms`, `bdd_from_minterms`) is independent of `symgame.symbolic.minterms`,
 so the two check each other.
 

@@ -1,7 +1,7 @@
 """Certified intervals of the pure symbolic engine (issue 11 item 5; docs/certified.md).
 
-The symbolic interval iteration (`symgame.symbolic.interval_iteration.interval_symbolic`: a lower and an
-upper ADD, Player-2 reply, MEC deflation on BDDs) must give intervals that
+The symbolic interval iteration (`symgame.symbolic.interval_iteration.interval_symbolic`: a
+lower and an upper ADD, Player-2 reply, MEC deflation on BDDs) must give intervals that
 
 * contain the exact rational value (games brute-forced in `fractions.Fraction`),
 * are at most ``precision`` wide at the initial state,

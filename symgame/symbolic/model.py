@@ -1,8 +1,8 @@
 """Symbolic turn-based games, MDPs and Markov chains over BDD and ADD variables.
 
 The data holder between symbolic construction (`symgame.symbolic.construct`) and the
-solvers (the MTBDD iterations of `symgame.symbolic.interval_iteration` and the sparse conversion of
-the hybrid engine). Paper section 2 (Definition "Probabilistic Game") in the collapsed form
+solvers (the MTBDD iterations of `symgame.symbolic.interval_iteration` and the sparse
+conversion of the hybrid engine). Paper section 2 (Definition "Probabilistic Game") in the collapsed form
 used by symbolic model checkers: Player-1 states are the model's states; a Player-2 state
 is a pair ``(s, a)`` of a state and one of its actions; Player 2's choice ``c`` then picks
 a distribution. The value is the least fixpoint of::

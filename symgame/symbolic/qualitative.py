@@ -25,7 +25,8 @@ Invalid encodings are masked once, in `GameView.of`: only ``reachable`` states, 
 
 `end_components` decomposes the states of a Player-1 view (an MDP, or a game with Player 2's
 reply fixed) into maximal end components, for the deflation of the upper bound in
-`symgame.symbolic.interval_iteration` (the symbolic twin of `symgame.solving.interval.end_components`).
+`symgame.symbolic.interval_iteration` (the symbolic twin of
+`symgame.solving.interval.end_components`).
 
 Each least fixpoint returns its BFS layers (``layers[k]`` = the states that entered in
 round ``k``; ``layers[0]`` the target) and its witness relation over ``(x, a)``: the
