@@ -3,9 +3,9 @@
 Test infrastructure for the symbolic solvers (`symgame.symbolic.qualitative`,
 `symgame.symbolic.value_iteration`, `symgame.symbolic.interval_iteration`): random explicit
 games (paper section 2, Definition "Probabilistic Game") become symbolic models whose
-values can be compared with `symgame.solving.solve_game` state by state; its own "minterm arrays -> diagram" builder
-(`add_from_minterms`, `bdd_from_minterms`) is independent of `symgame.symbolic.minterms`,
-so the two check each other.
+values can be compared with `symgame.solving.solve_game` state by state; its own "minterm
+arrays -> diagram" builder (`add_from_minterms`, `bdd_from_minterms`) is independent of
+`symgame.symbolic.minterms`, so the two check each other.
 
 **Mapping (collapsed form, the default).** The `SymbolicModel` has Player-1 states only;
 Player 2's states are folded into the pairs ``(x, a)``:
