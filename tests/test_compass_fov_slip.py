@@ -31,15 +31,14 @@ from hypothesis import strategies as st
 from strategies import worlds
 
 import lang
+from explicit_checks import assert_matches_oracle, explicit_bounds as _bounds
 from oracle_game import build_oracle
 from symgame.engines import get_engine
 from symgame.explicit.game import build_abstract_game
-from symgame.explicit.lifting import block_actions, build_lifted_chain
-from symgame.explicit.mdp import build_world_mdp
 from symgame.model import Movement, Refinement, Scenario
 from symgame.progress import silent
 from symgame.results import SolveOptions
-from symgame.solving import reach_probabilities, solve_game
+from symgame.solving import solve_game
 from symgame.world import build_world
 from symgame.world.cells import cell_tables
 
@@ -56,18 +55,6 @@ def _small(fov: int, slip: str = " slip 1/4") -> Scenario:
 def _solve(engine: str, scenario: Scenario, refinement: Refinement):
     opts = SolveOptions(refinement=refinement, naive=False, precision=1e-9)
     return get_engine(engine).solve(scenario, opts, silent())
-
-
-def _bounds(scenario: Scenario, refinement: Refinement) -> tuple[float, float, float]:
-    w = build_world(scenario)
-    t = cell_tables(w)
-    a = build_abstract_game(w, t, refinement)
-    sol = solve_game(a.game, tolerance=1e-12, method="gauss-seidel")
-    lifted = build_lifted_chain(w, t, a, block_actions(a, sol.player1_strategy))
-    lv = float(reach_probabilities(lifted.chain, tolerance=1e-12, method="jacobi")[lifted.chain.initial])
-    mdp = build_world_mdp(w)
-    mv = float(solve_game(mdp.game, tolerance=1e-12, method="gauss-seidel").values[mdp.game.initial])
-    return float(sol.values[a.game.initial]), lv, mv
 
 
 def test_the_slip_turns_the_robot_and_is_a_step_of_its_view():
@@ -90,17 +77,7 @@ def test_explicit_game_is_the_literal_game(fov):
     # The reference applies (1 - q, moved) and (q, slipped and turned) to each concrete state
     # Player 2 picks; the engine's merged branches must give its counts and value. Keeping
     # every status on a slip (the heading robot's rule) fails this test.
-    s = _small(fov)
-    w = build_world(s)
-    t = cell_tables(w)
-    for refinement in Refinement:
-        ref = build_oracle(s, refinement=refinement.value)
-        a = build_abstract_game(w, t, refinement)
-        c = a.counts
-        assert (c.player1_states, c.player2_states, c.choices, c.transitions) == (
-            ref.player1_states, ref.player2_states, ref.choices, ref.transitions), refinement
-        value = solve_game(a.game, tolerance=1e-12, method="gauss-seidel").values[0]
-        assert value == pytest.approx(ref.value, abs=1e-7), refinement
+    assert_matches_oracle(_small(fov), Refinement)
 
 
 def _symbolic_lifted_is_its_strategys(scenario: Scenario, result) -> None:

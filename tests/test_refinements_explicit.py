@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from strategies import worlds_with_regions
 
 from loose_history import LooseComponentHistory, LooseRegionHistory
+from explicit_checks import assert_matches_oracle
 from oracle_game import build_oracle
 from symgame.explicit.controllers import controller_from_lifted, evaluate_controller
 from symgame.regions import block_regions
@@ -114,16 +115,7 @@ ORACLE_CASES = [
 
 @pytest.mark.parametrize("scenario, refinements", ORACLE_CASES)
 def test_refined_games_equal_the_literal_reference(scenario, refinements):
-    w = build_world(scenario)
-    t = cell_tables(w)
-    for refinement in refinements:
-        ref = build_oracle(scenario, refinement=refinement.value)
-        a = build_abstract_game(w, t, refinement)
-        c = a.counts
-        assert (c.player1_states, c.player2_states, c.choices, c.transitions) == (
-            ref.player1_states, ref.player2_states, ref.choices, ref.transitions), refinement
-        value = solve_game(a.game, tolerance=1e-12, method="gauss-seidel").values[0]
-        assert value == pytest.approx(ref.value, abs=1e-7), refinement
+    assert_matches_oracle(scenario, refinements)
 
 
 LOOSE = {Refinement.REGIONS: LooseRegionHistory, Refinement.COMPONENTS: LooseComponentHistory}

@@ -21,15 +21,14 @@ from hypothesis import strategies as st
 from strategies import grids
 
 import lang
+from explicit_checks import explicit_bounds as _bounds
 from oracle_game import build_oracle
 from symgame.engines import get_engine
 from symgame.explicit.game import build_abstract_game
-from symgame.explicit.lifting import block_actions, build_lifted_chain
-from symgame.explicit.mdp import build_world_mdp
 from symgame.model import FIELDS_OF_VIEW, Heading, Mover, Refinement, Robot, Scenario, ViewShape
 from symgame.progress import silent
 from symgame.results import SolveOptions
-from symgame.solving import reach_probabilities, solve_game
+from symgame.solving import solve_game
 from symgame.world import build_world, in_field_of_view, is_visible
 from symgame.world.cells import cell_tables
 
@@ -215,18 +214,6 @@ def test_explicit_game_is_the_literal_game_with_obstacles_and_a_camera():
 @given(sensor_worlds(max_side=3, fovs=(90, 180, 270)))
 def test_explicit_game_is_the_literal_game_on_random_sensor_worlds(scenario):
     _explicit_matches_oracle(scenario, (Refinement.NONE, Refinement.ONE_STEP, Refinement.COMPONENTS))
-
-
-def _bounds(scenario: Scenario, refinement: Refinement) -> tuple[float, float, float]:
-    w = build_world(scenario)
-    t = cell_tables(w)
-    a = build_abstract_game(w, t, refinement)
-    sol = solve_game(a.game, tolerance=1e-12, method="gauss-seidel")
-    lifted = build_lifted_chain(w, t, a, block_actions(a, sol.player1_strategy))
-    lv = float(reach_probabilities(lifted.chain, tolerance=1e-12, method="jacobi")[lifted.chain.initial])
-    mdp = build_world_mdp(w)
-    mv = float(solve_game(mdp.game, tolerance=1e-12, method="gauss-seidel").values[mdp.game.initial])
-    return float(sol.values[a.game.initial]), lv, mv
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
