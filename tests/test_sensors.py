@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from strategies import grids
 
 import lang
-from explicit_checks import explicit_bounds as _bounds
+from explicit_checks import assert_matches_oracle, explicit_bounds as _bounds
 from oracle_game import build_oracle
 from symgame.engines import get_engine
 from symgame.explicit.game import build_abstract_game
@@ -184,17 +184,7 @@ def test_disc_of_radius_1_is_the_diamond_of_radius_1():
 
 # -- the explicit game with a heading-dependent view ---------------------------------------
 
-def _explicit_matches_oracle(scenario: Scenario, refinements) -> None:
-    w = build_world(scenario)
-    t = cell_tables(w)
-    for refinement in refinements:
-        ref = build_oracle(scenario, refinement=refinement.value)
-        a = build_abstract_game(w, t, refinement)
-        c = a.counts
-        assert (c.player1_states, c.player2_states, c.choices, c.transitions) == (
-            ref.player1_states, ref.player2_states, ref.choices, ref.transitions), refinement
-        value = solve_game(a.game, tolerance=1e-12, method="gauss-seidel").values[0]
-        assert value == pytest.approx(ref.value, abs=1e-7), refinement
+_explicit_matches_oracle = assert_matches_oracle
 
 
 @pytest.mark.parametrize("fov", [90, 180, 270])
