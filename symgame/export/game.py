@@ -44,7 +44,7 @@ import scipy.sparse as sp
 
 from symgame.export import ExportError
 from symgame.export.expr import cells_expr, conjoin, disjoin
-from symgame.export.reveal import StepReveals, contains, mover_turn, rows_per_cell, sparse_keys as _sparse_keys
+from symgame.export.reveal import MoverUpdates, StepReveals, contains, mover_turn, rows_per_cell, sparse_keys as _sparse_keys
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Movement, Refinement, Scenario
 from symgame.world.history import FAR, KNOWN, VISIBLE
@@ -233,7 +233,7 @@ def _check(refinement: Refinement) -> None:
                           f"{', '.join(r.value for r in REFINEMENTS)}, not {refinement.value!r}")
 
 
-class _GameText:
+class _GameText(MoverUpdates):
     """The formulas and commands of one scenario's smg (output formatting, per cell)."""
 
     def __init__(self, world: World, one_step: bool) -> None:
@@ -291,18 +291,6 @@ class _GameText:
                 self.formulas.append(f"formula {self._see[c]} = {expr}; // ({cx}, {cy}) visible from R's cell")
         return self._see[c]
 
-    def land(self, j: int, c: int) -> str:
-        """Return mover ``j``'s update "lands on cell ``c``": visible there, or far."""
-        k = f"k{j}"
-        mx, my = mover_vars(j)
-        cx, cy = self.grid.cell(c)
-        s = self.see(c)
-        if s == "true":
-            return f"({k}'={VISIBLE})&({mx}'={cx})&({my}'={cy})"
-        if s == "false":
-            return f"({k}'={FAR})&({mx}'=0)&({my}'=0)"
-        return f"({k}'=({s}?{VISIBLE}:{FAR}))&({mx}'=({s}?{cx}:0))&({my}'=({s}?{cy}:0))"
-
     def move_commands(self, j: int, c: int) -> list[tuple[str, str]]:
         """Return ``(R guard, distribution)`` of mover ``j``'s move from cell ``c``.
 
@@ -311,8 +299,7 @@ class _GameText:
         """
         if self.world.move_table(j - 1).uniform is not None:
             return [("true", self.move_from(j, c))]
-        return [(rguard, " + ".join(f"{p}:{self.land(j, n)}" for p, n in dist))
-                for rguard, dist in self.wt.model_moves(j, c)]
+        return self.model_move_commands(j, c)
 
     def move_from(self, j: int, c: int) -> str:
         """Return mover ``j``'s uniform move from cell ``c`` (docs/semantics.md section 2)."""

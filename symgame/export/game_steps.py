@@ -38,7 +38,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from symgame.export.reveal import StepReveals, contains, mover_turn, rows_per_cell, sparse_keys as _keys
+from symgame.export.reveal import MoverUpdates, StepReveals, contains, mover_turn, rows_per_cell, sparse_keys as _keys
 from symgame.export.expr import cells_expr, conjoin, disjoin, lookup_tree, parenthesise
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Refinement, Scenario
@@ -107,7 +107,7 @@ class StepTables(StepReveals):
         return self.n_hidden_view > np.bincount(self.rim // self.F, minlength=self.world.n_views)
 
 
-class StepGameText:
+class StepGameText(MoverUpdates):
     """The formulas and commands of one scenario's smg with R's actions as steps."""
 
     def __init__(self, world: World, one_step: bool) -> None:
@@ -242,23 +242,9 @@ class StepGameText:
 
     # --- the movers' updates ----------------------------------------------------------------
 
-    def land(self, j: int, c: int) -> str:
-        """Return mover ``j``'s update "lands on cell ``c``": visible there, or far."""
-        k, (mx, my) = f"k{j}", mover_vars(j)
-        cx, cy = self.grid.cell(c)
-        s = self.see(c)
-        if s == "true":
-            return f"({k}'={VISIBLE})&({mx}'={cx})&({my}'={cy})"
-        if s == "false":
-            return f"({k}'={FAR})&({mx}'=0)&({my}'=0)"
-        return f"({k}'=({s}?{VISIBLE}:{FAR}))&({mx}'=({s}?{cx}:0))&({my}'=({s}?{cy}:0))"
-
     def move_commands(self, j: int, c: int) -> list[tuple[str, str]]:
         """Return ``(R guard, distribution)`` of mover ``j``'s move from cell ``c`` (exact rationals)."""
-        out = []
-        for rguard, dist in self.wt.model_moves(j, c):
-            out.append((rguard, " + ".join(f"{p}:{self.land(j, n)}" for p, n in dist)))
-        return out
+        return self.model_move_commands(j, c)
 
     def appear(self, j: int, c: int) -> str:
         """Return mover ``j``'s update "is visible on cell ``c``"."""

@@ -13,6 +13,9 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from symgame.export.world import mover_vars
+from symgame.world.history import FAR, VISIBLE
+
 
 def sparse_keys(m: sp.csr_array, n: int) -> np.ndarray:
     """Return the sorted keys ``row * n + col`` of the stored non-zeros of ``m``."""
@@ -59,9 +62,6 @@ def mover_turn(j: int, grid, rim_cells: dict[int, str], move_commands) -> list[s
     ``move_commands(j, c)`` gives the ``(guard, distribution)`` pairs of a move from cell ``c``;
     ``rim_cells`` the formula name per rim cell.
     """
-    from symgame.export.world import mover_vars
-    from symgame.world.history import FAR
-
     k, (mx, my) = f"k{j}", mover_vars(j)
     out = ["  // its own turn: it moves from its cell; if far, from a cell p2 picks",
            f"  [move{j}] {k}={FAR} & deep -> true;"]
@@ -112,3 +112,27 @@ class StepReveals:
     def rim(self) -> np.ndarray:
         """Return `rim_keys` of the world's visibility and the mover's moves."""
         return rim_keys(self.world.visible, self.world.mover.moves, self.visible_keys)  # type: ignore[attr-defined]
+
+
+class MoverUpdates:
+    """A mover's PRISM updates in an smg text (docs/export.md), for a text class with
+    ``grid``, ``wt`` (a `symgame.export.world.WorldText`) and ``see(c)`` (the formula "a
+    mover on cell ``c`` is visible", or ``"true"`` / ``"false"``)."""
+
+    def land(self, j: int, c: int) -> str:
+        """Return mover ``j``'s update "lands on cell ``c``": visible there, or far."""
+        k, (mx, my) = f"k{j}", mover_vars(j)
+        cx, cy = self.grid.cell(c)  # type: ignore[attr-defined]
+        s = self.see(c)  # type: ignore[attr-defined]
+        if s == "true":
+            return f"({k}'={VISIBLE})&({mx}'={cx})&({my}'={cy})"
+        if s == "false":
+            return f"({k}'={FAR})&({mx}'=0)&({my}'=0)"
+        return f"({k}'=({s}?{VISIBLE}:{FAR}))&({mx}'=({s}?{cx}:0))&({my}'=({s}?{cy}:0))"
+
+    def model_move_commands(self, j: int, c: int) -> list[tuple[str, str]]:
+        """Return ``(R guard, distribution)`` of mover ``j``'s move from cell ``c``: one entry
+        with guard ``"true"``, or one per R cell for a ``chase``/``avoid`` mover
+        (docs/semantics.md section 10.1); probabilities are exact rationals."""
+        return [(rguard, " + ".join(f"{p}:{self.land(j, n)}" for p, n in dist))
+                for rguard, dist in self.wt.model_moves(j, c)]  # type: ignore[attr-defined]
