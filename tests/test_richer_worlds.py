@@ -21,11 +21,9 @@ from strategies import worlds
 
 stormpy = pytest.importorskip("stormpy")
 
-from test_export_prism import storm_model
-from test_storm_oracle import CHAIN_PROPERTY, MDP_PROPERTY, explicit, lifted_text, sound_environment, storm_value
+from test_storm_oracle import assert_storm_agrees
 
 from symgame.engines import get_engine
-from symgame.export.prism import export
 from symgame.model import Refinement, Scenario
 from symgame.progress import silent
 from symgame.results import SolveOptions
@@ -71,12 +69,4 @@ def test_game_below_lifted_below_mdp_with_every_new_parameter(scenario, refineme
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(worlds(max_side=4, ends="random", movers=1, **ALL_NEW))
 def test_storm_agrees_with_every_new_parameter(scenario):
-    result = explicit(scenario)
-    mdp = storm_value(export(scenario, "prism-mdp", SolveOptions()), MDP_PROPERTY, exact=False)
-    assert mdp == pytest.approx(result.mdp.value, abs=TOL)
-    model, props = storm_model(export(scenario, "prism-pomdp", SolveOptions()), MDP_PROPERTY)
-    pomdp = stormpy.model_checking(model, props[0], force_fully_observable=True, environment=sound_environment())
-    assert pomdp.get_value(model.initial_states[0]) == pytest.approx(result.mdp.value, abs=TOL)
-    lifted = storm_value(lifted_text(scenario, result), CHAIN_PROPERTY, exact=False)
-    assert lifted == pytest.approx(result.lifted.value, abs=TOL)
-    assert result.game.value <= result.lifted.value + TOL <= result.mdp.value + 2 * TOL
+    assert_storm_agrees(scenario)

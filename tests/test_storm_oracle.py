@@ -384,10 +384,9 @@ def test_ring_with_slip_is_522_961_in_storm() -> None:
     assert storm_value(lifted_text(scenario, result), CHAIN_PROPERTY, exact=True) == pytest.approx(522 / 961, abs=TOL)
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(moving_worlds())
-def test_random_worlds_with_movement_and_slip(scenario: Scenario) -> None:
-    """Storm's MDP, POMDP-as-MDP and lifted-chain values equal the explicit ones (compass, slip)."""
+def assert_storm_agrees(scenario: Scenario) -> None:
+    """Assert Storm's MDP, POMDP-as-MDP and lifted-chain values of ``scenario``'s exports equal
+    the explicit engine's, and the soundness chain game <= lifted <= MDP."""
     result = explicit(scenario)
     mdp = storm_value(export(scenario, "prism-mdp", SolveOptions()), MDP_PROPERTY, exact=False)
     assert mdp == pytest.approx(result.mdp.value, abs=TOL)
@@ -397,6 +396,13 @@ def test_random_worlds_with_movement_and_slip(scenario: Scenario) -> None:
     lifted = storm_value(lifted_text(scenario, result), CHAIN_PROPERTY, exact=False)
     assert lifted == pytest.approx(result.lifted.value, abs=TOL)
     assert result.game.value <= result.lifted.value + TOL <= result.mdp.value + 2 * TOL
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(moving_worlds())
+def test_random_worlds_with_movement_and_slip(scenario: Scenario) -> None:
+    """Storm's MDP, POMDP-as-MDP and lifted-chain values equal the explicit ones (compass, slip)."""
+    assert_storm_agrees(scenario)
 
 
 def test_smg_export_takes_compass_and_slip() -> None:
