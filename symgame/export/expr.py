@@ -155,6 +155,20 @@ def cells_expr(want: np.ndarray, care: np.ndarray, xv: str, yv: str, *,
     return by_rows if len(by_rows) <= len(by_cols) else by_cols
 
 
+def free_cells_expr(grid, cells: np.ndarray, care: np.ndarray) -> str:
+    """Return an expression over ``x``, ``y`` true on the free cells ``cells`` (indices into
+    ``grid.free_cells``); ``care`` is the ``[y, x]`` mask of the cells that matter, and only
+    the box around ``cells`` is examined (cells outside it are not wanted)."""
+    if cells.size == 0:
+        return "false"
+    xy = grid.free_cells[cells]
+    (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+    want = np.zeros((y1 - y0 + 1, x1 - x0 + 1), dtype=bool)
+    want[xy[:, 1] - y0, xy[:, 0] - x0] = True
+    return cells_expr(want, care[y0:y1 + 1, x0:x1 + 1], "x", "y", origin=(int(x0), int(y0)),
+                      grid=(grid.width, grid.height))
+
+
 def lookup_tree(table: dict[tuple[int, ...], str], names: tuple[str, ...]) -> str:
     """Return a nested ``c ? a : b`` over the variables ``names`` that yields ``table[key]``.
 

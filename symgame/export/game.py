@@ -43,7 +43,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from symgame.export import ExportError
-from symgame.export.expr import cells_expr, conjoin, disjoin
+from symgame.export.expr import conjoin, disjoin, free_cells_expr
 from symgame.export.reveal import MoverUpdates, StepReveals, contains, mover_turn, rows_per_cell, sparse_keys as _sparse_keys
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Movement, Refinement, Scenario
@@ -261,14 +261,7 @@ class _GameText(MoverUpdates):
         ``care`` is the ``[y, x]`` mask of the cells that matter; only the box around
         ``cells`` is examined (cells outside it are not wanted).
         """
-        if cells.size == 0:
-            return "false"
-        xy = self.grid.free_cells[cells]
-        (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
-        want = np.zeros((y1 - y0 + 1, x1 - x0 + 1), dtype=bool)
-        want[xy[:, 1] - y0, xy[:, 0] - x0] = True
-        return cells_expr(want, care[y0:y1 + 1, x0:x1 + 1], "x", "y", origin=(int(x0), int(y0)),
-                          grid=(self.grid.width, self.grid.height))
+        return free_cells_expr(self.grid, cells, care)
 
     def r_positions(self, cells: list[np.ndarray]) -> str:
         """Return an expression over ``x``, ``y``, ``h`` true where R is on ``cells[h]`` facing

@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from symgame.export.reveal import MoverUpdates, StepReveals, contains, mover_turn, rows_per_cell, sparse_keys as _keys
-from symgame.export.expr import cells_expr, conjoin, disjoin, lookup_tree, parenthesise
+from symgame.export.expr import conjoin, disjoin, free_cells_expr, lookup_tree, parenthesise
 from symgame.export.world import WorldText, header, mover_vars
 from symgame.model import Refinement, Scenario
 from symgame.world import World
@@ -131,14 +131,7 @@ class StepGameText(MoverUpdates):
     def _cells(self, cells: np.ndarray, care: np.ndarray) -> str:
         """Return an expression over ``x``, ``y`` true on the free cells ``cells``; ``care`` is
         the ``[y, x]`` mask of the cells that matter (only the box around ``cells`` is read)."""
-        if cells.size == 0:
-            return "false"
-        xy = self.grid.free_cells[cells]
-        (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
-        want = np.zeros((y1 - y0 + 1, x1 - x0 + 1), dtype=bool)
-        want[xy[:, 1] - y0, xy[:, 0] - x0] = True
-        return cells_expr(want, care[y0:y1 + 1, x0:x1 + 1], "x", "y", origin=(int(x0), int(y0)),
-                          grid=(self.grid.width, self.grid.height))
+        return free_cells_expr(self.grid, cells, care)
 
     def positions(self, want: np.ndarray, care: np.ndarray | None = None) -> str:
         """Return an expression over R's variables true on the positions of the bool mask
