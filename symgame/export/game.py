@@ -166,13 +166,35 @@ def game_counts(world: World, abstract: AbstractGame) -> SmgCounts:
     goal, collision = is_absorbing(world, abstract.space, p, status)
     mover_turn = int(((t > 0) & ~(goal | collision)).sum())  # owned by p2 ([move{j}])
     selectors = game.n_states - abstract.n_blocks
-    extra, extra_transitions = _slip_difference(world, abstract) if world.robot.slip_exact != 0 else (0, 0)
+    if world.slip_turns:
+        extra = extra_transitions = _recorded_choices(abstract)
+    elif world.robot.slip_exact != 0:
+        extra, extra_transitions = _slip_difference(world, abstract)
+    else:
+        extra = extra_transitions = 0
     return SmgCounts(
         states=game.n_states + extra, choices=game.n_choices + extra,
         transitions=game.n_transitions + extra_transitions,
         blocks=abstract.n_blocks, selectors=selectors + extra,
         player1=abstract.n_blocks - mover_turn, player2=selectors + extra + mover_turn,
     )
+
+
+def _recorded_choices(abstract: AbstractGame) -> int:
+    """Return the states (and transitions) that the smg of a robot whose slip turns it has
+    beyond the stored game: one per branch of a Player-2 state after R's action.
+
+    The file (`symgame.export.game_slip`) records the adversary's choice in a state of its
+    own before it draws the slip: a Player-2 state with ``b`` branches of two entries each
+    (moved, slipped) becomes a selector with ``b`` one-entry choices and ``b`` states with
+    one two-entry choice, so ``b`` more states, choices and transitions, and the same value.
+    """
+    game, nb = abstract.game, abstract.n_blocks
+    rows = np.arange(game.row_start[nb], game.row_start[game.n_states])
+    nnz = np.diff(game.matrix.tocsr().indptr)[rows]
+    if np.any(nnz != 2):
+        raise AssertionError("a branch of a turning slip has no success or no slip entry")
+    return int(rows.size)
 
 
 def _slip_difference(world: World, abstract: AbstractGame) -> tuple[int, int]:
@@ -369,13 +391,11 @@ def abstract_game(scenario: Scenario, refinement: Refinement = Refinement.ONE_ST
         from symgame.export.game_steps import step_game
 
         if world.slip_turns:
-            # the step encoding draws the slip in R's module before the adversary's [reveal];
-            # a slip that turns R reveals cells too, and the adversary's choice would have to
-            # fix both outcomes' reveals in one synchronised transition (docs/export.md)
-            raise ExportError(f"prism-smg export does not support a compass robot with a field of view "
-                              f"(fov {scenario.fov}) and slip {scenario.robot.slip}: its slip turns R and "
-                              f"can reveal a far mover, which the smg's slip outcome cannot express; "
-                              f"solve it with symgame, or export prism-mdp, prism-pomdp or prism-dtmc")
+            # a compass robot whose slip turns it: the adversary's choice comes before the
+            # draw and decides both outcomes' reveals (docs/semantics.md section 10.2)
+            from symgame.export.game_slip import slip_game
+
+            return slip_game(scenario, world, refinement, PROPERTY)
         return step_game(scenario, world, refinement, PROPERTY)
     g = _GameText(world, refinement is Refinement.ONE_STEP)
     wt, rt = g.wt, g.rt
