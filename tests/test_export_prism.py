@@ -576,18 +576,13 @@ def _size_params() -> list:
 
 
 def test_size_table_lists_every_example() -> None:
-    """The table has a row per example file the smg export takes (every robot, slip and graph
-    world but a compass robot with a field of view that slips, which it refuses)."""
+    """The table has a row per example file: the smg export takes every robot, slip and graph
+    world (a compass robot whose slip turns it included, `symgame.export.game_slip`)."""
     import lang
 
-    exported, refused = [], []
-    for path in EXAMPLES.glob("*.sg"):
-        s = lang.load_file(path)
-        (refused if build_world(s).slip_turns else exported).append(path.name)
-    assert sorted(_size_rows()) == sorted(exported)
-    assert refused == ["warehouse_camera_slip.sg"]
-    with pytest.raises(ExportError, match="compass robot with a field of view"):
-        export(lang.load_file(EXAMPLES / refused[0]), "prism-smg", SolveOptions())
+    names = [path.name for path in EXAMPLES.glob("*.sg")]
+    assert sorted(_size_rows()) == sorted(names)
+    assert any(build_world(lang.load_file(EXAMPLES / name)).slip_turns for name in names)
 
 
 @pytest.mark.parametrize(("name", "storm"), _size_params())

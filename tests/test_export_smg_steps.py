@@ -12,7 +12,8 @@ Oracles, as for the heading robot's file (tests/test_export_prism.py, tests/test
   states of the slip encoding);
 * the value of the SMG that Storm builds, solved by the test's value iteration, equals the
   explicit engine's game value (1e-6), on the new examples and on random worlds that draw
-  the new parameters (movement, slip, view shape, field of view, movement models, graphs).
+  the new parameters (movement, slip, view shape, field of view, movement models, graphs),
+  a compass robot whose slip turns it included (`symgame.export.game_slip`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from hypothesis import HealthCheck, given, settings
 
 import lang
 from strategies import graph_worlds, worlds
+from test_compass_fov_slip import turning_slip_worlds
 from test_export_prism import evaluator, smg_formulas, storm_smg_counts
 from test_storm_oracle import explicit, game_value
 
@@ -75,6 +77,7 @@ def check_formulas(scenario: Scenario) -> None:
     nb = world.mover.moves
     nbrs = [[int(n) for n in nb[c] if n >= 0] for c in range(grid.n_free)]
     slip = robot.slip_exact != 0
+    turns = world.slip_turns  # symgame.export.game_slip: both outcomes of a move reveal cells
 
     def holds(prefix: str, c: int, **env) -> bool:
         name = f"{prefix}_{cells[c][0]}_{cells[c][1]}"
@@ -105,6 +108,20 @@ def check_formulas(scenario: Scenario) -> None:
                 assert holds(f"new_{label}", c, **env) == (c in new), (p, label, c)
                 mx, my = cells[c]
                 assert bool(formulas[f"ahead_{label}1"](mx1=mx, my1=my, **env)) == visible[v2, c]
+            if turns:  # the slip leaves R on its cell facing the chosen direction
+                v3 = int(world.view_of[robot.fail[p, m]])
+                assert robot.cell[robot.fail[p, m]] == robot.cell[p] and robot.heading[robot.fail[p, m]] == m
+                snew = [c for c in hidden if visible[v3, c]]
+                for c in range(grid.n_free):
+                    assert holds(f"snew_{label}", c, **env) == (c in snew), (p, label, c)
+                    mx, my = cells[c]
+                    assert bool(formulas[f"sahead_{label}1"](mx1=mx, my1=my, **env)) == visible[v3, c]
+                either = set(new) | set(snew)
+                both = len(hidden) > len(either)
+                assert bool(formulas[f"both_{label}"](**env)) == both
+                assert bool(formulas[f"quiet_{label}"](**env)) == (not either)
+                assert bool(formulas[f"split_{label}"](**env)) == (len(either) + both >= 2)
+                continue
             stays = len(hidden) > len(new)
             assert bool(formulas[f"hides_{label}"](**env)) == stays
             if slip and robot.moving[m]:
@@ -134,6 +151,10 @@ SMALL = {
                 "view 2 diamond fov 180;",
     "two-movers-slip": "grid 3 x 3; robot at (0, 0) facing E slip 1/2; goal (2, 2); mover V at (2, 0); "
                        "mover W at (0, 2); view 1;",
+    "turning-slip-two-movers": "grid 3 x 3; robot at (0, 0) facing E moves compass slip 1/3; goal (2, 2); "
+                               "mover V at (2, 0); mover W at (0, 2); view 1 fov 90;",
+    "turning-slip-models": "grid 4 x 3; obstacle (1, 1); robot at (0, 0) facing S moves compass slip 1/2; goal (3, 2); "
+                           "mover V at (2, 2) stay 1/4 chase 1/2; mover W at (3, 0); view 2 fov 180;",
 }
 
 
@@ -170,17 +191,54 @@ def test_slip_is_drawn_before_the_selector() -> None:
     assert got == predicted_counts(s)
 
 
-def test_a_turning_slip_is_refused() -> None:
-    """A compass robot with a field of view turns when it slips (docs/semantics.md 10.2), so
-    its slip can reveal a far mover; the smg draws the slip before the adversary's reveal and
-    cannot express that, so the export refuses it with a message (docs/export.md)."""
-    from symgame.export import ExportError
+# --- a compass robot whose slip turns it (symgame.export.game_slip) --------------------------------
 
-    s = lang.load_string(SMALL["compass-fov"].replace("moves compass", "moves compass slip 1/4"))
-    assert s.fov != 360 and s.robot.slip == Fraction(1, 4)
-    with pytest.raises(ExportError, match="compass robot with a field of view .* and slip 1/4"):
-        smg(s)
-    export(s, "prism-mdp", SolveOptions())  # the other formats export it
+TURNING = ("grid 3 x 3; obstacle (1, 1); robot at (0, 0) facing S moves compass slip 1/4; goal (2, 2); "
+           "mover V at (2, 0); camera (1, 2); view 2 diamond fov {fov};")
+"""The small world of tests/test_compass_fov_slip.py, with a field of view of ``fov`` degrees."""
+
+
+@pytest.mark.parametrize("fov", [90, 180, 270])
+def test_turning_slip_matches_the_game(fov: int) -> None:
+    """A compass robot with a field of view that slips faces the chosen direction in both
+    outcomes (docs/semantics.md 10.2): Storm's counts of the file are `predicted_counts` (the
+    stored game plus one state per recorded choice) and its value the explicit game's."""
+    s = lang.load_string(TURNING.format(fov=fov))
+    assert build_world(s).slip_turns
+    check_against_the_game(s)
+
+
+@pytest.mark.parametrize("fov", [90, 180, 270])
+def test_turning_slip_formulas(fov: int) -> None:
+    """The reveal formulas of both outcomes (``new_L``, ``snew_L``, ``ahead_L1``, ``sahead_L1``,
+    ``both_L``, ``quiet_L``, ``split_L``) are exact, position by position."""
+    check_formulas(lang.load_string(TURNING.format(fov=fov)))
+
+
+def test_turning_slip_is_not_the_slip_first_game() -> None:
+    """The file of `symgame.export.game_steps`, which draws the slip before the adversary's
+    reveal and keeps every status on a slip, is another game on this world: its value differs
+    from the game's, so the value test above can fail. The adversary's choice before the draw,
+    recorded per branch, gives the stored game's Player-2 branches plus one state each."""
+    from symgame.explicit.game import build_abstract_game
+    from symgame.export.game import PROPERTY
+    from symgame.export.game_steps import step_game
+    from symgame.world.cells import cell_tables
+
+    s = lang.load_string(TURNING.format(fov=270))
+    world = build_world(s)
+    value = explicit(s, Refinement.ONE_STEP).game.value  # 0.297358
+    slip_first = game_value(step_game(s, world, Refinement.ONE_STEP, PROPERTY))  # 0.256734
+    assert abs(slip_first - value) > 1e-2
+    text = smg(s)
+    assert game_value(text) == pytest.approx(value, abs=TOL)
+    assert "3/4:" in text and "1/4:" in text and not re.search(r"\d\.\d", text)  # exact rationals
+    game = build_abstract_game(world, cell_tables(world), Refinement.ONE_STEP)
+    branches = game.game.n_choices - int(game.game.row_start[game.n_blocks])
+    got = storm_smg_counts(text)
+    assert got.states == game.game.n_states + branches
+    assert got.transitions == game.game.n_transitions + branches
+    assert got.blocks == game.n_blocks
 
 
 def test_graph_world_numbering_and_labelled_edges() -> None:
@@ -199,7 +257,8 @@ def test_graph_world_numbering_and_labelled_edges() -> None:
 
 # --- the examples ---------------------------------------------------------------------------------
 
-NEW_EXAMPLES = ["office_graph.sg", "warehouse_compass.sg", "sc1_forward_camera.sg", "sc1_slip.sg", "sc1_disc_lidar.sg"]
+NEW_EXAMPLES = ["office_graph.sg", "warehouse_compass.sg", "sc1_forward_camera.sg", "sc1_slip.sg", "sc1_disc_lidar.sg",
+                "warehouse_camera_slip.sg"]
 
 
 @pytest.mark.parametrize("refinement", REFINEMENTS, ids=lambda r: r.value)
@@ -220,8 +279,6 @@ def test_office_graph_formulas() -> None:
 def _new_parameters(scenario: Scenario) -> bool:
     """Return whether the scenario takes the step encoding (not a heading robot at 360 degrees without slip)."""
     r = scenario.robot
-    if r.movement is Movement.COMPASS and r.slip != 0 and scenario.fov != 360:
-        return False  # refused by the smg export (test_a_turning_slip_is_refused)
     return r.movement is not Movement.HEADING or r.slip != 0 or scenario.fov != 360
 
 
@@ -247,6 +304,15 @@ def test_random_worlds_formulas(scenario: Scenario) -> None:
     check_formulas(scenario)
 
 
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(turning_slip_worlds(max_side=3))
+def test_random_turning_slip_worlds_match_the_game(scenario: Scenario) -> None:
+    """Random worlds with a compass robot whose slip turns it (fov 90, 180 or 270, slip 1/4,
+    1/3 or 9/10, view shapes, cameras, mover models): counts, value and formulas."""
+    check_against_the_game(scenario)
+    check_formulas(scenario)
+
+
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(graph_worlds(movers=2))
 def test_random_graph_worlds_match_the_game(scenario: Scenario) -> None:
@@ -255,7 +321,8 @@ def test_random_graph_worlds_match_the_game(scenario: Scenario) -> None:
     check_formulas(scenario)
 
 
-@pytest.mark.parametrize("name", ["sc1_slip.sg", "sc1_forward_camera.sg", "warehouse_compass.sg"])
+@pytest.mark.parametrize("name", ["sc1_slip.sg", "sc1_forward_camera.sg", "warehouse_compass.sg",
+                                  "warehouse_camera_slip.sg"])
 def test_step_exports_stay_compact(name: str) -> None:
     """Compact like the heading robot's file (tests/test_export_prism.py::test_export_10x10_is_compact):
     a few commands per free cell and action, formulas per cell, no decimals; SC1 10x10's
@@ -264,5 +331,8 @@ def test_step_exports_stay_compact(name: str) -> None:
     text = smg(s)
     commands = [line for line in text.splitlines() if line.startswith("  [")]
     assert len(text) < 300_000
-    assert len(commands) <= 5 * s.free_cell_count  # never one per state (thousands of states here)
+    # never one per state (thousands of states here); a robot whose slip turns it has per
+    # action and cell a command of R and one of the adversary's chooser (docs/export.md)
+    per_cell = 10 if build_world(s).slip_turns else 5
+    assert len(commands) <= per_cell * s.free_cell_count
     assert not re.search(r"\d\.\d", text)  # exact rationals only

@@ -170,7 +170,7 @@ def slip_game(scenario: Scenario, world: World, refinement: Refinement, property
     notes = [
         f"The abstract game of docs/semantics.md section 6, refinement {refinement.value}, of a compass",
         f"robot with a field of view that slips (probability {q}) and then faces the chosen direction",
-        "too (section 10.2): the adversary picks the far movers' cells before the outcome is drawn,",
+        "too (section 10, robot slip): the adversary picks the far movers' cells before the outcome is drawn,",
         "and that one choice decides what both outcomes reveal. Player p1 = R (maximises), player p2",
         "= the adversary (minimises), who also owns the movers' turns. Mover status k_j: 0 visible,",
         "1 known but invisible, 2 far. pa: R's pending action + 1 (0 in every block); dr = 0: the",
