@@ -241,6 +241,19 @@ def test_turning_slip_is_not_the_slip_first_game() -> None:
     assert got.blocks == game.n_blocks
 
 
+def test_docs_excerpt_of_the_turning_slip_is_exported() -> None:
+    """The excerpt in docs/export.md ("A compass robot whose slip turns it") is the one-step
+    file of the small world with ``fov 90``, line by line."""
+    doc = (EXAMPLES.parent / "docs" / "export.md").read_text()
+    section = doc[doc.index("### A compass robot whose slip turns it"):]
+    block = section[section.index("```\n") + 4:]
+    block = block[:block.index("```")]
+    exported = {line.strip() for line in smg(lang.load_string(TURNING.format(fov=90))).splitlines()}
+    assert block.strip()
+    for line in block.strip().splitlines():
+        assert line in exported, line
+
+
 def test_graph_world_numbering_and_labelled_edges() -> None:
     """office_graph.sg: R's node is x in declaration order, one command per labelled edge."""
     s = lang.load_file(EXAMPLES / "office_graph.sg")

@@ -27,8 +27,8 @@ through the selector (``sel_L``: the success changes a status). The value is the
 since the slip block does not depend on the adversary's choice; the size is the stored
 game's plus the selectors of single outcomes (`symgame.export.game.predicted_counts`).
 A compass robot with a field of view below 360 degrees turns when it slips, so its slip
-can reveal a far mover; this encoding cannot express that and `symgame.export.game`
-refuses such a robot (docs/export.md).
+can reveal a far mover; this encoding cannot express that, and `symgame.export.game_slip`
+writes such a robot's game instead (docs/export.md).
 """
 
 from __future__ import annotations
