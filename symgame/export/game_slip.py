@@ -36,16 +36,15 @@ from __future__ import annotations
 from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
 
-from symgame.export.expr import conjoin, disjoin, lookup_tree, parenthesise
+from symgame.export.expr import disjoin, lookup_tree, parenthesise
 from symgame.export.game_steps import StepGameText, StepTables
 from symgame.export.reveal import StepReveals, rows_per_cell, sparse_keys
 from symgame.export.world import header, mover_vars
 from symgame.model import Refinement, Scenario
 from symgame.world import World
 from symgame.world.history import FAR, KNOWN, VISIBLE
-
-import scipy.sparse as sp
 
 
 class _Outcomes(StepReveals):
