@@ -52,7 +52,7 @@ from scipy.sparse.csgraph import connected_components
 from symgame.progress import iteration_ticker
 from symgame.solving.bellman import Block, BellmanSystem, extended_zeros, ranges
 from symgame.solving.kernels import CompiledSweep, compiled_sweep
-from symgame.solving.qualitative import ChoiceGraph, attractor, first_in_group
+from symgame.solving.qualitative import ChoiceGraph, attractor, compiled_graph_kernels, first_in_group
 
 ROUNDING_PER_SWEEP = 16 * 2.0**-52
 """Float64 rounding error of one evaluation of ``P x + b`` (about 3.6e-15).
@@ -89,7 +89,7 @@ SLOW_FACTOR = 10
 SLOW_AFTER = 8 * SLOW_WINDOW
 """The slow test waits for half the lower sweeps before the first reply, but never longer than this."""
 
-__all__ = ["GAME_GUESS_SWEEPS", "GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_AFTER", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation",
+__all__ = ["GAME_GUESS_SWEEPS", "GUESS_EVERY", "GUESS_SWEEPS", "MEASURE_EVERY", "ROUNDING_PER_SWEEP", "ROUNDING_SLACK", "SLOW_AFTER", "SLOW_FACTOR", "SLOW_WINDOW", "Deflation", "strong_components",
            "IntervalRun", "Sweeper", "closed_rows", "end_components", "interval_iteration", "local_rows",
            "player2_reply", "restrict", "upper_is_slow", "verified_guess"]
 
@@ -186,6 +186,26 @@ def player2_reply(system: BellmanSystem, lower: np.ndarray) -> np.ndarray:
     return keep
 
 
+def strong_components(n: int, source: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Return a strongly connected component number per node of the graph with ``n`` nodes and
+    the edges ``source[k] -> target[k]`` (``source`` ascending).
+
+    Compiled (`symgame.solving.graph_kernels.strong_components`, over the edges as they are)
+    when numba is there and the graph is large; otherwise scipy's ``connected_components``,
+    which makes a float64 CSR copy of the graph. The partitions are the same; the numbers
+    may differ, and callers only compare them.
+    """
+    kernels = compiled_graph_kernels(n)
+    if kernels is None:
+        graph = sp.csr_array((np.ones(target.size, dtype=np.int8), (source, target)), shape=(n, n))
+        return connected_components(graph, directed=True, connection="strong")[1]
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(source, minlength=n), out=indptr[1:])
+    label = np.empty(n, dtype=np.int32)
+    kernels.strong_components(indptr, target, label)
+    return label
+
+
 def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(mec, staying)``: the MEC number of every local state (-1 outside any) and, per local
     row, whether it is one of its MEC's own choices.
@@ -219,9 +239,7 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
         row_of = np.repeat(np.arange(rows.size, dtype=itype), lens)[keep_entry]
         del keep_entry
         source = owner[rows][row_of]
-        graph = sp.csr_array((np.ones(target.size, dtype=np.int8), (source, target)), shape=(n, n))
-        _, label = connected_components(graph, directed=True, connection="strong")
-        del graph
+        label = strong_components(n, source, target)
         # a row stays when every successor (with positive probability) lies in its owner's SCC
         leaves = np.bincount(row_of[label[target] != label[source]], minlength=rows.size) > 0
         # then peel in one work-efficient sweep: a state without staying rows is out, and so is

@@ -85,42 +85,51 @@ def _kernel() -> Any:
     return _compiled or None
 
 
-def _sweep(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, constant: np.ndarray,
-           starts: np.ndarray, minimiser: np.ndarray, bounds: np.ndarray, x: np.ndarray,
-           buffer: np.ndarray, measure: bool, inplace: bool) -> float:
-    """One sweep over the blocks ``bounds`` of the system's states; return the largest change (0 unless ``measure``).
+def _sweep(row_length: np.ndarray, row_count: np.ndarray, minimiser: np.ndarray, indices: np.ndarray,
+           codes: np.ndarray, table: np.ndarray, constant_codes: np.ndarray, constant_table: np.ndarray,
+           bounds: np.ndarray, x: np.ndarray, buffer: np.ndarray, measure: bool, inplace: bool) -> float:
+    """One sweep over the blocks ``bounds`` (from 0 to all states); return the largest change (0 unless ``measure``).
 
-    ``starts`` has one entry more than there are states (the end of the last one's rows).
-    Each row is ``sum_e data[e] x[indices[e]]`` in entry order plus its constant: the
-    order of `scipy.sparse` products, so the values are those of the numpy kernel (a
-    constant 0 added to a sum of non-negative terms changes no bit).
+    State ``s`` has ``row_count[s]`` rows, row ``r`` has ``row_length[r]`` entries; rows and
+    entries are read in storage order, one pass. Entry ``e`` is ``table[codes[e]] *
+    x[indices[e]]`` and the constant of row ``r`` is ``constant_table[constant_codes[r]]``:
+    the same doubles as the system's ``data`` and ``constant`` (`compact_codes`). Each row is
+    summed in entry order plus its constant: the order of `scipy.sparse` products, so the
+    values are those of the numpy kernel (a constant 0 added to a sum of non-negative terms
+    changes no bit).
     """
     largest = 0.0
+    e = 0
+    r = 0
     for k in range(bounds.size - 1):
         s0 = bounds[k]
         s1 = bounds[k + 1]
         for s in range(s0, s1):
-            r0 = starts[s]
-            r1 = starts[s + 1]
             q = 0.0
-            for e in range(indptr[r0], indptr[r0 + 1]):
-                q += data[e] * x[indices[e]]
-            best = q + constant[r0]
+            for _ in range(row_length[r]):
+                q += table[codes[e]] * x[indices[e]]
+                e += 1
+            best = q + constant_table[constant_codes[r]]
+            r += 1
             # one loop per player: no test of the player inside the loop over rows
             if minimiser[s]:
-                for r in range(r0 + 1, r1):
+                for _ in range(1, row_count[s]):
                     q = 0.0
-                    for e in range(indptr[r], indptr[r + 1]):
-                        q += data[e] * x[indices[e]]
-                    q += constant[r]
+                    for _ in range(row_length[r]):
+                        q += table[codes[e]] * x[indices[e]]
+                        e += 1
+                    q += constant_table[constant_codes[r]]
+                    r += 1
                     if q < best:
                         best = q
             else:
-                for r in range(r0 + 1, r1):
+                for _ in range(1, row_count[s]):
                     q = 0.0
-                    for e in range(indptr[r], indptr[r + 1]):
-                        q += data[e] * x[indices[e]]
-                    q += constant[r]
+                    for _ in range(row_length[r]):
+                        q += table[codes[e]] * x[indices[e]]
+                        e += 1
+                    q += constant_table[constant_codes[r]]
+                    r += 1
                     if q > best:
                         best = q
             if inplace:
@@ -128,21 +137,54 @@ def _sweep(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, constant: 
                     largest = max(largest, abs(best - x[s]))
                 x[s] = best
             else:
-                buffer[s] = best
+                buffer[s - s0] = best
         if not inplace:
             for s in range(s0, s1):
+                v = buffer[s - s0]
                 if measure:
-                    largest = max(largest, abs(buffer[s] - x[s]))
-                x[s] = buffer[s]
+                    largest = max(largest, abs(v - x[s]))
+                x[s] = v
     return largest
+
+
+def compact_codes(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(codes, table)`` with ``table[codes]`` equal to the float64 ``values`` bit for bit.
+
+    Probabilities of a game take few distinct values (6 entries and 7 constants at SC1 100 x
+    100), so a one-byte code per entry reads an eighth of the bytes of a float64. The table is
+    guessed from a sample and checked on the bit patterns (so that -0.0 and 0.0 stay apart);
+    the values the sample missed are added to it.
+    """
+    bits = np.ascontiguousarray(values, dtype=np.float64).view(np.uint64)
+    if bits.size == 0:
+        return np.zeros(0, np.uint8), np.zeros(0)
+    table = np.unique(bits[:: max(1, bits.size // 4096)])
+    codes = np.searchsorted(table, bits)
+    missed = table[np.minimum(codes, table.size - 1)] != bits
+    if missed.any():
+        # values the sample did not see: add them (few, or all values at worst) and code again
+        table = np.union1d(table, bits[missed])
+        codes = np.searchsorted(table, bits)
+    dtype = np.uint8 if table.size <= 2**8 else np.uint16 if table.size <= 2**16 else np.uint32
+    return codes.astype(dtype), table.view(np.float64)
+
+
+def _smallest_unsigned(a: np.ndarray) -> np.ndarray:
+    """Return the non-negative integers ``a`` in the narrowest unsigned type that holds them."""
+    top = int(a.max(initial=0))
+    return a.astype(np.uint8 if top < 2**8 else np.uint16 if top < 2**16 else np.uint32)
 
 
 @dataclass(eq=False)
 class CompiledSweep:
     """A `BellmanSystem` with its Gauss-Seidel blocks ``bounds``, swept by the compiled kernel.
 
-    Holds references to the system's arrays (no copy of the matrix) and one buffer of a
-    value per state for the Jacobi step inside a block.
+    Reads the system's column indices as they are (an unsigned view, no copy) and keeps the
+    rest compact: per entry a one-byte code of its probability (`compact_codes`), per row
+    its length and a code of its constant, per state its number of rows, and one buffer of
+    a value per state of the largest block for the Jacobi step inside a block. At SC1
+    100 x 100 that is about 170 MB read per sweep instead of about 400 MB
+    (docs/performance.md).
     """
 
     system: BellmanSystem
@@ -150,14 +192,19 @@ class CompiledSweep:
     inplace: bool
     buffer: np.ndarray
     minimiser: np.ndarray
-    starts: np.ndarray
-    indptr: np.ndarray
+    row_count: np.ndarray
+    row_length: np.ndarray
     indices: np.ndarray
+    codes: np.ndarray
+    table: np.ndarray
+    constant_codes: np.ndarray
+    constant_table: np.ndarray
 
     def sweep(self, x: np.ndarray, measure: bool) -> float:
         """Sweep the extended iterate ``x`` (`extended_zeros`) once in place; return the largest change."""
-        return float(_kernel()(self.indptr, self.indices, self.system.matrix.data, self.system.constant, self.starts,
-                               self.minimiser, self.bounds, x, self.buffer, measure, self.inplace))
+        return float(_kernel()(self.row_length, self.row_count, self.minimiser, self.indices, self.codes, self.table,
+                               self.constant_codes, self.constant_table, self.bounds, x, self.buffer, measure,
+                               self.inplace))
 
 
 def compiled_sweep(system: BellmanSystem, bounds: np.ndarray, inplace: bool | None = None) -> CompiledSweep | None:
@@ -167,12 +214,18 @@ def compiled_sweep(system: BellmanSystem, bounds: np.ndarray, inplace: bool | No
         return None
     inplace = name == "numba-inplace" if inplace is None else inplace
     m = system.matrix
-    return CompiledSweep(system=system, bounds=np.asarray(bounds, dtype=np.int64), inplace=inplace,
-                         buffer=np.empty(0 if inplace else system.states.size),
+    bounds = np.asarray(bounds, dtype=np.int64)
+    if bounds[0] != 0 or bounds[-1] != system.states.size or np.any(np.diff(bounds) < 0):
+        raise ValueError("the blocks of a compiled sweep must cover the states from 0 in order")
+    codes, table = compact_codes(m.data)
+    constant_codes, constant_table = compact_codes(system.constant)
+    return CompiledSweep(system=system, bounds=bounds, inplace=inplace,
+                         buffer=np.empty(0 if inplace else int(np.diff(bounds).max(initial=0))),
                          minimiser=np.asarray(system.state_sign < 0),
-                         starts=np.append(system.starts, m.shape[0]).astype(np.int64),
-                         # unsigned views (no copy): numba then skips its test for negative indices
-                         indptr=_unsigned(m.indptr), indices=_unsigned(m.indices))
+                         row_count=_smallest_unsigned(system.counts), row_length=_smallest_unsigned(np.diff(m.indptr)),
+                         # an unsigned view (no copy): numba then skips its test for negative indices
+                         indices=_unsigned(m.indices), codes=codes, table=table,
+                         constant_codes=constant_codes, constant_table=constant_table)
 
 
 def _unsigned(a: np.ndarray) -> np.ndarray:

@@ -19,7 +19,8 @@ are ``precision`` apart at the initial state. Both are sound bounds at every swe
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -48,8 +49,19 @@ METHODS = ("jacobi", "gauss-seidel")
 DEFAULT_MAX_ITERATIONS = 100_000
 """Sweep limit of `solve_game` unless the caller gives one."""
 
-__all__ = ["MAX_BLOCKS", "MIN_BLOCK_STATES", "METHODS", "BellmanSystem", "CertifiedGame", "Extrapolation",
+__all__ = ["MAX_BLOCKS", "MIN_BLOCK_STATES", "METHODS", "Analysis", "BellmanSystem", "CertifiedGame", "Extrapolation",
            "GameSolution", "certified_game", "mdp_max_reach", "solve_game"]
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """What `solve_game` learnt of a game's graph, kept to read strategies off without redoing it:
+    the choice graph and the ranks of the almost-sure attractor (`optimal_strategies`)."""
+
+    game: SparseGame
+    graph: ChoiceGraph
+    almost_sure_ranks: np.ndarray
+    relative: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,8 +78,6 @@ class GameSolution:
     """
 
     values: np.ndarray
-    player1_strategy: np.ndarray
-    player2_strategy: np.ndarray
     positive: np.ndarray
     almost_sure: np.ndarray
     iterations: int
@@ -79,6 +89,27 @@ class GameSolution:
     upper_iterations: int = 0
     replies: int = 0
     precision: float = 0.0
+    analysis: Analysis | None = field(default=None, repr=False)
+    """The game and its graph analysis, from which the strategies are read off on first use."""
+
+    @cached_property
+    def strategies(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(player1_strategy, player2_strategy)`` (`optimal_strategies` of ``values``), computed once."""
+        a = self.analysis
+        if a is None:
+            raise SolvingError("this solution keeps no analysis to read strategies off")
+        return optimal_strategies(a.game, self.values, self.positive, self.almost_sure, self.precision,
+                                  relative=a.relative, almost_sure_ranks=a.almost_sure_ranks, graph=a.graph)
+
+    @property
+    def player1_strategy(self) -> np.ndarray:
+        """Return Player 1's strategy: per state the global choice row (-1 at Player-2 states)."""
+        return self.strategies[0]
+
+    @property
+    def player2_strategy(self) -> np.ndarray:
+        """Return Player 2's strategy: per state the global choice row (-1 at Player-1 states)."""
+        return self.strategies[1]
 
     @property
     def lower(self) -> np.ndarray:
@@ -174,14 +205,10 @@ def solve_game(
         else:
             rule = (f"not converged: upper - lower = {run.gap:.3g} > {precision:g} at {at} after "
                     f"{lower_sweeps} sweeps (the limit); both bounds are still sound")
-    player1, player2 = optimal_strategies(
-        game, values, positive.states, almost_sure.states, precision, relative=relative,
-        almost_sure_ranks=almost_sure.ranks, graph=graph,
-    )
+    # the strategies (`optimal_strategies`) are read off when first asked for: `certified_game`
+    # usually needs only the guaranteeing strategy (docs/performance.md)
     return GameSolution(
         values=values,
-        player1_strategy=player1,
-        player2_strategy=player2,
         positive=positive.states,
         almost_sure=almost_sure.states,
         iterations=lower_sweeps,
@@ -193,6 +220,7 @@ def solve_game(
         upper_iterations=upper_sweeps,
         replies=replies,
         precision=precision,
+        analysis=Analysis(game=game, graph=graph, almost_sure_ranks=almost_sure.ranks, relative=relative),
     )
 
 
@@ -230,7 +258,10 @@ def certified_game(
     def guarantee(sol: GameSolution, eps: float) -> np.ndarray | None:
         # `rounding`: the float64 error of evaluating P lower once (the iterate itself was
         # already widened downwards by the rounding allowance of its sweeps)
-        return guaranteeing_strategy(game, sol.values, sol.positive, sol.almost_sure, eps, rounding=ROUNDING_PER_SWEEP)
+        # the graph analysis of the solve is reused (the same graph and ranks would be recomputed)
+        a = sol.analysis
+        return guaranteeing_strategy(game, sol.values, sol.positive, sol.almost_sure, eps, rounding=ROUNDING_PER_SWEEP,
+                                     almost_sure_ranks=a.almost_sure_ranks, graph=a.graph)
 
     return certify_rounds(
         precision, max_rounds, bounds=bounds, guarantee=guarantee, iterate="lower iterate",

@@ -21,6 +21,7 @@ per least fixpoint), vectorised with numpy -- a Python loop runs over layers, ne
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +29,28 @@ import scipy.sparse as sp
 
 from symgame.bitmaps import sorted_unique
 from symgame.solving.sparse import PLAYER1, PLAYER2, SparseGame
+
+
+GRAPH_ENV = "SYMGAME_GRAPH"
+"""Environment variable choosing the graph searches: ``auto`` (default), ``numba`` or ``numpy``."""
+
+COMPILED_GRAPH_MIN_STATES = 50_000
+"""``auto`` runs the compiled searches of `symgame.solving.graph_kernels` from this many states on
+(when numba imports): below it numba's import (about 115 MB and 1-3 s per process) costs
+more than it saves. Both give the same ranks and components (docs/performance.md)."""
+
+
+def compiled_graph_kernels(n_states: int):
+    """Return the module `symgame.solving.graph_kernels` if a graph of ``n_states`` states is searched
+    by it (`GRAPH_ENV`, `COMPILED_GRAPH_MIN_STATES`, numba installed), else None."""
+    wanted = os.environ.get(GRAPH_ENV, "auto").strip().lower() or "auto"
+    if wanted not in ("auto", "numba", "numpy"):
+        raise ValueError(f"{GRAPH_ENV} must be one of auto, numba, numpy, got {wanted!r}")
+    if wanted == "numpy" or (wanted == "auto" and n_states < COMPILED_GRAPH_MIN_STATES):
+        return None
+    from symgame.solving import graph_kernels
+
+    return graph_kernels if graph_kernels.AVAILABLE else None
 
 
 class SolvingError(ValueError):
@@ -168,8 +191,6 @@ def attractor(
     n = graph.n_states
     exists_at = graph.existential if existential is None else np.asarray(existential, bool)
     target = np.asarray(target, dtype=bool)
-    rank = np.full(n, -1, dtype=np.int64)
-    rank[target] = 0
     can_join = ~target if blocked is None else ~target & ~np.asarray(blocked, dtype=bool)
     if allowed is None:
         usable = np.ones(graph.n_choices, dtype=bool)
@@ -178,6 +199,14 @@ def attractor(
         # A universal state with a forbidden choice can never satisfy "every choice".
         some_forbidden = np.logical_or.reduceat(~usable, graph.row_start[:-1])
         can_join &= exists_at | ~some_forbidden
+    kernels = compiled_graph_kernels(n)
+    if kernels is not None:
+        rank = np.empty(n, dtype=np.int64)
+        kernels.attractor_layers(graph.row_start, graph.owner, exists_at, graph.pred_indptr, graph.pred_indices,
+                                 target, can_join, usable, rank)
+        return rank
+    rank = np.full(n, -1, dtype=np.int64)
+    rank[target] = 0
     needed = np.diff(graph.row_start)
     hit_count = np.zeros(n, dtype=np.int64)
     hit = np.zeros(graph.n_choices, dtype=bool)

@@ -102,15 +102,8 @@ def optimal_strategies(
     # value-1 states: stay in the almost-sure set and decrease its rank
     if almost_sure_ranks is None:
         almost_sure_ranks = almost_sure_attractor(game, graph, positive).ranks
+    _value_one_choices(graph, goal, almost_sure, almost_sure_ranks, player1)
     big = np.iinfo(np.int64).max
-    as_rank = np.where(almost_sure, almost_sure_ranks, big)
-    stays = ~graph.any_successor_in(~almost_sure)
-    progress = stays & (graph.min_successor(as_rank) < as_rank[owner])
-    winners = is_p1 & almost_sure & ~goal
-    chosen = first_in_group(progress & winners[owner], owner, n)
-    if np.any(chosen[winners] < 0):
-        raise SolvingError("almost_sure is not a fixpoint of the almost-sure attractor")
-    player1[winners] = chosen[winners]
 
     # other positive states: progress towards the almost-sure set using optimal choices
     undecided = positive & ~almost_sure
@@ -131,6 +124,22 @@ def optimal_strategies(
     chosen = np.where(chosen >= 0, chosen, fallback)
     player1[deciders] = chosen[deciders]
     return player1, player2
+
+
+def _value_one_choices(graph: ChoiceGraph, goal: np.ndarray, almost_sure: np.ndarray, almost_sure_ranks: np.ndarray,
+                       player1: np.ndarray) -> None:
+    """Set ``player1`` on the Player-1 value-1 states that are not goal to their almost-sure choice
+    (support inside ``almost_sure``, meeting a smaller rank of the almost-sure fixpoint)."""
+    owner = graph.owner
+    big = np.iinfo(np.int64).max
+    as_rank = np.where(almost_sure, almost_sure_ranks, big)
+    stays = ~graph.any_successor_in(~almost_sure)
+    progress = stays & (graph.min_successor(as_rank) < as_rank[owner])
+    winners = graph.existential & almost_sure & ~goal
+    chosen = first_in_group(progress & winners[owner], owner, graph.n_states)
+    if np.any(chosen[winners] < 0):
+        raise SolvingError("almost_sure is not a fixpoint of the almost-sure attractor")
+    player1[winners] = chosen[winners]
 
 
 def fix_strategies(
@@ -225,11 +234,15 @@ def guaranteeing_strategy(
     lower = np.asarray(lower, dtype=np.float64)
     positive = np.asarray(positive, dtype=bool)
     almost_sure = np.asarray(almost_sure, dtype=bool)
-    player1, _ = optimal_strategies(game, lower, positive, almost_sure, tolerance,
-                                    almost_sure_ranks=almost_sure_ranks, graph=graph)
+    if almost_sure_ranks is None:
+        almost_sure_ranks = almost_sure_attractor(game, graph, positive).ranks
     owner = graph.owner
     is_p1 = graph.existential
     starts = graph.row_start[:-1]
+    # the choices of `optimal_strategies` outside the undecided states (its undecided part is
+    # computed below only for the states this rule leaves to it)
+    player1 = np.where(is_p1, starts, -1).astype(np.int64)
+    _value_one_choices(graph, np.asarray(game.goal, dtype=bool), almost_sure, almost_sure_ranks, player1)
     q = sp.csr_array(game.matrix) @ lower
     safe = q >= lower[owner] - rounding
     allowed = safe | ~is_p1[owner]
@@ -246,6 +259,11 @@ def guaranteeing_strategy(
     chosen = first_in_group(np.isfinite(score) & (score >= (top - tolerance)[owner]), owner, n)
     if np.any(chosen[deciders] < 0):
         return None
-    player1 = player1.copy()
+    rest = is_p1 & positive & ~almost_sure & ~deciders
+    if rest.any():
+        # undecided states without a rank here (lower = 0): the tie rule's choice
+        tie, _ = optimal_strategies(game, lower, positive, almost_sure, tolerance,
+                                    almost_sure_ranks=almost_sure_ranks, graph=graph)
+        player1[rest] = tie[rest]
     player1[deciders] = chosen[deciders]
     return player1
