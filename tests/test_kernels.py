@@ -4,7 +4,7 @@
   counts bit for bit, on random games and on a grid game;
 * ``numba-inplace`` (true Gauss-Seidel) keeps every lower iterate below and every upper
   iterate above the exact values (the certified intervals contain them);
-* the kernel is chosen by ``SYMGAME_KERNEL`` (default ``numpy``; ``auto``: compiled from
+* the kernel is chosen by ``SYMGAME_KERNEL`` (default ``auto``: compiled from
   `COMPILED_MIN_STATES` states on); an unknown name is an error.
 
 numba is the optional ``fast`` extra (also in the ``test`` extra); without it these tests skip.
@@ -70,8 +70,9 @@ def test_the_grid_game_is_solved_alike_by_both_kernels(monkeypatch: pytest.Monke
 
 def test_the_kernel_comes_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv(KERNEL_ENV, raising=False)
-    assert kernel_name() == kernel_name(10**9) == "numpy"  # the default: it did not pay at 100 x 100
-    # auto: compiled only for large systems (numba's import costs more than it saves on small ones)
+    # the default, auto: compiled only for large systems (numba's import costs more than it saves on small ones)
+    assert kernel_name() == kernel_name(COMPILED_MIN_STATES) == "numba"
+    assert kernel_name(COMPILED_MIN_STATES - 1) == "numpy"
     monkeypatch.setenv(KERNEL_ENV, "auto")
     assert kernel_name() == kernel_name(COMPILED_MIN_STATES) == "numba"
     assert kernel_name(COMPILED_MIN_STATES - 1) == "numpy"

@@ -22,9 +22,11 @@ Two orders inside a block:
   the operator is monotone, so a state computed from values between the iterate and the
   fixpoint lands between them too.
 
-The kernel is chosen by ``SYMGAME_KERNEL`` (`KERNEL_ENV`): ``numpy`` by default (the
-compiled sweep did not pay at 100 x 100, docs/performance.md), ``numba`` or
-``numba-inplace`` always compiled, ``auto`` compiled from `COMPILED_MIN_STATES` states on.
+The kernel is chosen by ``SYMGAME_KERNEL`` (`KERNEL_ENV`): ``auto`` by default, compiled
+from `COMPILED_MIN_STATES` states on (with numba installed); ``numba`` or ``numba-inplace``
+always compiled, ``numpy`` never. The compiled sweep reads the probabilities as one-byte
+codes (`compact_codes`) and needs no block copies: less memory and, at SC1 100 x 100,
+fewer CPU seconds than the numpy blocks (docs/performance.md).
 numba (the optional ``fast`` extra) is imported lazily, only when a compiled sweep is
 asked for; without it `compiled_sweep` returns None and the callers keep the numpy kernel.
 """
@@ -40,7 +42,7 @@ import numpy as np
 from symgame.solving.bellman import BellmanSystem
 
 KERNEL_ENV = "SYMGAME_KERNEL"
-"""Environment variable choosing the sweep kernel: one of `KERNELS` (default ``numpy``)."""
+"""Environment variable choosing the sweep kernel: one of `KERNELS` (default ``auto``)."""
 
 KERNELS = ("auto", "numba", "numba-inplace", "numpy")
 """``numba``: compiled, Jacobi inside a block (bit for bit the numpy kernel); ``numba-inplace``:
@@ -52,9 +54,8 @@ COMPILED_MIN_STATES = 200_000
 cached kernel costs about 115 MB and 1-3 s per process (docs/performance.md), more than
 the kernel saves on a small game; both kernels give the same values bit for bit.
 
-The default is ``numpy``: measured side by side at SC1 100 x 100 the compiled sweep is
-not faster (both are bound by memory bandwidth there; docs/performance.md), so numba is
-an optional dependency (the ``fast`` extra) rather than a core one."""
+``auto`` is the default since the compact codes (2026-12-18, docs/performance.md); numba
+stays an optional dependency (the ``fast`` extra): without it the numpy blocks sweep."""
 
 _compiled: Any = None
 
@@ -62,7 +63,7 @@ _compiled: Any = None
 def kernel_name(n_states: int | None = None) -> str:
     """Return the kernel for a system of ``n_states`` states (None: a large one): ``numba``,
     ``numba-inplace`` or ``numpy``, from `KERNEL_ENV` (``numpy`` if numba does not import)."""
-    wanted = os.environ.get(KERNEL_ENV, "numpy").strip().lower() or "numpy"
+    wanted = os.environ.get(KERNEL_ENV, "auto").strip().lower() or "auto"
     if wanted not in KERNELS:
         raise ValueError(f"{KERNEL_ENV} must be one of {', '.join(KERNELS)}, got {wanted!r}")
     if wanted == "auto":
