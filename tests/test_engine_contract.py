@@ -40,7 +40,7 @@ def solved_with_kernel(kernel: str, engine: str, world: str, refinement: Refinem
 
 class TestExplicitEngineCompiledKernel(TableContract):
     """The explicit engine with the compiled sweep kernel on every game (the default class runs
-    the default numpy kernel); the oracle stays the default explicit engine."""
+    the default kernel, numpy on games this small); the oracle stays the default explicit engine."""
 
     ENGINE = "explicit"
 
