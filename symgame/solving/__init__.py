@@ -11,7 +11,9 @@ Every algorithm works on `SparseGame` (`symgame.solving.sparse`) and the objecti
   `mdp_max_reach`);
 * `symgame.solving.strategy` -- optimal memoryless strategies, strategies that guarantee a
   lower iterate, induced chains;
-* `symgame.solving.markov` -- reach probabilities of Markov chains by a linear solve.
+* `symgame.solving.markov` -- reach probabilities of Markov chains by a linear solve;
+* `symgame.solving.kernels`, `symgame.solving.graph_kernels` -- optional compiled (numba)
+  sweeps and graph searches of the game solver, with the numpy results bit for bit.
 """
 
 from symgame.solving.markov import ChainSolution, reach_probabilities, solve_chain

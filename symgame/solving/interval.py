@@ -214,7 +214,7 @@ def end_components(system: BellmanSystem, closed: np.ndarray) -> tuple[np.ndarra
     classic decomposition, vectorised: take the graph of the closed rows, cut it into SCCs,
     drop the rows that leave their state's SCC and the rows into states left without any
     row, and repeat until nothing changes; the SCCs of the remaining states are the MECs.
-    Each round is one `connected_components` call; SCCs only ever split, so few rounds.
+    Each round is one `strong_components` call; SCCs only ever split, so few rounds.
     """
     n = system.states.size
     m = system.matrix
