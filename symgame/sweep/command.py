@@ -2,8 +2,8 @@
 
 Exit status: 0 when the sweep finished (failed cases are rows of the table, not errors);
 2 for a malformed spec (``file:line:col: message``, before any case starts), a missing
-``sweep`` extra, an output directory that already holds results without ``--resume``, or an
-unreachable scheduler; 130 when interrupted (Ctrl-C): the stored cases stay, ``--resume``
+``sweep`` extra, an output directory that already holds results without ``--resume``, an
+unreachable or lost scheduler, or a sweep the watchdog found stalled; 130 when interrupted (Ctrl-C): the stored cases stay, ``--resume``
 continues.
 """
 
@@ -13,6 +13,8 @@ import argparse
 import json
 import sys
 from typing import Any
+
+from symgame.sweep import PROGRESS_SECONDS, WATCHDOG_SECONDS  # no Dask needed for these
 
 EXIT_INTERRUPTED = 130
 
@@ -40,7 +42,13 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--retry-failed", action="store_true",
                    help="with --resume (implied): compute the cases stored as failed again, replacing their rows")
     p.add_argument("--json", action="store_true", help="print the final table as a JSON list of objects")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress line per case on stderr")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress line per case, nor while waiting, on stderr (watchdog messages stay)")
+    p.add_argument("--watchdog", type=float, default=WATCHDOG_SECONDS, metavar="SECONDS",
+                   help="when no case finished and no worker was busy with one for SECONDS, resubmit the waiting "
+                        "cases; the next time, stop with exit status 2 (default: %(default)g; 0: off)")
+    p.add_argument("--progress-every", type=float, default=PROGRESS_SECONDS, metavar="SECONDS",
+                   help="while no case finishes, a progress line every SECONDS (default: %(default)g)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,6 +60,9 @@ def run(args: argparse.Namespace) -> int:
         raise UnsupportedError(f"--workers {args.workers}: expected a positive number of worker processes")
     if args.workers is not None and args.scheduler is not None:
         raise UnsupportedError("--workers sizes the LocalCluster; with --scheduler the cluster has its own workers")
+    for name in ("watchdog", "progress_every"):
+        if getattr(args, name) < 0:
+            raise UnsupportedError(f"--{name.replace('_', '-')} {getattr(args, name):g}: expected seconds >= 0")
     spec = load_spec(args.spec)  # a SpecError (exit 2) before anything starts
 
     def progress(row: dict[str, Any], done: int, total: int) -> None:
@@ -66,9 +77,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"[{done}/{total}] {row['source']} {what}: {status} ({row['seconds'] or 0:.1f} s)",
               file=sys.stderr, flush=True)
 
+    def waiting(status: dict[str, Any]) -> None:
+        if args.quiet:
+            return
+        running = "?" if status["running"] is None else status["running"]
+        workers = "?" if status["workers"] is None else status["workers"]
+        print(f"[{status['done']}/{status['total']}] waiting: {running} cases on {workers} workers, "
+              f"{status['waiting']} not finished; last case finished {status['since_finish']:.0f} s ago",
+              file=sys.stderr, flush=True)
+
     try:
         table = run(spec, out=args.out, resume=args.resume, retry_failed=args.retry_failed, scheduler=args.scheduler, workers=args.workers,
-                    on_case=progress)
+                    on_case=progress, watchdog=args.watchdog, progress_every=args.progress_every, on_wait=waiting)
     except SweepError as err:
         raise UnsupportedError(str(err)) from None
     except KeyboardInterrupt:
