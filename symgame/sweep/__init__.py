@@ -45,6 +45,12 @@ CHECK_SECONDS = 1.0
 WATCHDOG_SECONDS = 600.0
 """Default of `run`'s ``watchdog``: seconds with no case finished and none running before it acts."""
 
+PAUSED_SECONDS = 10.0
+"""A poll's sleep that lasted this long means the driver was paused: the watchdog starts over."""
+
+REVIVE_SECONDS = 30.0
+"""The least time between two restarts of a `LocalCluster`'s closed workers (`_Flight.revive`)."""
+
 PROGRESS_SECONDS = 60.0
 """Default of `run`'s ``progress_every``: seconds between two ``on_wait`` calls while no case finishes."""
 
@@ -156,6 +162,7 @@ class _Flight:
         self.limits = limits
         self.pending: dict[Any, Case] = {}
         self.attempts: dict[str, int] = {}
+        self.revived_at = -REVIVE_SECONDS
 
     def submit(self, case: Case) -> None:
         """Submit ``case`` as a new task (a fresh key for each resubmission of the same case)."""
@@ -176,6 +183,27 @@ class _Flight:
         for _, case in old:
             self.submit(case)
         return len(old)
+
+    def revive(self) -> int:
+        """Start again the workers a `LocalCluster` of this process closed for good; return how many.
+
+        After the scheduler restarted a worker (a missed heartbeat), a worker process that does
+        not connect again within ``distributed.deploy.lost-worker-timeout`` (15 s; a loaded
+        machine takes that long to start one) makes the cluster close its nanny and forget it,
+        and nothing starts it again: with all of them gone, no task ever runs. The cluster's
+        own spec still names them, so scaling to its size starts them anew (at most once in
+        `REVIVE_SECONDS`: starting them takes a while, and they count only once started).
+        """
+        cluster = getattr(self.client, "cluster", None)
+        spec, workers = getattr(cluster, "worker_spec", None), getattr(cluster, "workers", None)
+        if not isinstance(spec, dict) or not isinstance(workers, dict) or len(workers) >= len(spec):
+            return 0
+        if time.monotonic() - self.revived_at < REVIVE_SECONDS:
+            return 0
+        self.revived_at = time.monotonic()
+        lost = len(spec) - len(workers)
+        cluster.scale(len(spec))
+        return lost
 
     def running(self) -> tuple[int, int] | None:
         """Return (pending cases a worker is processing, connected workers), or None if the scheduler does not say."""
@@ -247,10 +275,19 @@ def _compute(todo: list[Case], positions: dict[str, int], limits: Limits, store:
                 resubmitted = False
                 continue
             time.sleep(POLL_SECONDS)
-            now = time.monotonic()
+            slept, now = time.monotonic() - now, time.monotonic()
+            if slept > PAUSED_SECONDS:
+                # the driver itself was paused (SIGSTOP, a suspended machine): the workers were too, likely,
+                # and get restarted now; that is no stall, so the watchdog starts over
+                print(f"symgame sweep: resumed after a pause of {slept:.0f} s", file=sys.stderr, flush=True)
+                last_active = now
             if now - last_check < CHECK_SECONDS:
                 continue
             last_check = now
+            revived = flight.revive()
+            if revived:
+                print(f"symgame sweep: the LocalCluster had closed {revived} of its workers (restarted, they had not "
+                      f"come back in time); starting them again", file=sys.stderr, flush=True)
             state = flight.running()
             if state is not None and state[0] > 0:
                 last_active = now
