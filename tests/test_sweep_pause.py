@@ -2,7 +2,8 @@
 
 A SIGSTOP/SIGCONT pause longer than the scheduler's heartbeat timeout makes the scheduler
 restart the workers; the sweep must go on and store every case once, without computing
-stored cases again (the futures of stored cases are released). A cluster where nothing runs
+stored cases again (the futures of stored cases are released), and a LocalCluster that closed
+its restarted workers for good gets them started again. A cluster where nothing runs
 (here: no workers) meets the watchdog: a message and a resubmission, then exit status 2,
 never a silent wait.
 """
@@ -169,3 +170,37 @@ def test_api_watchdog_raises_sweep_error(tmp_path, capsys):
         client.close()
         cluster.close()
     assert "resubmitting the 1 waiting cases" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_localcluster_workers_closed_for_good_are_started_again(tmp_path, capsys):
+    # What a LocalCluster does to a worker that the scheduler restarted (missed heartbeats) and that did not come
+    # back within distributed.deploy.lost-worker-timeout: it closes the worker's nanny and forgets it. With both
+    # gone no task could run any more; the sweep starts them again.
+    import dask.distributed as distributed
+
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, memory_limit=0,
+                                       dashboard_address=":0")
+    client = distributed.Client(cluster)
+    spec = tmp_path / "spec.toml"
+    spec.write_text('scenario = "examples/sc1_grid.sg"\n[constants]\nW = [3, 4]\nH = [3, 4]\n')
+    closed = []
+
+    def close_all(row, done, total):
+        if not closed:
+            for name in list(cluster.workers):
+                nanny = cluster.workers.pop(name)
+                cluster.sync(nanny.close)
+                closed.append(name)
+
+    try:
+        table = run(spec, client, out=tmp_path / "out", report=False, watchdog=120, on_case=close_all)
+        workers_after = len(cluster.workers)
+    finally:
+        client.close()
+        cluster.close()
+    assert len(closed) == 2 and workers_after == 2
+    assert "the LocalCluster had closed 2 of its workers" in capsys.readouterr().err
+    rows = _stored(tmp_path / "out")
+    assert len(table) == 4 == len(rows) == len({key for key, _, _ in rows})
+    assert all(status == "ok" for _, status, _ in rows), rows
