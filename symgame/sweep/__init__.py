@@ -148,7 +148,7 @@ def run(spec: SweepSpec | str | os.PathLike[str], client: Any = None, *, out: st
 
 
 class _Flight:
-    """The cases in flight: one Dask future per case not stored yet, and when something last happened.
+    """The cases in flight: one Dask future per case not stored yet, resubmitted as the watchdog asks.
 
     A future is released the moment its outcome is stored. Holding it would keep the case's
     result in its worker's memory, and when that worker is lost (killed, or restarted by the

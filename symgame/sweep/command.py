@@ -3,8 +3,8 @@
 Exit status: 0 when the sweep finished (failed cases are rows of the table, not errors);
 2 for a malformed spec (``file:line:col: message``, before any case starts), a missing
 ``sweep`` extra, an output directory that already holds results without ``--resume``, an
-unreachable or lost scheduler, or a sweep the watchdog found stalled; 130 when interrupted (Ctrl-C): the stored cases stay, ``--resume``
-continues.
+unreachable or lost scheduler, or a sweep the watchdog found stalled; 130 when interrupted
+(Ctrl-C): the stored cases stay, ``--resume`` continues.
 """
 
 from __future__ import annotations
