@@ -31,11 +31,17 @@ ISSUE_SPEC = ROOT / "examples" / "sweep_sc1.toml"
 
 
 def _strip_times(doc):
-    """Return ``doc`` without the fields that measure time (they differ between any two runs)."""
+    """Return ``doc`` without the fields that measure time (they differ between any two runs).
+
+    The automatic engine choice's reason quotes the memory available when it was made, which
+    differs between two runs on a shared machine too; only that figure is replaced.
+    """
     if isinstance(doc, dict):
         return {k: _strip_times(v) for k, v in doc.items() if k != "times" and "seconds" not in k}
     if isinstance(doc, list):
         return [_strip_times(v) for v in doc]
+    if isinstance(doc, str):
+        return re.sub(r"(is within|is above) [0-9.,]+ [MG]B", r"\1 (the memory limit)", doc)
     return doc
 
 
