@@ -42,8 +42,12 @@ class Engine(Protocol):
         ...
 
 
-def get_engine(name: str) -> Engine:
-    """Return the engine called ``name``; ``ValueError`` names the known engines otherwise."""
+def get_engine(name: str, max_memory: int | None = None) -> Engine:
+    """Return the engine called ``name``; ``ValueError`` names the known engines otherwise.
+
+    ``max_memory`` (bytes; default 80 % of the memory available) bounds the hybrid engine's
+    conversions of its symbolic models, checked on their exact counts before each one.
+    """
     if name == "explicit":
         return ExplicitEngine()
     if name == "symbolic":
@@ -53,7 +57,7 @@ def get_engine(name: str) -> Engine:
     if name == "hybrid":
         from symgame.symbolic.hybrid import HybridEngine
 
-        return HybridEngine()
+        return HybridEngine(max_memory=max_memory)
     raise ValueError(f"unknown engine {name!r}; known engines: {', '.join(ENGINE_NAMES + ('auto',))}")
 
 
@@ -66,12 +70,12 @@ def choose_engine(name: str, scenario: Scenario, options: SolveOptions | None = 
     memory available), else the hybrid engine when its estimate fits, else the explicit
     engine, whose size check then refuses the solve with the estimate.
     """
-    if name != "auto":
-        return get_engine(name), "chosen with --engine"
     from symgame.sizes import default_max_memory, estimate_memory, explicit_fits, format_bytes
 
-    options = options or SolveOptions(mdp=False, naive=False)
     limit = default_max_memory() if max_memory is None else max_memory
+    if name != "auto":
+        return get_engine(name, limit), "chosen with --engine"
+    options = options or SolveOptions(mdp=False, naive=False)
 
     def peak(engine: str) -> int:
         return estimate_memory(scenario, engine, refinement=options.refinement.value,
@@ -80,13 +84,13 @@ def choose_engine(name: str, scenario: Scenario, options: SolveOptions | None = 
 
     explicit, hybrid = peak("explicit"), peak("hybrid")
     if not explicit_fits(scenario):
-        return get_engine("hybrid"), (f"auto: {len(scenario.movers)} movers give too many world states for the "
+        return get_engine("hybrid", limit), (f"auto: {len(scenario.movers)} movers give too many world states for the "
                                       f"explicit engine; hybrid builds the game symbolically")
     if explicit <= limit:
         return ExplicitEngine(), (f"auto: the explicit engine's estimate ~{format_bytes(explicit)} is within "
                                   f"{format_bytes(limit)}, and explicit is fastest")
     if hybrid <= limit:
-        return get_engine("hybrid"), (f"auto: the explicit engine's estimate ~{format_bytes(explicit)} is above "
+        return get_engine("hybrid", limit), (f"auto: the explicit engine's estimate ~{format_bytes(explicit)} is above "
                                       f"{format_bytes(limit)}; hybrid builds the game symbolically "
                                       f"(~{format_bytes(hybrid)})")
     return ExplicitEngine(), f"auto: no engine's estimate is within {format_bytes(limit)}"

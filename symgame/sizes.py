@@ -140,6 +140,35 @@ chain): 30 x 30, 3,237,239 MDP states, 419 MB -> 1,760 MB (414 bytes per state);
 638,759 states, 215 MB -> 429 MB (335 bytes). 500 leaves a margin over the larger figure.
 """
 
+BYTES_PER_SPARSE_ENTRY = 24
+"""Hybrid engine: peak bytes per sparse transition entry of a converted model while it is solved.
+
+The CSR matrix stores 12 (an int32 column and a float64 probability); the rest is the
+solvers' room (a transposed copy for the attractor, per-row temporaries). Calibrated on SC1
+(docs/performance.md, 2026-12-18).
+"""
+
+BYTES_PER_SPARSE_ROW = 8
+"""Hybrid engine: bytes per CSR row (its int32 row pointer, a choice label)."""
+
+BYTES_PER_SPARSE_STATE = 80
+"""Hybrid engine: bytes per state of a converted model (its int64 key, row start, value vectors, masks)."""
+
+BYTES_PER_CHUNK_ENTRY = 120
+"""Hybrid engine: working bytes per entry of the chunk being listed (keys, indices, sort orders)."""
+
+
+def resident_memory() -> int:
+    """Return this process's resident set size in bytes (``/proc/self/statm``; 0 where unknown)."""
+    import os
+
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return 0
+
+
 HYBRID_FACTOR = 1.5
 """The hybrid engine's peak over the explicit engine's for the same models (SC1 50 x 50: 1,535 / 1,060 MB)."""
 

@@ -250,11 +250,24 @@ def test_synthesize_with_the_hybrid_engine_takes_the_explicit_engines_steps(caps
     assert code == 0 and doc["value"] == pytest.approx(doc["recorded_lifted_value"], abs=1e-6)
 
 
-def test_a_model_above_the_hybrid_conversion_limit_is_bad_input_not_a_bug(capsys, monkeypatch):
+def test_a_model_above_the_hybrid_memory_limit_is_bad_input_not_a_bug(capsys, monkeypatch):
     import symgame.engines
+    from symgame.sizes import resident_memory
     from symgame.symbolic.hybrid import HybridEngine
 
-    monkeypatch.setattr(symgame.engines, "get_engine", lambda name: HybridEngine(conversion_limit=1000))
+    # the limit passes the CLI's estimate from the scenario, not the exact counts of the game
+    monkeypatch.setattr(symgame.engines, "get_engine",
+                        lambda name, limit=None: HybridEngine(max_memory=resident_memory() + 1000))
     code, _, err = run(capsys, "solve", str(ROOT / "examples/tiny_3x3.sg"), "--engine", "hybrid", "-q")
     assert code == 2
-    assert "too large" in err and "limit of 1,000" in err and "explicit engine" in err
+    assert "too large" in err and "exact counts of its symbolic construction" in err and "--max-memory" in err
+
+
+def test_a_hybrid_solve_over_the_memory_limit_is_refused_quickly(capsys):
+    import time
+
+    start = time.perf_counter()
+    code, _, err = run(capsys, "solve", str(ROOT / "examples/sc1_grid.sg"), "-c", "W=100", "-c", "H=100",
+                       "--engine", "hybrid", "--no-mdp", "--no-naive", "--max-memory", "1G", "-q")
+    assert code == 2 and time.perf_counter() - start < 10
+    assert "hybrid engine" in err and "limit of 1.0 GB (--max-memory)" in err and "--no-lift" in err

@@ -28,7 +28,8 @@ from symgame.solving import reach_probabilities, solve_game
 from symgame.solving.sparse import PLAYER1
 from symgame.symbolic.construct import build_game, build_world_mdp, model_counts, symbolic_world
 from symgame.symbolic.encoding import KNOWN, VISIBLE
-from symgame.symbolic.hybrid import HybridEngine
+from symgame.sizes import resident_memory
+from symgame.symbolic.hybrid import HybridEngine, conversion_bytes
 from symgame.symbolic.sparse_convert import game_to_sparse
 from symgame.world import build_world
 from strategies import worlds
@@ -136,23 +137,52 @@ def test_observation_strategy_covers_the_same_observations():
     assert set(mine.table.values()) <= {"fwd", "left", "right"}
 
 
-def test_a_model_over_the_conversion_limit_is_refused():
+def test_a_model_over_the_memory_limit_is_refused_with_its_exact_counts():
     # the state limit, a history cap of 0 and the history strategy's table: tests/engine_contract.py
     s = WORLDS["sc1-4x4"]
-    with pytest.raises(ModelTooLarge, match="conversion limit|limit of 1,000"):
-        HybridEngine(conversion_limit=1000).solve(s, SolveOptions(), silent())  # the game: 2662 states
+    limit = resident_memory() + 1000  # any model needs more than 1000 bytes on top of what is in use
+    with pytest.raises(ModelTooLarge, match=r"the game has 2,662 states and [\d,]+ sparse transition entries "
+                                            r"\(exact counts.*--max-memory\); use a smaller grid"):
+        HybridEngine(max_memory=limit).solve(s, SolveOptions(), silent())
 
 
-def test_an_mdp_too_large_to_convert_is_skipped_with_a_note():
+def test_a_lifted_chain_over_the_memory_limit_is_refused_after_the_game():
+    s = scenario(10, 10, view=1)
+    engine = HybridEngine()
+    conversion = engine.checker.converter
+    kinds: list[str] = []
+    original = conversion.convert
+
+    def convert(kind, built):  # the game within the limit, the lifted chain over it
+        kinds.append(kind)
+        conversion.max_memory = 2**62 if kind == "game" else 1
+        return original(kind, built)
+
+    conversion.convert = convert
+    with pytest.raises(ModelTooLarge, match="the lifted chain has .* use --no-lift"):
+        engine.solve(s, SolveOptions(naive=False, mdp=False), silent())
+    assert kinds == ["game", "lifted"]
+
+
+def test_an_mdp_over_the_memory_limit_is_skipped_with_a_note():
     s = scenario(10, 10, view=1)
     sw = symbolic_world(build_world(s))
-    c = model_counts(build_game(sw, Refinement.ONE_STEP))
-    game_size = c.player1_states + c.merged_choices + c.merged_transitions
-    mdp_size = model_counts(build_world_mdp(sw)).transitions
-    assert game_size < mdp_size  # hidden movers: the MDP is the larger model here
-    r = HybridEngine(conversion_limit=(game_size + mdp_size) // 2).solve(s, SolveOptions(naive=False), silent())
+    game = conversion_bytes("game", model_counts(build_game(sw, Refinement.ONE_STEP)))
+    mdp = conversion_bytes("mdp", model_counts(build_world_mdp(sw)))
+    lifted_bound = 2 * game  # the lifted chain of this world is far smaller than the MDP
+    assert max(game, lifted_bound) < mdp  # hidden movers: the MDP is the larger model here
+    engine = HybridEngine()
+    conversion = engine.checker.converter
+    original = conversion.convert
+
+    def convert(kind, built):  # what is in use changes from run to run: limit the MDP only
+        conversion.max_memory = resident_memory() + (mdp + lifted_bound) // 2 if kind == "mdp" else 2**62
+        return original(kind, built)
+
+    conversion.convert = convert
+    r = engine.solve(s, SolveOptions(naive=False), silent())
     assert r.game is not None and r.lifted is not None and r.mdp is None
-    assert any(note.startswith("mdp not solved") for note in r.checks)
+    assert any(note.startswith("mdp not solved") and "--max-memory" in note for note in r.checks)
 
 
 def test_a_state_wider_than_one_key_is_refused_before_building():

@@ -30,6 +30,7 @@ from symgame.symbolic.add import ADD, AddManager, bdd_to_add
 from symgame.symbolic.dd_adapter import swap, var_index
 from symgame.symbolic.minterms import (
     Minterms,
+    NodeTable,
     add_table,
     bdd_table,
     build_bottom_up,
@@ -146,6 +147,10 @@ class Encoding:
         return self.bdd.var(self._names[index])
 
     # -- BDD helpers ----------------------------------------------------------
+
+    def bit(self, index: int) -> Any:
+        """Return the BDD of the single variable with index ``index``."""
+        return self._var_fn(index)
 
     @property
     def true(self) -> Any:
@@ -391,11 +396,20 @@ class Encoding:
 
     # -- diagrams -> arrays ---------------------------------------------------
 
-    def enumerate(self, f: ADD | Any, groups: Sequence[Sequence[str]]) -> "Minterms":
+    def node_table(self, f: ADD | Any) -> NodeTable:
+        """Return the node table of ADD or BDD ``f`` that `enumerate` lists (one Python step per node)."""
+        return add_table(f) if isinstance(f, ADD) else bdd_table(f)
+
+    def enumerate(self, f: ADD | Any, groups: Sequence[Sequence[str]], fixed: Mapping[int, bool] | None = None,
+                  table: NodeTable | None = None) -> "Minterms":
         """Return every assignment where ``f`` is non-zero, as packed keys per group.
 
         ``f`` is an ADD or a BDD (converted to its 0/1 ADD); its support must lie within
         the groups' variables. Top-down over a node table, one numpy step per level.
+        ``fixed`` (bit index -> value) lists only the assignments with those bits (a chunk:
+        `symgame.symbolic.sparse_convert` streams a model by prefixes of its state key);
+        ``table`` is ``f``'s node table from `node_table`, to list several chunks of one
+        diagram without walking it again.
         """
         layouts = [self.bits(*g) for g in groups]
         for g, layout in zip(groups, layouts):
@@ -422,14 +436,16 @@ class Encoding:
                 owner[b] = (w, base + len(layout) - 1 - p)
         if isinstance(f, ADD):
             support = f.support()
-            table = add_table(f)
         else:
             support = [var_index(self.bdd, v) for v in self.bdd.support(f)]
-            table = bdd_table(f)
         outside = [i for i in support if i not in owner]
         if outside:
             raise EncodingError(f"the diagram depends on {self._names_of(outside)}, outside the groups")
-        packed, values = enumerate_top_down(table, sorted(owner), owner, len(words))
+        if fixed and any(b not in owner for b in fixed):
+            raise EncodingError(f"fixed bits {self._names_of(b for b in fixed if b not in owner)} are outside the groups")
+        if table is None:
+            table = self.node_table(f)
+        packed, values = enumerate_top_down(table, sorted(owner), owner, len(words), fixed)
         keys = []
         for gi, layout in enumerate(layouts):
             w, base = placement[gi]

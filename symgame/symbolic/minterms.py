@@ -18,7 +18,7 @@ reorder).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, Protocol
 
 import numpy as np
@@ -197,19 +197,31 @@ def bdd_table(u: Any) -> NodeTable:
 
 
 def enumerate_top_down(table: NodeTable, levels: list[int], owner: dict[int, tuple[int, int]],
-                        n_groups: int) -> tuple[list[np.ndarray], np.ndarray]:
+                        n_groups: int, fixed: Mapping[int, bool] | None = None) -> tuple[list[np.ndarray], np.ndarray]:
     """Return the keys per group and the values of every non-zero path of a diagram.
 
     Paths are expanded level by level over ``levels`` (sorted variable indices): a path
     whose state tests this level's variable splits into its non-zero children; a path whose
-    state lies lower (the variable is a don't-care) is duplicated.
+    state lies lower (the variable is a don't-care) is duplicated. A variable in ``fixed``
+    (index -> value) is not split: only the paths with that value are followed, so the
+    result is that of the diagram times the cube of ``fixed`` (one chunk of the minterms,
+    listed from the same node table as the others).
     """
     index, then_, else_, is_zero = table.index, table.then, table.else_, table.zero
     node = np.zeros(0 if is_zero[table.root] else 1, dtype=np.int64) + table.root
     keys = [np.zeros(node.size, dtype=np.int64) for _ in range(n_groups)]
+    fixed = fixed or {}
     for var in levels:
         g, shift = owner[var]
         here = index[node] == var
+        if var in fixed:
+            if here.any():
+                child = np.where(here, then_[node] if fixed[var] else else_[node], node)
+                keep = ~is_zero[child]
+                node, keys = child[keep], [k[keep] for k in keys]
+            if fixed[var]:
+                keys[g] |= np.int64(1) << shift
+            continue
         if here.all():
             hi, lo = then_[node], else_[node]
             lo_keep = ~is_zero[lo]

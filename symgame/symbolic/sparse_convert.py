@@ -23,6 +23,7 @@ option is that option.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -118,33 +119,174 @@ class SparseView:
         return action
 
 
-def _one_player(model: SymbolicModel) -> SparseView:
-    """Return the sparse MDP or chain of ``model`` (one choice row per (state, action))."""
+CHUNK_ENTRIES = 1 << 22
+"""Most transition entries listed at once (about 4 M: a few hundred MB of working arrays).
+
+A model is converted chunk by chunk, each chunk a block of source states (a prefix of the
+state key, so its states are contiguous in key order), split until a chunk's exact minterm
+count is at most this or a chunk is a single state.
+"""
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """A block of source states: the key bits it fixes, its state index range and its entry count."""
+
+    fixed: dict[int, bool]
+    """State bits (variable index -> value) shared by the chunk's states: a prefix of the key."""
+    lo: int
+    hi: int
+    """The chunk's states are ``lo <= i < hi`` (in key order)."""
+    entries: int
+    """Its transition entries, by minterm counting on the relation."""
+
+
+def source_chunks(model: SymbolicModel, states: StateIndex, support: Any, refs: tuple[str, ...],
+                  limit: int) -> list[Chunk]:
+    """Return the blocks of source states, in key order, that split ``support`` into chunks of at most ``limit`` entries.
+
+    ``support`` is the BDD (over ``refs``, which include the state variables) whose
+    minterms are the entries to list. A block is halved on the next key bit while its count
+    is above ``limit``; a single state is never split. Blocks without entries are left out.
+    BDD operations and minterm counts only: no enumeration.
+    """
+    enc: Encoding = model.encoding
+    bits = enc.bits(*model.x_vars)
+    width = len(bits)
+    out: list[Chunk] = []
+    stack = [(0, 0, support, enc.count(support, refs))]
+    while stack:
+        k, prefix, u, n = stack.pop()
+        if n == 0:
+            continue
+        if n <= limit or k == width:
+            lo, hi = np.searchsorted(states.keys, [prefix << (width - k), (prefix + 1) << (width - k)])
+            fixed = {bits[i]: bool((prefix >> (k - 1 - i)) & 1) for i in range(k)}
+            out.append(Chunk(fixed, int(lo), int(hi), n))
+            continue
+        one = u & enc.bit(bits[k])
+        n_one = enc.count(one, refs)
+        stack.append((k + 1, 2 * prefix + 1, one, n_one))
+        stack.append((k + 1, 2 * prefix, u & ~enc.bit(bits[k]), n - n_one))
+    return out
+
+
+def _model_chunks(model: SymbolicModel, states: StateIndex, support: Any, refs: tuple[str, ...],
+                  limit: int) -> list[Chunk]:
+    """Return `source_chunks`, or one chunk of every state when the model keeps no relation BDD."""
+    if support is None:
+        return [Chunk({}, 0, states.n, -1)]
+    return source_chunks(model, states, support, refs, limit)
+
+
+def _index_dtype(*sizes: int) -> type:
+    """Return scipy's index dtype for a CSR matrix of these sizes: int32 when all fit, else int64."""
+    return np.int32 if max(sizes, default=0) <= np.iinfo(np.int32).max else np.int64
+
+
+def _checked(chunk: Chunk, found: int) -> None:
+    """Raise `ConversionError` if a chunk lists other entries than its minterm count said."""
+    if chunk.entries >= 0 and found != chunk.entries:
+        raise ConversionError(f"a chunk of states listed {found:,} transition entries where the relation "
+                              f"counts {chunk.entries:,}")
+
+
+def _by_row_then_column(row: np.ndarray, col: np.ndarray, n_cols: int) -> np.ndarray:
+    """Return the order sorting entries by row, then column (one int64 sort when the pair fits)."""
+    if row.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    if (int(row.max()) + 1) * max(n_cols, 1) < 2**62:
+        return np.argsort(row.astype(np.int64) * n_cols + col, kind="stable")
+    return np.lexsort((col, row))
+
+
+@dataclass(eq=False)
+class _Piece:
+    """Consecutive CSR rows: entries per row, their columns (sorted per row) and values."""
+
+    row_nnz: np.ndarray
+    indices: np.ndarray
+    data: np.ndarray
+
+
+def _assemble(pieces: list[_Piece], shape: tuple[int, int]) -> sp.csr_array:
+    """Return the CSR matrix of ``pieces`` (rows in order), freeing each piece once copied.
+
+    The final arrays are allocated once; a piece is dropped as soon as it is copied in, so
+    the conversion's peak stays near the final size plus one chunk.
+    """
+    nnz = sum(p.indices.size for p in pieces)
+    n_rows = sum(p.row_nnz.size for p in pieces)
+    if n_rows != shape[0]:
+        raise ConversionError(f"the layout has {shape[0]:,} rows but the chunks {n_rows:,}")
+    idx = _index_dtype(nnz, *shape)
+    indptr = np.empty(n_rows + 1, dtype=idx)
+    indices = np.empty(nnz, dtype=idx)
+    data = np.empty(nnz, dtype=np.float64)
+    indptr[0] = 0
+    row = pos = 0
+    pieces.reverse()  # pop from the end: the first piece first
+    while pieces:
+        p = pieces.pop()
+        k, r = p.indices.size, p.row_nnz.size
+        np.cumsum(p.row_nnz, out=indptr[row + 1:row + 1 + r])
+        indptr[row + 1:row + 1 + r] += pos
+        indices[pos:pos + k] = p.indices
+        data[pos:pos + k] = p.data
+        row, pos = row + r, pos + k
+        del p
+    matrix = sp.csr_array((data, indices, indptr), shape=shape, copy=False)
+    matrix.has_canonical_format = True  # columns sorted and distinct in every row (distinct minterms)
+    return matrix
+
+
+def _one_player(model: SymbolicModel, chunk_entries: int = CHUNK_ENTRIES) -> SparseView:
+    """Return the sparse MDP or chain of ``model`` (one choice row per (state, action)).
+
+    Streamed: the transition ADD is listed per block of source states (`source_chunks`),
+    each chunk sorted by (state, action, successor) and appended as CSR rows.
+    """
     enc: Encoding = model.encoding
     x_vars, a_vars = model.x_vars, model.a_vars
     states = state_index(model)
+    n = states.n
     groups = [x_vars, primed(x_vars)] + ([a_vars] if a_vars else [])
-    m = enc.enumerate(model.transitions, groups)
-    act = m.key(2) if a_vars else np.zeros(len(m), dtype=np.int64)
-    order = _sort_rows(enc, [x_vars, a_vars], [m.key(0), act])
-    src = states.index(m.key(0)[order], presorted=True)
-    dst = states.index(m.key(1)[order])
-    act, prob = act[order], m.values[order]
-    change = np.ones(src.size, dtype=bool)
-    change[1:] = (src[1:] != src[:-1]) | (act[1:] != act[:-1])
-    row = np.cumsum(change) - 1
-    n_rows = int(row[-1]) + 1 if row.size else 0
-    row_state = src[change]
-    row_start = np.zeros(states.n + 1, dtype=np.int64)
-    np.add.at(row_start, row_state + 1, 1)
-    row_start = np.cumsum(row_start)
-    labels = enc.decode("a", act[change], a_vars) if a_vars else None
-    matrix = sp.csr_array((prob, (row, dst)), shape=(n_rows, states.n))
-    matrix.sum_duplicates()
+    refs = x_vars + primed(x_vars) + a_vars
+    table = enc.node_table(model.transitions)
+    chunks = _model_chunks(model, states, model.relation, refs, chunk_entries)
+    idx = _index_dtype(sum(ch.entries for ch in chunks), n)
+    pieces: list[_Piece] = []
+    row_states: list[np.ndarray] = []
+    labels: list[np.ndarray] = []
+    for ch in chunks:
+        m = enc.enumerate(model.transitions, groups, ch.fixed, table)
+        _checked(ch, len(m))
+        src = states.index(m.key(0))
+        dst = states.index(m.key(1))
+        act = m.key(2) if a_vars else np.zeros(len(m), dtype=np.int64)
+        prob = m.values
+        del m
+        order = _by_row_then_column(src * (1 << len(enc.bits(*a_vars))) + act, dst, n)
+        src, act, dst, prob = src[order], act[order], dst[order], prob[order]
+        del order
+        change = np.ones(src.size, dtype=bool)
+        change[1:] = (src[1:] != src[:-1]) | (act[1:] != act[:-1])
+        starts = np.flatnonzero(change)
+        pieces.append(_Piece(np.diff(np.append(starts, src.size)), dst.astype(idx), prob))
+        row_states.append(src[change])
+        if a_vars:
+            labels.append(enc.decode("a", act[change], a_vars))
+        del src, act, dst, prob, change
+    row_state = np.concatenate(row_states) if row_states else np.zeros(0, dtype=np.int64)
+    row_start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(row_state, minlength=n), out=row_start[1:])
+    matrix = _assemble(pieces, (row_state.size, n))
+    label = (np.concatenate(labels) if labels else enc.decode("a", np.zeros(0, dtype=np.int64), a_vars)) \
+        if a_vars else None
     goal = states.mask(model.goal)
-    game = SparseGame(player=np.full(states.n, PLAYER1, dtype=np.int8), row_start=row_start, matrix=matrix,
+    game = SparseGame(player=np.full(n, PLAYER1, dtype=np.int8), row_start=row_start, matrix=matrix,
                       goal=goal, bad=states.mask(model.bad) & ~goal, initial=_initial_index(model, states),
-                      choice_label=labels)
+                      choice_label=label)
     return SparseView(game=game, states=states)
 
 
@@ -163,25 +305,28 @@ def _sort_rows(enc: Encoding, groups: list[tuple[str, ...]], keys: list[np.ndarr
     return np.lexsort(tuple(reversed(keys)))
 
 
-def mdp_to_sparse(model: SymbolicModel) -> SparseView:
+def mdp_to_sparse(model: SymbolicModel, chunk_entries: int = CHUNK_ENTRIES) -> SparseView:
     """Return the sparse form of a symbolic MDP (kind ``"mdp"``); labels are actions."""
     if model.kind != "mdp":
         raise ConversionError(f"expected an MDP, got a model of kind {model.kind!r}")
-    return _one_player(model)
+    return _one_player(model, chunk_entries)
 
 
-def chain_to_sparse(model: SymbolicModel) -> SparseView:
+def chain_to_sparse(model: SymbolicModel, chunk_entries: int = CHUNK_ENTRIES) -> SparseView:
     """Return the sparse form of a symbolic Markov chain (kind ``"chain"``)."""
     if model.kind != "chain":
         raise ConversionError(f"expected a chain, got a model of kind {model.kind!r}")
-    return _one_player(model)
+    return _one_player(model, chunk_entries)
 
 
-def game_to_sparse(model: SymbolicModel, merged: bool = True) -> SparseView:
+def game_to_sparse(model: SymbolicModel, merged: bool = True, chunk_entries: int = CHUNK_ENTRIES) -> SparseView:
     """Return the sparse form of a symbolic game (see the module docstring for the layout).
 
     With ``merged`` (and ``choice_reps`` present) Player 2 keeps one choice per distinct
-    distribution; otherwise every concrete choice of ``valid`` is a row.
+    distribution; otherwise every concrete choice of ``valid`` is a row. Streamed per block
+    of source states (`source_chunks`): a chunk's rows owned by its blocks and those owned by
+    its pairs' own Player-2 states (numbered after all blocks, in (block, action) order) are
+    kept as two pieces, and the matrix is assembled from all block pieces, then all others.
     """
     if model.kind != "game":
         raise ConversionError(f"expected a game, got a model of kind {model.kind!r}")
@@ -189,69 +334,107 @@ def game_to_sparse(model: SymbolicModel, merged: bool = True) -> SparseView:
     x_vars, a_vars, c_vars = model.x_vars, model.a_vars, model.c_vars
     states = state_index(model)
     nb = states.n
-    trans = model.transitions
+    trans, support = model.transitions, model.relation
     if merged and model.choice_reps is not None:
         trans = trans * enc.to_add(model.choice_reps)
-    m = enc.enumerate(trans, [x_vars, a_vars, c_vars, primed(x_vars)])
-    order = _sort_rows(enc, [x_vars, a_vars, c_vars], [m.key(0), m.key(1), m.key(2)])
-    src = states.index(m.key(0)[order], presorted=True)
-    act, choice, prob = m.key(1)[order], m.key(2)[order], m.values[order]
-    dst = states.index(m.key(3)[order])
-    # branches = distinct (block, action, choice); pairs = distinct (block, action)
-    new_pair = np.ones(src.size, dtype=bool)
-    new_pair[1:] = (src[1:] != src[:-1]) | (act[1:] != act[:-1])
-    new_branch = new_pair.copy()
-    new_branch[1:] |= choice[1:] != choice[:-1]
-    branch = np.cumsum(new_branch) - 1
-    pair_of_branch = (np.cumsum(new_pair) - 1)[new_branch]
-    pair_block = src[new_pair]
-    pair_action = enc.decode("a", act[new_pair], a_vars)
-    n_pairs = pair_block.size
-    n_branches = np.bincount(pair_of_branch, minlength=n_pairs)
-    n_actions = np.bincount(pair_block, minlength=nb)
+        support = None if support is None else support & model.choice_reps
+    groups = [x_vars, a_vars, c_vars, primed(x_vars)]
+    table = enc.node_table(trans)
+    chunks = _model_chunks(model, states, support, x_vars + a_vars + c_vars + primed(x_vars), chunk_entries)
+    block_pieces: list[_Piece] = []
+    own_pieces: list[_Piece] = []
+    block_labels: list[np.ndarray] = []
+    own_labels: list[np.ndarray] = []
+    block_rows = np.zeros(nb, dtype=np.int64)  # rows owned by each block
+    own_rows: list[np.ndarray] = []  # rows owned by each own Player-2 state
+    n_actions = np.zeros(nb, dtype=np.int64)
+    is_p2_block = np.zeros(nb, dtype=bool)
+    block_action = np.full(nb, -1, dtype=np.int64)
+    n_own = 0
+    col_bound = nb + sum(max(ch.entries, 0) for ch in chunks) + 1  # above every column index
+    idx = _index_dtype(col_bound)
+    for ch in chunks:
+        m = enc.enumerate(trans, groups, ch.fixed, table)
+        _checked(ch, len(m))
+        order = _sort_rows(enc, [x_vars, a_vars, c_vars], [m.key(0), m.key(1), m.key(2)])
+        src = states.index(m.key(0)[order], presorted=True)
+        act, choice, prob = m.key(1)[order], m.key(2)[order], m.values[order]
+        dst = states.index(m.key(3)[order])
+        del m, order
+        # branches = distinct (block, action, choice); pairs = distinct (block, action)
+        new_pair = np.ones(src.size, dtype=bool)
+        new_pair[1:] = (src[1:] != src[:-1]) | (act[1:] != act[:-1])
+        new_branch = new_pair.copy()
+        new_branch[1:] |= choice[1:] != choice[:-1]
+        branch = np.cumsum(new_branch) - 1
+        pair_of_branch = (np.cumsum(new_pair) - 1)[new_branch]
+        pair_block = src[new_pair]
+        pair_action = enc.decode("a", act[new_pair], a_vars)
+        n_pairs = pair_block.size
+        n_branches = np.bincount(pair_of_branch, minlength=n_pairs)
+        single = n_branches == 1
+        # a block is itself the Player-2 state only at a mover's turn (docs/counting.md): R's single
+        # enabled action (a compass robot in a dead end) keeps a Player-2 state of its own, as in
+        # the explicit engine, so every block at R's turn stays Player 1's
+        chunk_actions = np.bincount(pair_block - ch.lo, minlength=ch.hi - ch.lo)
+        n_actions[ch.lo:ch.hi] += chunk_actions  # a block outside the chunk's range: shapes differ
+        block_p2 = ~single & (chunk_actions[pair_block - ch.lo] == 1) & (pair_action == MOVE)
+        own = ~single & ~block_p2
+        p2_id = np.full(n_pairs, -1, dtype=np.int64)
+        n_own_here = int(own.sum())
+        p2_id[own] = nb + n_own + np.arange(n_own_here)
+        # rows: one per branch (owned by its own Player-2 state, or by the block), one relay per own pair
+        br_pair = pair_of_branch
+        br_owner = np.where(own[br_pair], p2_id[br_pair], pair_block[br_pair])
+        br_label = np.where(single[br_pair], pair_action[br_pair], -1)
+        br_key = np.where(own[br_pair] | block_p2[br_pair], choice[new_branch], -1)
+        relay = np.flatnonzero(own)
+        row_owner = np.concatenate([br_owner, pair_block[relay]])
+        row_action = np.concatenate([np.where(own[br_pair], -1, pair_action[br_pair]), pair_action[relay]])
+        row_key = np.concatenate([br_key, np.full(relay.size, -1)])
+        row_label = np.concatenate([br_label, pair_action[relay]])
+        row_order = np.lexsort((row_key, row_action, row_owner))
+        row_index = np.empty(row_order.size, dtype=np.int64)
+        row_index[row_order] = np.arange(row_order.size)
+        n_br = br_owner.size
+        rows = np.concatenate([row_index[branch], row_index[n_br:]])
+        cols = np.concatenate([dst, p2_id[relay]])
+        vals = np.concatenate([prob, np.ones(relay.size)])
+        del branch, dst, prob, src, act, choice
+        entry_order = _by_row_then_column(rows, cols, col_bound)
+        rows, cols, vals = rows[entry_order], cols[entry_order], vals[entry_order]
+        del entry_order
+        owner_sorted = row_owner[row_order]
+        split = int(np.searchsorted(owner_sorted, nb))  # rows of blocks first, then of own states
+        row_nnz = np.bincount(rows, minlength=row_order.size)
+        e_split = int(row_nnz[:split].sum())
+        block_pieces.append(_Piece(row_nnz[:split], cols[:e_split].astype(idx), vals[:e_split]))
+        own_pieces.append(_Piece(row_nnz[split:], cols[e_split:].astype(idx), vals[e_split:]))
+        del rows, cols, vals
+        labels_sorted = row_label[row_order]
+        block_labels.append(labels_sorted[:split])
+        own_labels.append(labels_sorted[split:])
+        block_rows[ch.lo:ch.hi] += np.bincount(owner_sorted[:split] - ch.lo, minlength=ch.hi - ch.lo)
+        own_rows.append(np.bincount(owner_sorted[split:] - (nb + n_own), minlength=n_own_here))
+        is_p2_block[pair_block[block_p2]] = True
+        block_action[pair_block[block_p2]] = pair_action[block_p2]
+        n_own += n_own_here
     if np.any(n_actions == 0):
         raise ConversionError(f"{int((n_actions == 0).sum())} reachable blocks have no choice")
-    single = n_branches == 1
-    # a block is itself the Player-2 state only at a mover's turn (docs/counting.md): R's single
-    # enabled action (a compass robot in a dead end) keeps a Player-2 state of its own, as in
-    # the explicit engine, so every block at R's turn stays Player 1's
-    block_p2 = ~single & (n_actions[pair_block] == 1) & (pair_action == MOVE)
-    own = ~single & ~block_p2
-    p2_id = np.full(n_pairs, -1, dtype=np.int64)
-    p2_id[own] = nb + np.arange(int(own.sum()))
-    n = nb + int(own.sum())
-    # rows: one per branch (owned by its own Player-2 state, or by the block), one relay per own pair
-    br_pair = pair_of_branch
-    br_owner = np.where(own[br_pair], p2_id[br_pair], pair_block[br_pair])
-    br_label = np.where(single[br_pair], pair_action[br_pair], -1)
-    br_key = np.where(own[br_pair] | block_p2[br_pair], choice[new_branch], -1)
-    relay = np.flatnonzero(own)
-    row_owner = np.concatenate([br_owner, pair_block[relay]])
-    row_action = np.concatenate([np.where(own[br_pair], -1, pair_action[br_pair]), pair_action[relay]])
-    row_key = np.concatenate([br_key, np.full(relay.size, -1)])
-    row_label = np.concatenate([br_label, pair_action[relay]])
-    row_order = np.lexsort((row_key, row_action, row_owner))
-    row_index = np.empty(row_order.size, dtype=np.int64)
-    row_index[row_order] = np.arange(row_order.size)
-    n_br = br_owner.size
-    matrix = sp.csr_array(
-        (np.concatenate([prob, np.ones(relay.size)]),
-         (np.concatenate([row_index[branch], row_index[n_br:]]), np.concatenate([dst, p2_id[relay]]))),
-        shape=(row_order.size, n))
-    matrix.sum_duplicates()
+    n = nb + n_own
+    row_counts = np.concatenate([block_rows] + own_rows)
     row_start = np.zeros(n + 1, dtype=np.int64)
-    np.add.at(row_start, row_owner + 1, 1)
-    row_start = np.cumsum(row_start)
-    is_p2_block = np.zeros(nb, dtype=bool)
-    is_p2_block[pair_block[block_p2]] = True
+    np.cumsum(row_counts, out=row_start[1:])
+    labels = np.concatenate(block_labels + own_labels)
+    pieces = block_pieces + own_pieces
+    del block_pieces, own_pieces
+    matrix = _assemble(pieces, (labels.size, n))
     player = np.concatenate([np.where(is_p2_block, PLAYER2, PLAYER1).astype(np.int8),
                              np.full(n - nb, PLAYER2, dtype=np.int8)])
     goal = np.concatenate([states.mask(model.goal), np.zeros(n - nb, dtype=bool)])
     bad = np.concatenate([states.mask(model.bad), np.zeros(n - nb, dtype=bool)]) & ~goal
-    block_action = np.full(nb, -1, dtype=np.int64)
-    block_action[pair_block[block_p2]] = pair_action[block_p2]
     game = SparseGame(player=player, row_start=row_start, matrix=matrix, goal=goal, bad=bad,
-                      initial=_initial_index(model, states), choice_label=row_label[row_order])
+                      initial=_initial_index(model, states), choice_label=labels)
     return SparseView(game=game, states=states, block_action=block_action)
 
 
