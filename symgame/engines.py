@@ -8,8 +8,9 @@ any engine's internals.
 bench/, 2026-12-12); every engine builds every refinement. The explicit engine is the
 fastest end to end at every size it fits (SC1 100 x 100 in 101 s; at 200 x 200 it passes
 20 GB), so `auto` takes it whenever its estimate is within ``--max-memory``. Otherwise it
-takes the hybrid engine, whose symbolic construction needs a fraction of the memory and
-which says plainly when a model is too large to convert. The pure symbolic engine is
+takes the hybrid engine when its (lower) estimate is within it: its symbolic construction
+needs a fraction of the memory, its conversion is streamed in chunks, and before each
+conversion it checks the exact counts against ``--max-memory`` (2026-12-18). The pure symbolic engine is
 chosen only on request: its MTBDD value iteration is slow when values do not compress,
 which is the case on these grids.
 """

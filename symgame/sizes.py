@@ -169,8 +169,15 @@ def resident_memory() -> int:
         return 0
 
 
-HYBRID_FACTOR = 1.5
-"""The hybrid engine's peak over the explicit engine's for the same models (SC1 50 x 50: 1,535 / 1,060 MB)."""
+HYBRID_FACTOR = 0.7
+"""The hybrid engine's peak estimate as a fraction of the explicit engine's, over the base.
+
+Since its chunked conversion (2026-12-18, docs/performance.md) the hybrid engine measured on
+SC1 (one-step, ``--no-mdp --no-naive``): 50 x 50 834 MB against an explicit estimate of
+1.4 GB, 100 x 100 5.1 GB against 9.6 GB (0.56-0.6); 0.7 leaves a margin. (Before, with the
+whole listing: 1.5.) Its exact-count check before each conversion (`symgame.symbolic.hybrid`)
+is the second line of defence.
+"""
 
 BASE_BYTES = 150 * 1024**2
 """The interpreter, numpy/scipy and the scenario (measured: about 100 MB at 10 x 10)."""
