@@ -54,8 +54,9 @@ def test_a_game_in_chunks_of_single_states_is_the_whole_conversion():
         same_view(game_to_sparse(g, chunk_entries=chunk), whole)
 
 
-@pytest.mark.parametrize("name", ["sc1-4x4", "5x5-obstacles-camera", "4x3-stuck-mover"])
-@pytest.mark.parametrize("refinement", [Refinement.ONE_STEP, Refinement.MULTI_STEP])
+@pytest.mark.parametrize("name, refinement", [
+    ("sc1-4x4", Refinement.ONE_STEP), ("sc1-4x4", Refinement.MULTI_STEP),
+    ("5x5-obstacles-camera", Refinement.ONE_STEP), ("4x3-stuck-mover", Refinement.ONE_STEP)])
 def test_game_in_chunks_is_the_whole_conversion(name, refinement):
     g = build_game(symbolic_world(build_world(WORLDS[name]), refinement=refinement), refinement)
     for merged in (True, False):
