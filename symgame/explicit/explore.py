@@ -13,7 +13,7 @@ probability ``prob``. Entries of one ``(src, action, branch)`` form one distribu
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,7 +120,10 @@ class _KeySet:
         self._bitmap = self._words = None  # the rank structure owns the bits now
         index_type = np.int32 if keys.size < 2**31 else np.int64
         position = np.empty(keys.size, dtype=index_type)
-        position[bits.rank(keys)] = np.arange(keys.size, dtype=index_type)
+        step = 1 << 22  # ranked in chunks: no int64 temporary of the size of ``keys``
+        for lo in range(0, keys.size, step):
+            chunk = keys[lo:lo + step]
+            position[bits.rank(chunk)] = np.arange(lo, lo + chunk.size, dtype=index_type)
         return lambda query: position[bits.rank(query)]
 
 
@@ -221,16 +224,24 @@ def narrow(a: np.ndarray) -> np.ndarray:
 class ExploredChain:
     """The reachable part of a Markov chain, as CSR arrays over states in discovery order.
 
-    State ``s`` moves to ``indices[indptr[s]:indptr[s+1]]`` with probabilities ``data[...]``;
-    ``action[s]`` is the label of its one choice.
+    State ``s`` moves to ``indices[indptr[s]:indptr[s+1]]``; ``action[s]`` is the label of
+    its one choice. The probabilities are ``prob`` itself when ``table`` is None, else
+    ``table[prob]``: ``prob`` is then the `ProbabilityTable` code (``uint16``) of each
+    entry and ``table`` the distinct values, each stored once. `data` decodes them.
     """
 
     keys: np.ndarray
     indptr: np.ndarray
     indices: np.ndarray
-    data: np.ndarray
+    prob: np.ndarray
     action: np.ndarray
     layers: int
+    table: np.ndarray | None = None
+
+    @property
+    def data(self) -> np.ndarray:
+        """Return the probability of every entry as float64 (decoded bit for bit; a new array when coded)."""
+        return self.prob if self.table is None else self.table[self.prob]
 
 
 class ProbabilityTable:
@@ -273,26 +284,80 @@ class ProbabilityTable:
         return self._order[pos]
 
 
+_BLOCK_BYTES = 64 << 20
+"""Size of a `_Blocks` block once the array is large: above glibc's largest mmap threshold
+(32 MB), so that every large block is its own mapping and goes back to the OS when freed."""
+
+
+class _Blocks:
+    """An append-only array stored in blocks (growing from 64 kB up to `_BLOCK_BYTES`).
+
+    What a BFS layer adds is copied in; `drain` hands the values back block by block and
+    lets each block go as soon as the caller moves on, so that its memory is returned
+    while the caller fills the final arrays (per-layer chunks on the heap stay resident
+    after they are freed, docs/performance.md).
+    """
+
+    def __init__(self, dtype) -> None:
+        self.dtype = np.dtype(dtype)
+        self.size = 0
+        self._blocks: list[np.ndarray] = []
+        self._fill = 0
+        self._largest = max(1, _BLOCK_BYTES // self.dtype.itemsize)
+
+    def append(self, values: np.ndarray) -> None:
+        """Append ``values`` (cast to the block type)."""
+        at = 0
+        while at < values.size:
+            if not self._blocks or self._fill == self._blocks[-1].size:
+                grown = 2 * self._blocks[-1].size if self._blocks else (1 << 16) // self.dtype.itemsize
+                self._blocks.append(np.empty(min(self._largest, max(grown, 1)), dtype=self.dtype))
+                self._fill = 0
+            block = self._blocks[-1]
+            k = min(block.size - self._fill, values.size - at)
+            block[self._fill:self._fill + k] = values[at:at + k]
+            self._fill += k
+            at += k
+        self.size += values.size
+
+    def drain(self) -> Iterator[np.ndarray]:
+        """Yield the values block by block, in order, emptying the array (each block is freed once passed)."""
+        blocks, fill = self._blocks[::-1], self._fill
+        self._blocks, self._fill, self.size = [], 0, 0
+        while blocks:
+            block = blocks.pop()
+            yield block if blocks else block[:fill]
+            del block
+
+    def concat(self) -> np.ndarray:
+        """Return all values as one array, emptying this one (no second full copy is ever held)."""
+        out = np.empty(self.size, dtype=self.dtype)
+        at = 0
+        for block in self.drain():
+            out[at:at + block.size] = block
+            at += block.size
+        return out
+
+
 def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
                   max_states: int | None = None) -> ExploredChain:
     """Return `explore` of a model with one choice per state, in compact form.
 
     Like `explore`, but keeps per BFS layer only each entry's destination and the code of
     its probability (`ProbabilityTable`, ordered by source) and one action per state: an
-    eighth of the memory of `Entries` per entry, and no sort of all entries at the end. The
-    destinations are translated to indices first, freeing their keys layer by layer, and
-    only then are the probabilities decoded, so the full-size arrays never coexist with
-    the per-layer keys. Raises ``ValueError`` if a state has entries of two actions or a
-    branch other than 0.
+    eighth of the memory of `Entries` per entry, and no sort of all entries at the end.
+    The layers are appended to `_Blocks`; once all states are known, the destination keys
+    are translated to int32 indices block by block into the final array, each block of
+    keys freed as soon as it is translated. The probabilities stay codes (the result's
+    ``table``) unless the model has more distinct values than `ProbabilityTable` codes.
+    Raises ``ValueError`` if a state has entries of two actions or a branch other than 0.
     """
     initial = np.asarray(initial, dtype=np.int64)
     seen = _KeySet(key_space)
     table: ProbabilityTable | None = ProbabilityTable()
-    key_chunks: list[np.ndarray] = []
-    dst_chunks: list[np.ndarray] = []
-    prob_chunks: list[np.ndarray | None] = []
-    count_chunks: list[np.ndarray] = []
-    action_chunks: list[np.ndarray] = []
+    keys_b, dst_b = _Blocks(np.int64), _Blocks(np.int64)
+    prob_b, count_b, action_b = _Blocks(np.uint16), _Blocks(np.int32), _Blocks(np.int8)
+    layers = 0
     for frontier, e in _layers(initial, successors, seen, max_states):
         order = np.argsort(e.src, kind="stable")
         src = e.src[order]
@@ -301,47 +366,40 @@ def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
         first = np.concatenate([[0], np.cumsum(counts)[:-1]])
         if np.any(counts == 0) or np.any(action != np.repeat(action[first], counts)) or np.any(e.branch != 0):
             raise ValueError("explore_chain needs exactly one choice (one action, branch 0) per state")
-        key_chunks.append(frontier)
-        dst_chunks.append(e.dst[order])
+        layers += 1
+        keys_b.append(frontier)
+        dst_b.append(e.dst[order])
         prob = e.prob[order]
         codes = table.encode(prob) if table is not None else None
         if codes is None and table is not None:  # too many distinct values: decode what was coded
-            prob_chunks = [table.values[c] for c in prob_chunks]
-            table = None
-        prob_chunks.append(prob if codes is None else codes)
-        count_chunks.append(counts.astype(np.int32))  # a state has few entries: half the bytes of int64
-        action_chunks.append(action[first].astype(np.int8))
+            floats = _Blocks(np.float64)
+            for block in prob_b.drain():
+                floats.append(table.values[block])
+            prob_b, table = floats, None
+        prob_b.append(prob if codes is None else codes)
+        count_b.append(counts)  # a state has few entries: int32, half the bytes of int64
+        action_b.append(action[first])  # labels fit int8
         del e, order, src, action, prob, codes
-    keys = np.concatenate(key_chunks) if key_chunks else np.zeros(0, dtype=np.int64)
-    layers = len(key_chunks)
-    del key_chunks
-    counts = np.concatenate(count_chunks) if count_chunks else np.zeros(0, dtype=np.int32)
-    del count_chunks
-    n_entries = int(counts.sum(dtype=np.int64))
+    keys = keys_b.concat()
+    n_entries = dst_b.size
     index_type = np.int32 if max(keys.size, n_entries) < 2**31 - 1 else np.int64
+    indptr = np.empty(keys.size + 1, dtype=index_type)
+    indptr[0] = 0
+    at = 0
+    for block in count_b.drain():
+        np.cumsum(block, dtype=index_type, out=indptr[at + 1:at + 1 + block.size])
+        indptr[at + 1:at + 1 + block.size] += indptr[at]
+        at += block.size
     index = seen.indexer(keys)
-    # translate layer by layer into preallocated arrays, freeing each layer's chunk as
-    # soon as it is copied: no second full-size copy of the keys or the probabilities
+    del seen
     indices = np.empty(n_entries, dtype=index_type)
     at = 0
-    for k in range(len(dst_chunks)):  # one iteration per BFS layer
-        d = dst_chunks[k]
-        indices[at:at + d.size] = index(d)
-        at += d.size
-        dst_chunks[k] = None
-    del index, seen
-    data = np.empty(n_entries)
-    at = 0
-    for k in range(len(prob_chunks)):
-        chunk = prob_chunks[k]
-        data[at:at + chunk.size] = chunk if table is None else table.values[chunk]
-        at += chunk.size
-        prob_chunks[k] = None
-    indptr = np.zeros(keys.size + 1, dtype=index_type)
-    np.cumsum(counts, out=indptr[1:])
-    action = np.concatenate(action_chunks) if action_chunks else np.zeros(0, dtype=np.int8)
-    return ExploredChain(keys=keys, indptr=indptr, indices=indices, data=data, action=action,
-                         layers=layers)
+    for block in dst_b.drain():  # each block of int64 keys is freed once translated
+        indices[at:at + block.size] = index(block)
+        at += block.size
+    del index
+    return ExploredChain(keys=keys, indptr=indptr, indices=indices, prob=prob_b.concat(), action=action_b.concat(),
+                         layers=layers, table=None if table is None else table.values)
 
 
 class KeyIndex:

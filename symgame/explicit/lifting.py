@@ -24,7 +24,7 @@ from symgame.world.cells import CellTables
 from symgame.explicit.explore import Entries, KeyIndex, MixedRadix, explore_chain
 from symgame.explicit.game import AbstractGame, BlockSpace
 from symgame.world.history import FAR, KNOWN, VISIBLE, History, make_history
-from symgame.explicit.mdp import MOVE, STAY, absorbing, chain_to_sparse_game, mover_successors
+from symgame.explicit.mdp import MOVE, STAY, absorbing, absorbing_of_keys, chain_to_sparse_game, mover_successors
 from symgame.solving.sparse import PLAYER2, SparseGame
 from symgame.world import World
 
@@ -149,8 +149,7 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
     k0 = np.where(tables.visible(np.full(n, world.view_of[p0]), c0[0]), VISIBLE, FAR + info0).reshape(1, n)
     init = encode(np.array([p0]), np.array([0]), c0, k0)
     ex = explore_chain(init, successors, radix.size)
-    p, _, cells, _ = decode(ex.keys)
-    goal, collision = absorbing(world, p, cells)
+    goal, collision = absorbing_of_keys(world, ex.keys, lambda k: decode(k)[::2])
     return LiftedChain(chain=chain_to_sparse_game(ex, goal, collision), keys=ex.keys, layers=ex.layers)
 
 

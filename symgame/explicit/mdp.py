@@ -20,6 +20,7 @@ import scipy.sparse as sp
 
 from symgame.world.cells import CellTables
 from symgame.explicit.explore import Entries, Explored, ExploredChain, MixedRadix, explore, explore_chain
+from symgame.solving.markov import CodedChain
 from symgame.solving.sparse import PLAYER1, SparseGame
 from symgame.world import World
 
@@ -167,19 +168,56 @@ def to_sparse_game(ex: Explored, goal: np.ndarray, bad: np.ndarray) -> SparseGam
 
 
 def chain_to_sparse_game(ex: ExploredChain, goal: np.ndarray, bad: np.ndarray) -> SparseGame:
-    """Return the Markov chain of `explore_chain` states as a one-choice-per-state game."""
+    """Return the Markov chain of `explore_chain` states as a one-choice-per-state game.
+
+    Each row's entries are sorted by column (as ``sum_duplicates`` sorts them). A chain
+    whose probabilities are codes stays coded (`CodedChain`: 2 bytes an entry instead of
+    8) unless a row has two entries into the same state: those are merged as floats.
+    """
     n = ex.keys.size
-    matrix = sp.csr_array((ex.data, ex.indices, ex.indptr.astype(ex.indices.dtype, copy=False)), shape=(n, n))
-    matrix.sum_duplicates()  # sorts each row's columns (and would merge repeated successors)
-    return SparseGame(
-        player=np.full(n, PLAYER1, dtype=np.int8),
-        row_start=np.arange(n + 1, dtype=ex.indices.dtype),  # int32 up to 2^31 states
-        matrix=matrix,
-        goal=np.asarray(goal, dtype=bool),
-        bad=np.asarray(bad, dtype=bool) & ~np.asarray(goal, dtype=bool),
-        initial=0,
-        choice_label=ex.action,  # int8: one movement label per state
-    )
+    indptr = ex.indptr.astype(ex.indices.dtype, copy=False)
+    common = dict(player=np.full(n, PLAYER1, dtype=np.int8),
+                  row_start=np.arange(n + 1, dtype=ex.indices.dtype),  # int32 up to 2^31 states
+                  goal=np.asarray(goal, dtype=bool),
+                  bad=np.asarray(bad, dtype=bool) & ~np.asarray(goal, dtype=bool),
+                  initial=0,
+                  choice_label=ex.action)  # int8: one movement label per state
+    if ex.table is not None:
+        coded = sp.csr_array((ex.prob, ex.indices, indptr), shape=(n, n))
+        # the same permutation as a sort of float64 data: the sort compares the columns only
+        coded.sort_indices()
+        if not _repeats_in_rows(coded.indptr, coded.indices):
+            return CodedChain(matrix=None, coded=coded, table=ex.table, **common)
+        matrix = sp.csr_array((ex.table[coded.data], coded.indices, coded.indptr), shape=(n, n))
+    else:
+        matrix = sp.csr_array((ex.prob, ex.indices, indptr), shape=(n, n))
+    matrix.sum_duplicates()  # sorts each row's columns and merges repeated successors
+    return SparseGame(matrix=matrix, **common)
+
+
+def _repeats_in_rows(indptr: np.ndarray, indices: np.ndarray, step: int = 1 << 22) -> bool:
+    """Return whether some row of a CSR with sorted rows has a column twice (checked in chunks)."""
+    for lo in range(1, indices.size, step):
+        hi = min(lo + step, indices.size)
+        same = indices[lo:hi] == indices[lo - 1:hi - 1]
+        # the entries that begin a row do not repeat the entry before them
+        begins = indptr[np.searchsorted(indptr, lo):np.searchsorted(indptr, hi)]
+        same[begins - lo] = False
+        if np.any(same):
+            return True
+    return False
+
+
+def absorbing_of_keys(world: World, keys: np.ndarray, decode, step: int = 1 << 22
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Return `absorbing` of the states ``keys``, decoding them by ``decode(keys) -> (p, cells)``
+    in chunks (the decoded columns of all keys at once would be several times ``keys``)."""
+    goal = np.empty(keys.size, dtype=bool)
+    collision = np.empty(keys.size, dtype=bool)
+    for lo in range(0, keys.size, step):
+        p, cells = decode(keys[lo:lo + step])
+        goal[lo:lo + p.size], collision[lo:lo + p.size] = absorbing(world, p, cells)
+    return goal, collision
 
 
 def initial_state(world: World, space: StateSpace) -> np.ndarray:
@@ -200,8 +238,7 @@ def _build(world: World, robot_action: np.ndarray | None) -> WorldMDP:
         ex = explore(initial_state(world, space), successors, space.radix.size)
     else:
         ex = explore_chain(initial_state(world, space), successors, space.radix.size)
-    p, _, cells = space.decode(ex.keys)
-    goal, collision = absorbing(world, p, cells)
+    goal, collision = absorbing_of_keys(world, ex.keys, lambda k: space.decode(k)[::2])
     game = to_sparse_game(ex, goal, collision) if robot_action is None else chain_to_sparse_game(ex, goal, collision)
     return WorldMDP(game=game, space=space, keys=ex.keys, layers=ex.layers)
 

@@ -48,6 +48,25 @@ __all__ = ["AVAILABLE", "ONE", "UNDECIDED", "ZERO", "backward_layers", "count_lo
            "fill_local", "fill_predecessors", "jacobi_residual", "sort_by_rank", "sweep"]
 
 
+def _prob(data, table, j):
+    """Return the probability of entry ``j``: ``data[j]``, or ``table[data[j]]`` when ``data`` holds codes.
+
+    ``table`` is None for float64 ``data``; numba compiles each kernel once per case
+    (`_prob_overload`), so the test costs nothing per entry.
+    """
+    return data[j] if table is None else table[data[j]]
+
+
+if AVAILABLE:
+    from numba.extending import overload
+
+    @overload(_prob, inline="always")
+    def _prob_overload(data, table, j):  # pragma: no cover - compiled
+        if isinstance(table, numba.types.NoneType):
+            return lambda data, table, j: data[j]
+        return lambda data, table, j: table[data[j]]
+
+
 def _jit(fn):
     return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
 
@@ -58,15 +77,16 @@ def _inline(fn):
 
 
 @_jit
-def count_predecessors(indptr, indices, data, counts):  # pragma: no cover - compiled
+def count_predecessors(indptr, indices, data, table, counts):  # pragma: no cover - compiled
     """Fill ``counts`` (size n + 1, zeros) with the start of every state's predecessor list among
-    the entries of positive probability; return the first row without such an entry (-1: none)."""
+    the entries of positive probability; return the first row without such an entry (-1: none).
+    ``table``: the values of coded ``data`` (`_prob`), None for float64 ``data``."""
     n = counts.size - 1
     empty_row = -1
     for i in range(n):
         has = False
         for j in range(indptr[i], indptr[i + 1]):
-            if data[j] > 0.0:
+            if _prob(data, table, j) > 0.0:
                 counts[indices[j] + 1] += 1
                 has = True
         if not has and empty_row < 0:
@@ -77,13 +97,13 @@ def count_predecessors(indptr, indices, data, counts):  # pragma: no cover - com
 
 
 @_jit
-def fill_predecessors(indptr, indices, data, pred_indptr, pred):  # pragma: no cover - compiled
+def fill_predecessors(indptr, indices, data, table, pred_indptr, pred):  # pragma: no cover - compiled
     """Fill ``pred`` (size ``pred_indptr[-1]``) with every state's predecessors, in ascending order."""
     n = pred_indptr.size - 1
     fill = pred_indptr[:-1].copy()
     for i in range(n):
         for j in range(indptr[i], indptr[i + 1]):
-            if data[j] > 0.0:
+            if _prob(data, table, j) > 0.0:
                 c = indices[j]
                 pred[fill[c]] = i
                 fill[c] += 1
@@ -152,11 +172,12 @@ def count_local(indptr, indices, kind, order, local_indptr):  # pragma: no cover
 
 
 @_jit
-def fill_local(indptr, indices, data, kind, order, local_of, local_indptr, local_indices, local_data,
+def fill_local(indptr, indices, data, table, kind, order, local_of, local_indptr, local_indices, local_data,
                constant):  # pragma: no cover - compiled
     """Fill the rows of ``order`` in local numbering (``local_of``: position of a state in ``order``),
     keeping the entries into undecided states in storage order; ``constant`` gets each row's
-    probability of moving into a value-1 state, summed in storage order (`BellmanSystem.build`)."""
+    probability of moving into a value-1 state, summed in storage order (`BellmanSystem.build`).
+    ``local_data`` gets ``data`` itself: codes stay codes of ``table`` (`_prob`)."""
     for k in range(order.size):
         s = order[k]
         at = local_indptr[k]
@@ -169,21 +190,21 @@ def fill_local(indptr, indices, data, kind, order, local_of, local_indptr, local
                 local_data[at] = data[j]
                 at += 1
             elif kc == 1:
-                one += data[j]
+                one += _prob(data, table, j)
         constant[k] = one
 
 
 @_inline
-def _row(indptr, indices, data, constant, x, r):  # pragma: no cover - compiled
+def _row(indptr, indices, data, table, constant, x, r):  # pragma: no cover - compiled
     """Return ``P x + b`` of local row ``r``: its entries in order, then ``b``."""
     acc = 0.0
     for j in range(indptr[r], indptr[r + 1]):
-        acc += data[j] * x[indices[j]]
+        acc += _prob(data, table, j) * x[indices[j]]
     return acc + constant[r]
 
 
 @_jit
-def sweep(indptr, indices, data, constant, bounds, x, buf, best, first_block):  # pragma: no cover - compiled
+def sweep(indptr, indices, data, table, constant, bounds, x, buf, best, first_block):  # pragma: no cover - compiled
     """Run one block Gauss-Seidel sweep of the local rows from block ``first_block``, in place in ``x``.
 
     Block ``k`` holds the local states ``bounds[k]:bounds[k + 1]``; its new values go to
@@ -200,7 +221,7 @@ def sweep(indptr, indices, data, constant, bounds, x, buf, best, first_block):  
         m = bounds[b + 1] - lo
         # (indices counted from 0 inside the block: measured 3x faster than range(lo, hi))
         for k in range(m):
-            buf[k] = _row(indptr, indices, data, constant, x, lo + k)
+            buf[k] = _row(indptr, indices, data, table, constant, x, lo + k)
         if watch_rise:
             for k in range(m):
                 if buf[k] > x[lo + k]:
@@ -218,11 +239,11 @@ def sweep(indptr, indices, data, constant, bounds, x, buf, best, first_block):  
 
 
 @_jit
-def jacobi_residual(indptr, indices, data, constant, x):  # pragma: no cover - compiled
+def jacobi_residual(indptr, indices, data, table, constant, x):  # pragma: no cover - compiled
     """Return ``max |(P x + b) - x|`` over the local rows (one Jacobi evaluation)."""
     worst = 0.0
     for r in range(x.size):
-        d = abs(_row(indptr, indices, data, constant, x, r) - x[r])
+        d = abs(_row(indptr, indices, data, table, constant, x, r) - x[r])
         if d > worst:
             worst = d
     return worst

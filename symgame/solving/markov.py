@@ -77,6 +77,78 @@ class ChainSolution:
         return float(self.values[state]), float(upper[state])
 
 
+class _DecodedMatrix:
+    """The ``matrix`` of a `CodedChain`: its float64 CSR, decoded from the codes on first use and kept."""
+
+    def __get__(self, chain: "CodedChain | None", owner: type | None = None) -> Any:
+        if chain is None:
+            return self
+        matrix = chain.__dict__.get("matrix")
+        if matrix is None:
+            coded = chain.coded
+            # the structure arrays are shared; only the float64 values are new
+            matrix = sp.csr_array((chain.table[coded.data], coded.indices, coded.indptr), shape=coded.shape)
+            matrix.has_sorted_indices = coded.has_sorted_indices
+            chain.__dict__["matrix"] = matrix
+        return matrix
+
+    def __set__(self, chain: "CodedChain", matrix: Any) -> None:
+        chain.__dict__["matrix"] = matrix
+
+
+@dataclass(frozen=True, eq=False)
+class CodedChain(SparseGame):
+    """A Markov chain whose probabilities are stored once per distinct value.
+
+    ``coded`` is the transition matrix (one row per state) with the ``uint16`` code of
+    each entry's probability as its data, ``table[code]`` the probability (the exact
+    double: decoding is bit for bit). A chain of the world has a few distinct
+    probabilities (``1/k`` for a mover with k free neighbours, a slip's two values), so
+    its entries need 2 bytes instead of 8 (docs/performance.md). The chain solver reads
+    the codes (`solve_chain` with the compiled kernels); everything else that reads
+    ``matrix`` (exports, controllers, the numpy solvers) gets the float64 matrix, decoded
+    on first use and kept. Built with ``matrix=None``.
+    """
+
+    coded: sp.csr_array | None = None
+    table: np.ndarray | None = None
+
+    matrix = _DecodedMatrix()  # type: ignore[assignment]  # the inherited field, decoded lazily
+
+    @property
+    def n_choices(self) -> int:
+        """Return the number of choice rows (one per state) without decoding."""
+        return int(self.coded.shape[0])
+
+    @property
+    def n_transitions(self) -> int:
+        """Return the number of stored entries without decoding."""
+        return int(self.coded.nnz)
+
+    @property
+    def decoded(self) -> bool:
+        """Whether ``matrix`` has been decoded (and is kept) already."""
+        return self.__dict__.get("matrix") is not None
+
+
+def chain_rows(chain: SparseGame) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Return ``(indptr, indices, data, table)`` of a chain's rows: ``data`` the codes and ``table``
+    their values for a `CodedChain` not yet decoded, else the float64 data and None."""
+    if isinstance(chain, CodedChain) and not chain.decoded:
+        c = chain.coded
+        return c.indptr, c.indices, c.data, chain.table
+    m = chain.matrix
+    return m.indptr, m.indices, m.data, None
+
+
+def _validate(chain: SparseGame) -> None:
+    """`validate_game` of a chain, without decoding a `CodedChain` (only its shapes are read)."""
+    if isinstance(chain, CodedChain):
+        validate_game(SparseGame(chain.player, chain.row_start, chain.coded, chain.goal, chain.bad, chain.initial))
+    else:
+        validate_game(chain)
+
+
 def check_chain(chain: SparseGame) -> None:
     """Raise `SolvingError` unless every state of ``chain`` has exactly one choice."""
     counts = np.diff(np.asarray(chain.row_start))
@@ -193,16 +265,16 @@ def _qualitative(chain: SparseGame) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     """
     from symgame.solving import chain_kernels as kernels
 
-    validate_game(chain)
-    m = chain.matrix
+    _validate(chain)
+    rows = chain_rows(chain)
     n = chain.n_states
     # int32 offsets and indices while they fit: the predecessor lists are the largest arrays here
-    pred_indptr = np.zeros(n + 1, dtype=np.int32 if m.nnz < 2**31 - 1 else np.int64)
-    empty_row = kernels.count_predecessors(m.indptr, m.indices, m.data, pred_indptr)
+    pred_indptr = np.zeros(n + 1, dtype=np.int32 if rows[1].size < 2**31 - 1 else np.int64)
+    empty_row = kernels.count_predecessors(*rows, pred_indptr)
     if empty_row >= 0:
         raise SolvingError(f"choice row {empty_row} has no successor with positive probability")
     pred = np.empty(int(pred_indptr[-1]), dtype=np.int32 if n < 2**31 - 1 else np.int64)
-    kernels.fill_predecessors(m.indptr, m.indices, m.data, pred_indptr, pred)
+    kernels.fill_predecessors(*rows, pred_indptr, pred)
     goal = np.asarray(chain.goal, dtype=bool)
     queue = np.empty(n, dtype=pred.dtype)
     rank = np.empty(n, dtype=np.int32)
@@ -270,9 +342,9 @@ class _ChainRun:
         from symgame.solving import chain_kernels
 
         self.kernels = chain_kernels
-        self.rows = rows  # (indptr, indices, data, constant) of the local rows
+        self.rows = rows  # (indptr, indices, data, table, constant) of the local rows
         self.bounds = bounds
-        self.n = int(rows[3].size)
+        self.n = int(rows[4].size)
         self.buf = np.empty(int(np.diff(bounds).max(initial=0)))
         self.none = np.empty(0)
 
@@ -281,21 +353,22 @@ class _ChainRun:
         """Return the run of the undecided states ``order`` (``kind`` per state: `chain_kernels.ZERO` ...)."""
         from symgame.solving import chain_kernels as kernels
 
-        m = chain.matrix
+        indptr, indices, data, table = chain_rows(chain)
         n_u = order.size
-        local_indptr = np.zeros(n_u + 1, dtype=np.int64)
-        kernels.count_local(m.indptr, m.indices, kind, order, local_indptr)
-        nnz = int(local_indptr[-1])
+        nnz = int(indptr[-1])  # the local rows have at most the chain's entries
         index_type = np.int32 if max(n_u, nnz) < 2**31 - 1 else np.int64
+        local_indptr = np.zeros(n_u + 1, dtype=index_type)
+        kernels.count_local(indptr, indices, kind, order, local_indptr)
+        nnz = int(local_indptr[-1])
         local_of = np.full(chain.n_states, -1, dtype=index_type)
         local_of[order] = np.arange(n_u, dtype=index_type)
         local_indices = np.empty(nnz, dtype=index_type)
-        local_data = np.empty(nnz)
+        local_data = np.empty(nnz, dtype=data.dtype)  # codes stay codes (2 bytes an entry)
         constant = np.empty(n_u)
-        kernels.fill_local(m.indptr, m.indices, m.data, kind, order, local_of, local_indptr, local_indices,
+        kernels.fill_local(indptr, indices, data, table, kind, order, local_of, local_indptr, local_indices,
                            local_data, constant)
         del local_of
-        return cls((local_indptr.astype(index_type), local_indices, local_data, constant), bounds)
+        return cls((local_indptr, local_indices, local_data, table, constant), bounds)
 
     def sweep(self, x: np.ndarray, best: np.ndarray | None = None) -> None:
         """One sweep of ``x`` in place (``best = min(best, x)`` too when given)."""
