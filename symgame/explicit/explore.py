@@ -120,7 +120,7 @@ class _KeySet:
         self._bitmap = self._words = None  # the rank structure owns the bits now
         index_type = np.int32 if keys.size < 2**31 else np.int64
         position = np.empty(keys.size, dtype=index_type)
-        step = 1 << 22  # ranked in chunks: no int64 temporary of the size of ``keys``
+        step = 1 << 21  # ranked in chunks: no int64 temporary of the size of ``keys``
         for lo in range(0, keys.size, step):
             chunk = keys[lo:lo + step]
             position[bits.rank(chunk)] = np.arange(lo, lo + chunk.size, dtype=index_type)
@@ -329,9 +329,10 @@ class _Blocks:
             yield block if blocks else block[:fill]
             del block
 
-    def concat(self) -> np.ndarray:
-        """Return all values as one array, emptying this one (no second full copy is ever held)."""
-        out = np.empty(self.size, dtype=self.dtype)
+    def concat(self, dtype=None) -> np.ndarray:
+        """Return all values as one array (of ``dtype``, default the blocks' type), emptying this one
+        (no second full copy is ever held)."""
+        out = np.empty(self.size, dtype=self.dtype if dtype is None else dtype)
         at = 0
         for block in self.drain():
             out[at:at + block.size] = block
@@ -346,16 +347,18 @@ def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
     Like `explore`, but keeps per BFS layer only each entry's destination and the code of
     its probability (`ProbabilityTable`, ordered by source) and one action per state: an
     eighth of the memory of `Entries` per entry, and no sort of all entries at the end.
-    The layers are appended to `_Blocks`; once all states are known, the destination keys
-    are translated to int32 indices block by block into the final array, each block of
-    keys freed as soon as it is translated. The probabilities stay codes (the result's
+    The layers are appended to `_Blocks` (keys as ``uint32`` when ``key_space`` allows);
+    once all states are known, the destination keys are translated to int32 indices block
+    by block into the final array, each block of keys freed as soon as it is translated. The probabilities stay codes (the result's
     ``table``) unless the model has more distinct values than `ProbabilityTable` codes.
     Raises ``ValueError`` if a state has entries of two actions or a branch other than 0.
     """
     initial = np.asarray(initial, dtype=np.int64)
     seen = _KeySet(key_space)
     table: ProbabilityTable | None = ProbabilityTable()
-    keys_b, dst_b = _Blocks(np.int64), _Blocks(np.int64)
+    # keys below 2^32 are kept in 4 bytes until the end (the destinations are the largest arrays here)
+    key_type = np.uint32 if key_space <= 2**32 else np.int64
+    keys_b, dst_b = _Blocks(key_type), _Blocks(key_type)
     prob_b, count_b, action_b = _Blocks(np.uint16), _Blocks(np.int32), _Blocks(np.int8)
     layers = 0
     for frontier, e in _layers(initial, successors, seen, max_states):
@@ -380,7 +383,7 @@ def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
         count_b.append(counts)  # a state has few entries: int32, half the bytes of int64
         action_b.append(action[first])  # labels fit int8
         del e, order, src, action, prob, codes
-    keys = keys_b.concat()
+    keys = keys_b.concat(np.int64)
     n_entries = dst_b.size
     index_type = np.int32 if max(keys.size, n_entries) < 2**31 - 1 else np.int64
     indptr = np.empty(keys.size + 1, dtype=index_type)
@@ -394,9 +397,12 @@ def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
     del seen
     indices = np.empty(n_entries, dtype=index_type)
     at = 0
-    for block in dst_b.drain():  # each block of int64 keys is freed once translated
-        indices[at:at + block.size] = index(block)
-        at += block.size
+    step = 1 << 21  # translated in chunks: the rank's int64 temporaries stay small
+    for block in dst_b.drain():  # each block of keys is freed once translated
+        for lo in range(0, block.size, step):
+            chunk = block[lo:lo + step]
+            indices[at:at + chunk.size] = index(chunk)
+            at += chunk.size
     del index
     return ExploredChain(keys=keys, indptr=indptr, indices=indices, prob=prob_b.concat(), action=action_b.concat(),
                          layers=layers, table=None if table is None else table.values)

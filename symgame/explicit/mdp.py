@@ -208,7 +208,7 @@ def _repeats_in_rows(indptr: np.ndarray, indices: np.ndarray, step: int = 1 << 2
     return False
 
 
-def absorbing_of_keys(world: World, keys: np.ndarray, decode, step: int = 1 << 22
+def absorbing_of_keys(world: World, keys: np.ndarray, decode, step: int = 1 << 20
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Return `absorbing` of the states ``keys``, decoding them by ``decode(keys) -> (p, cells)``
     in chunks (the decoded columns of all keys at once would be several times ``keys``)."""
