@@ -109,13 +109,14 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
         edge = np.full(ro.size, -1, dtype=np.int64)
         slipped = np.zeros(ro.size, dtype=bool)
         slipped[r.size:] = True  # `outcomes` lists every (enabled) success first, then the slips
+        act_o, p_ro = act[o], p[ro]  # gathered once for every action
         for m in range(robot.n_actions):
-            sel = act[o] == m
-            edge[sel] = world.step_edge(p[ro][sel], m)
+            sel = act_o == m
+            edge[sel] = world.step_edge(p_ro[sel], m)
             if world.slip_turns:
                 sel_f = sel & slipped
-                edge[sel_f] = world.slip_edge(p[ro][sel_f], m)
-        step = (edge >= 0) & (nxt != p[ro])
+                edge[sel_f] = world.slip_edge(p_ro[sel_f], m)
+        step = (edge >= 0) & (nxt != p_ro)
         k2 = kinds[ro].copy()
         for j in range(n):
             k = kinds[ro, j]
@@ -126,7 +127,7 @@ def build_lifted_chain(world: World, tables: CellTables, abstract: AbstractGame,
             lost = KNOWN if history.one_step else FAR
             k2[:, j] = np.where(seen, VISIBLE, np.where(k == VISIBLE, lost, FAR + far_info))
         dst = encode(nxt, np.ones(ro.size, np.int64), cells[ro], k2)
-        parts.append(Entries(ro, act[o], np.zeros(ro.size, np.int64), dst, prob))
+        parts.append(Entries(ro, act_o, np.zeros(ro.size, np.int64), dst, prob))
         for mv in range(n):
             m_idx = np.flatnonzero(~stop & (t == mv + 1))
             i, c2, prob = mover_successors(world, cells, m_idx, mv, world.robot.cell[p])

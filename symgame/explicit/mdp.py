@@ -197,12 +197,13 @@ def chain_to_sparse_game(ex: ExploredChain, goal: np.ndarray, bad: np.ndarray) -
 
 def _repeats_in_rows(indptr: np.ndarray, indices: np.ndarray, step: int = 1 << 22) -> bool:
     """Return whether some row of a CSR with sorted rows has a column twice (checked in chunks)."""
-    for lo in range(1, indices.size, step):
+    los = np.arange(1, indices.size, step, dtype=indptr.dtype)
+    # the rows that begin in each chunk (searched with indptr's own type: no converted copy of it)
+    cuts = np.searchsorted(indptr, np.append(los, indptr.dtype.type(indices.size)))
+    for k, lo in enumerate(los.tolist()):
         hi = min(lo + step, indices.size)
         same = indices[lo:hi] == indices[lo - 1:hi - 1]
-        # the entries that begin a row do not repeat the entry before them
-        begins = indptr[np.searchsorted(indptr, lo):np.searchsorted(indptr, hi)]
-        same[begins - lo] = False
+        same[indptr[cuts[k]:cuts[k + 1]] - lo] = False  # an entry that begins a row repeats nothing
         if np.any(same):
             return True
     return False
