@@ -102,3 +102,35 @@ def test_lifted_chains_of_examples_bit_for_bit(example):
     scenario = load_file(Path(__file__).parent.parent / "examples" / example, {})
     result = ExplicitEngine().solve(scenario, SolveOptions(mdp=False, naive=False), Progress(stream=None))
     _same(result.strategy.lifted.chain, 1e-6, True)
+
+
+def test_coded_chain_is_solved_from_its_codes_bit_for_bit():
+    # the lifted chain keeps uint16 codes; the kernels read them through the small table
+    # without decoding, and give the doubles of the same chain with float64 data
+    from pathlib import Path
+
+    from lang import load_file
+    from symgame.explicit.engine import ExplicitEngine
+    from symgame.progress import Progress
+    from symgame.results import SolveOptions
+    from symgame.solving.markov import CodedChain
+
+    scenario = load_file(Path(__file__).parent.parent / "examples" / "sc1_grid.sg", {})
+    result = ExplicitEngine().solve(scenario, SolveOptions(mdp=False, naive=False), Progress(stream=None))
+    chain = result.strategy.lifted.chain
+    assert isinstance(chain, CodedChain) and chain.coded.data.dtype == np.uint16
+    assert result.lifted.transitions == chain.n_transitions == chain.coded.nnz
+    assert not chain.decoded  # building, counting and solving never decoded it
+    c = chain.coded
+    plain = SparseGame(chain.player, chain.row_start, sp.csr_array((chain.table[c.data], c.indices, c.indptr),
+                       shape=c.shape), chain.goal, chain.bad, chain.initial, chain.choice_label)
+    a = solve_chain(chain, tolerance=1e-6, method="interval", at_initial=True)
+    assert not chain.decoded
+    b = solve_chain(plain, tolerance=1e-6, method="interval", at_initial=True)
+    assert (a.iterations, a.upper_iterations, a.residual) == (b.iterations, b.upper_iterations, b.residual)
+    assert np.array_equal(a.values, b.values) and np.array_equal(a.upper, b.upper)
+    # everything else reads the decoded matrix: the same doubles as the plain chain's, kept
+    m = chain.matrix
+    assert chain.decoded and chain.matrix is m
+    assert m.data.tobytes() == plain.matrix.data.tobytes() and np.array_equal(m.indices, plain.matrix.indices)
+    assert chain.n_choices == chain.n_states

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import symgame.explicit.explore as ex
 
@@ -170,3 +171,64 @@ def test_explore_keeps_narrow_entries_and_exact_probabilities(monkeypatch, max_c
                      (i, k % 3, 1, position[(key * 7 + 3) % 300], 1 - 1.0 / (2 + k))]
     rows = list(zip(e.src.tolist(), e.action.tolist(), e.branch.tolist(), e.dst.tolist(), e.prob.tolist()))
     assert sorted(rows) == sorted(expected)
+
+
+@pytest.mark.parametrize("block_bytes", [8, 24, 1 << 26])
+def test_blocks_give_back_what_was_appended(monkeypatch, block_bytes):
+    monkeypatch.setattr(ex, "_BLOCK_BYTES", block_bytes)
+    rng = np.random.default_rng(2)
+    parts = [rng.integers(0, 2**32, size=int(k), dtype=np.int64) for k in rng.integers(0, 50, size=30)]
+    blocks = ex._Blocks(np.uint32)
+    for p in parts:
+        blocks.append(p)
+    assert blocks.size == sum(p.size for p in parts)
+    assert np.array_equal(blocks.concat(np.int64), np.concatenate(parts))
+    assert blocks.size == 0 and blocks.concat().size == 0
+
+
+@pytest.mark.parametrize("block_bytes", [16, 1 << 26])
+def test_explore_chain_does_not_depend_on_its_blocks(monkeypatch, block_bytes):
+    # the same chain (keys, rows, codes) whatever the block size, with uint32 or int64 keys
+    def successors(keys):
+        k = keys % 97
+        src = np.r_[np.arange(keys.size), np.arange(keys.size)]
+        p = 1.0 / (2 + k)
+        return ex.Entries(src, np.zeros(src.size, np.int64), np.zeros(src.size, np.int64),
+                          np.r_[(keys + 1) % 300, (keys * 7 + 3) % 300], np.r_[p, 1 - p])
+
+    reference = ex.explore_chain(np.array([0]), successors, 300)
+    monkeypatch.setattr(ex, "_BLOCK_BYTES", block_bytes)
+    for space in (300, 1 << 34):
+        got = ex.explore_chain(np.array([0]), successors, space)
+        assert got.table is not None and got.prob.dtype == np.uint16
+        for name in ("keys", "indptr", "indices", "prob", "action"):
+            assert np.array_equal(getattr(got, name), getattr(reference, name)), name
+        assert got.keys.dtype == np.int64 and got.data.tobytes() == reference.data.tobytes()
+
+
+def test_chain_with_repeated_successors_merges_them_as_floats():
+    # two entries of one row into the same state: merged by sum_duplicates as before (no codes)
+    from symgame.explicit.mdp import chain_to_sparse_game
+    from symgame.solving.markov import CodedChain
+
+    def successors(keys):
+        src = np.r_[np.arange(keys.size), np.arange(keys.size), np.arange(keys.size)]
+        dst = np.r_[(keys + 1) % 5, (keys + 1) % 5, (keys + 2) % 5]
+        return ex.Entries(src, np.zeros(src.size, np.int64), np.zeros(src.size, np.int64), dst,
+                          np.r_[np.full(keys.size, 0.1), np.full(keys.size, 0.2), np.full(keys.size, 0.7)])
+
+    chain = ex.explore_chain(np.array([0]), successors, 5)
+    n = chain.keys.size
+    # (copies: the chain's CSR sorts and merges the explored arrays in place)
+    expected = sp.csr_array((chain.data, chain.indices.copy(), chain.indptr.copy()), shape=(n, n))
+    expected.sum_duplicates()
+    game = chain_to_sparse_game(chain, np.zeros(n, bool), np.zeros(n, bool))
+    assert not isinstance(game, CodedChain) and game.n_transitions == 2 * n
+    assert game.matrix.data.tobytes() == expected.data.tobytes()
+    # without repeats the chain stays coded, its rows sorted by column
+    single = ex.explore_chain(np.array([0]), lambda k: ex.Entries(
+        np.r_[np.arange(k.size), np.arange(k.size)], np.zeros(2 * k.size, np.int64), np.zeros(2 * k.size, np.int64),
+        np.r_[(k + 3) % 5, (k + 1) % 5], np.r_[np.full(k.size, 0.25), np.full(k.size, 0.75)]), 5)
+    coded = chain_to_sparse_game(single, np.zeros(5, bool), np.zeros(5, bool))
+    assert isinstance(coded, CodedChain) and coded.coded.has_sorted_indices
+    assert np.all(np.diff(coded.coded.indices.reshape(5, 2), axis=1) > 0)
