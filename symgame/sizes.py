@@ -125,11 +125,23 @@ of the game's states) would be 6 per game state; 16 leaves room for the world's 
 """
 
 BYTES_PER_CHAIN_STATE = 140
-"""Extra peak bytes per state of a Markov chain (lifted chain, naive chain) built and solved explicitly.
+"""Extra peak bytes per state of a Markov chain (lifted chain, naive chain) with float64 probabilities.
 
-Measured on SC1 100 x 100: the lifted chain's phases rose from 2.0 GB to a 7.7 GB peak for
-42,114,362 states (136 bytes). Chains and the MDP are counted as if all stayed allocated
-together after the game (an over-estimate: each is built after the previous one is solved).
+Measured on SC1 100 x 100 before the coded chains: the lifted chain's phases rose from 2.0 GB
+to a 7.7 GB peak for 42,114,362 states (136 bytes). Used for the hybrid engine, whose chains
+are converted with float64 probabilities (and then multiplied by `HYBRID_FACTOR`). Chains and
+the MDP are counted as if all stayed allocated together after the game (an over-estimate:
+each is built after the previous one is solved).
+"""
+
+BYTES_PER_CODED_CHAIN_STATE = 70
+"""Extra peak bytes per state of a chain built and solved by the explicit engine (`CodedChain`).
+
+Its probabilities stay ``uint16`` codes and its construction frees the keys block by block
+(docs/performance.md, 2026-12-18 "The lifted chain at 100 x 100"). Measured on SC1 80 x 80
+(17,819,079 lifted states, the strategy loaded): 1,104 MB over the process at the peak of
+the build, 1,133 MB at the peak of the solve (62 and 64 bytes per state); SC1 100 x 100
+end to end: the lifted phases peak at 2,941 MB against 5,645 MB before.
 """
 
 BYTES_PER_MDP_STATE = 500
@@ -323,7 +335,8 @@ def estimate_memory(scenario: Scenario, engine: str, *, refinement: str = "one-s
     # the game's build is one peak; what its solution keeps is the floor of the later models
     # (the explicit engine keeps only its strategy's blocks: the game is freed before lifting)
     kept = BYTES_STRATEGY_PER_GAME_STATE if engine == "explicit" else BYTES_KEPT_PER_GAME_STATE
-    after_game = (kept * game + BYTES_PER_CHAIN_STATE * (lifted + naive_states)
+    per_chain_state = BYTES_PER_CODED_CHAIN_STATE if engine == "explicit" else BYTES_PER_CHAIN_STATE
+    after_game = (kept * game + per_chain_state * (lifted + naive_states)
                   + BYTES_PER_MDP_STATE * mdp_states)
     peak = (BASE_BYTES + BYTES_PER_VISIBLE_PAIR * est.visible_pairs
             + max(BYTES_PER_GAME_STATE * game, after_game))

@@ -24,6 +24,11 @@ iterate, updated in place:
   into a value-1 state, itself summed in storage order), so every iterate is the same
   double as the numpy kernel's.
 
+Every kernel that reads probabilities takes ``(data, table)``: float64 ``data`` with
+``table`` None, or the ``uint16`` codes of a `symgame.solving.markov.CodedChain` with its
+table of distinct values (`_prob`; numba compiles each case apart). A code decodes to the
+exact double, so both give the same iterates; the copy of the undecided rows keeps codes.
+
 The kernels are compiled by numba on first use (``cache=True`` keeps the machine code in
 ``__pycache__``); `AVAILABLE` is False when numba cannot be imported, and the callers then
 use the numpy kernel of `symgame.solving.bellman` (the same doubles, more memory).

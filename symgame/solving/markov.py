@@ -7,6 +7,9 @@ exact safety of a strategy). The value-0 and value-1 states are found by graph s
 the unique solution of ``(I - P_UU) x = b`` with ``b = P_U,one @ 1``: every state of ``U``
 leaves ``U`` with positive probability within ``|U|`` steps, so ``P_UU`` has spectral
 radius < 1 and the system is non-singular.
+
+`CodedChain` is a chain whose probabilities are stored once per distinct value (the
+explicit engine's lifted and naive chains); the compiled solver reads its codes.
 """
 
 from __future__ import annotations
