@@ -115,7 +115,8 @@ def test_coded_chain_is_solved_from_its_codes_bit_for_bit():
     from symgame.results import SolveOptions
     from symgame.solving.markov import CodedChain
 
-    scenario = load_file(Path(__file__).parent.parent / "examples" / "sc1_grid.sg", {})
+    # (a small example: the lifted chains of larger ones are compared with the numpy blocks above)
+    scenario = load_file(Path(__file__).parent.parent / "examples" / "tiny_3x3.sg", {})
     result = ExplicitEngine().solve(scenario, SolveOptions(mdp=False, naive=False), Progress(stream=None))
     chain = result.strategy.lifted.chain
     assert isinstance(chain, CodedChain) and chain.coded.data.dtype == np.uint16
