@@ -349,8 +349,9 @@ def explore_chain(initial: np.ndarray, successors: SuccessorFn, key_space: int,
     eighth of the memory of `Entries` per entry, and no sort of all entries at the end.
     The layers are appended to `_Blocks` (keys as ``uint32`` when ``key_space`` allows);
     once all states are known, the destination keys are translated to int32 indices block
-    by block into the final array, each block of keys freed as soon as it is translated. The probabilities stay codes (the result's
-    ``table``) unless the model has more distinct values than `ProbabilityTable` codes.
+    by block into the final array, each block of keys freed as soon as it is translated.
+    The probabilities stay codes (the result's ``table``) unless the model has more
+    distinct values than `ProbabilityTable` codes.
     Raises ``ValueError`` if a state has entries of two actions or a branch other than 0.
     """
     initial = np.asarray(initial, dtype=np.int64)
