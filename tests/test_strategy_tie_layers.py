@@ -1,5 +1,5 @@
-"""Why the symbolic engine's strategy differs from the explicit one's on compass + fov worlds
-(docs/certified.md, "What may differ between engines"; tests/test_compass_fov_slip.py).
+"""Both engines break ties alike on compass + fov worlds (docs/symbolic.md, "Ties";
+docs/certified.md, "What may differ between engines"; tests/test_compass_fov_slip.py).
 
 The smallest world found (a search over 2x2 .. 3x3 grids, one mover, compass robot, view 1,
 fov 90 / 180 / 270, with and without slip): a 3 x 2 grid, R at (0, 0) facing S, goal (1, 1),
@@ -13,13 +13,15 @@ among those within the tolerance of the best.
   so its row goes to a Player-2 state, which is a layer of its own; that state has the
   block's own rank, so ``E`` is no progress and ``S`` (one outcome, a row straight to
   blocks of a lower rank) is taken.
-* The symbolic engine ranks the *collapsed* game (a Player-2 state ``(x, a)`` is no layer of
-  its own): both ``E`` and ``S`` reach the lower layer in one step, and the lowest
-  encoding, ``E``, is taken.
+* Ranked on the *collapsed* game (a Player-2 state ``(x, a)`` no layer of its own), as the
+  symbolic engine did before, both ``E`` and ``S`` reach the lower layer in one step, and
+  the lowest encoding, ``E``, would be taken.
 
 Both strategies are optimal in the game, but not equally good on the POMDP: after ``S``
 the real mover cannot reach the goal cell before R (lifted 1), after ``E`` R stands next
-to it (lifted 1/2). This test pins that diagnosis; it fails once the engines rank alike.
+to it (lifted 1/2). The symbolic engine now layers its fixpoints by the explicit engine's
+stored Player-2 states (`symgame.symbolic.qualitative.stored_player2`), so it takes ``S``
+too and lifts the same chain.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ from symgame.world.cells import cell_tables
 WORLD = "grid 3 x 2; robot at (0, 0) facing S moves compass; goal (1, 1); mover V at (2, 0); view 1 fov 180;"
 
 
-def test_a_tie_between_a_selector_action_and_a_direct_one_is_broken_differently() -> None:
+def test_a_tie_between_a_selector_action_and_a_direct_one_is_broken_alike() -> None:
     s = lang.load_string(WORLD)
     world = build_world(s)
     abstract = build_abstract_game(world, cell_tables(world), Refinement.NONE)
@@ -73,6 +75,8 @@ def test_a_tie_between_a_selector_action_and_a_direct_one_is_broken_differently(
     symbolic = get_engine("symbolic").solve(s, options, silent())
     key = ((0, 0, "S"), ("far",))
     assert explicit.strategy.observation_table().table[key] == "S"
-    assert symbolic.strategy.observation_table().table[key] == "E"
+    assert symbolic.strategy.observation_table().table[key] == "S"
+    assert explicit.strategy.observation_table().table == symbolic.strategy.observation_table().table
     assert explicit.game.value == pytest.approx(symbolic.game.value, abs=1e-9)
-    assert (explicit.lifted.value, symbolic.lifted.value) == pytest.approx((1.0, 0.5), abs=1e-9)
+    assert (explicit.lifted.states, explicit.lifted.transitions) == (symbolic.lifted.states, symbolic.lifted.transitions)
+    assert (explicit.lifted.value, symbolic.lifted.value) == pytest.approx((1.0, 1.0), abs=1e-9)

@@ -27,8 +27,10 @@ from symgame.symbolic.qualitative import (
     GameView,
     SymbolicAttractor,
     SymbolicSolvingError,
+    StoredPlayer2,
     almost_sure_attractor,
     positive_attractor,
+    stored_player2,
 )
 from symgame.symbolic.strategy_choice import pick_one_action
 from symgame.symbolic.value_iteration import DEFAULT_MAX_ITERATIONS
@@ -63,19 +65,21 @@ class ChainInterval:
     seconds: float
 
 
-def _precompute(model: SymbolicModel, view: GameView) -> tuple[Any, Any, Any, Any, ADD, ADD]:
+def _precompute(model: SymbolicModel, view: GameView,
+                player2: StoredPlayer2 | None = None) -> tuple[Any, Any, Any, Any, ADD, ADD]:
     """Return what every interval iteration computes first (docs/certified.md).
 
     ``(initial, positive, almost, undecided, one, at_initial)``: the reachable initial
     states, the positive and almost-sure attractors of the goal (BDD fixpoints), the
     undecided states ``positive & ~almost`` that are iterated, the ADD ``[almost]`` (value 1)
-    and the ADD ``[initial]``. Raises `SymbolicSolvingError` without a reachable initial state.
+    and the ADD ``[initial]``. The almost-sure witnesses are layered by ``player2``
+    (`stored_player2`, the explicit engine's Player-2 states; None: collapsed). Raises `SymbolicSolvingError` without a reachable initial state.
     """
     initial = model.initial & view.reachable
     if initial == model.bdd.false:
         raise SymbolicSolvingError("the model has no reachable initial state")
     positive = positive_attractor(view)
-    almost = almost_sure_attractor(view, positive.states)
+    almost = almost_sure_attractor(view, positive.states, player2=player2)
     undecided = positive.states & ~almost.states
     return (initial, positive, almost, undecided, bdd_to_add(model.adds, almost.states),
             bdd_to_add(model.adds, initial))
@@ -225,6 +229,8 @@ class SymbolicInterval:
     view: GameView
     statistics: dict[str, int | float] = field(default_factory=dict)
     seconds: float = 0.0
+    player2: StoredPlayer2 | None = None
+    """The stored Player-2 states the witnesses were layered by (`stored_player2`; None: collapsed)."""
 
     @property
     def gap(self) -> float:
@@ -259,7 +265,9 @@ def interval_symbolic(
         raise SymbolicSolvingError(f"max_iterations must be >= 0, got {max_iterations}")
     mgr, bdd = model.adds, model.bdd
     view = GameView.of(model)
-    initial, positive, almost, undecided, one, at_initial = _precompute(model, view)
+    # the explicit engine's layers for the strategy's witnesses (None for chains and MDPs)
+    player2 = stored_player2(model, view)
+    initial, positive, almost, undecided, one, at_initial = _precompute(model, view, player2)
     game = bool(model.c_bits) and model.kind == "game"
     chain = model.kind == "chain"
 
@@ -358,4 +366,5 @@ def interval_symbolic(
         lower=lower, upper=upper, lower_values=one + low, upper_values=one + up,
         lower_sweeps=lower_sweeps, upper_sweeps=upper_sweeps, replies=replies, end_components=n_mecs,
         converged=upper - lower <= precision, stopping_rule=rule, positive=positive, almost_sure=almost,
-        view=view, statistics=stats, seconds=time.perf_counter() - start)
+        view=view, statistics=stats, seconds=time.perf_counter() - start,
+        player2=player2)

@@ -32,7 +32,10 @@ Each least fixpoint returns its BFS layers (``layers[k]`` = the states that ente
 round ``k``; ``layers[0]`` the target) and its witness relation over ``(x, a)``: the
 actions with which each state of layer ``k >= 1`` entered, i.e. whose every choice meets
 ``layers[0] | ... | layers[k-1]``. Strategies break ties with these witnesses
-(`symgame.symbolic.strategy_choice`). A Python loop runs over layers and outer rounds only.
+(`symgame.symbolic.strategy_choice`); for them the fixpoints take the layers of the explicit
+engine's stored game (`stored_player2`: a pair ``(x, a)`` with several distinct
+distributions is a Player-2 state, a layer of its own), so that both engines break ties
+alike (docs/symbolic.md, "Ties"). A Python loop runs over layers and outer rounds only.
 """
 
 from __future__ import annotations
@@ -44,18 +47,22 @@ import dd.cudd
 
 from symgame.symbolic.add import add_to_bdd
 from symgame.symbolic.dd_adapter import var_names_by_index
+from symgame.symbolic.encoding import MOVE
 from symgame.symbolic.model import SymbolicModel
 
 __all__ = [
     "GameView",
     "SymbolicAttractor",
     "SymbolicSolvingError",
+    "StoredPlayer2",
     "almost_sure_attractor",
     "EndComponent",
     "attractor",
     "end_components",
+    "pick_first",
     "player2_attractor",
     "positive_attractor",
+    "stored_player2",
     "strongly_connected",
 ]
 
@@ -198,6 +205,54 @@ def check_model(model: SymbolicModel) -> None:
         )
 
 
+@dataclass(frozen=True, eq=False)
+class StoredPlayer2:
+    """Where the explicit engine's stored game has Player-2 states, as BDDs over ``(x, a)``.
+
+    docs/counting.md, "What is solved": a pair with a single distinct distribution is one
+    row of its block (no Player-2 state); a block at a mover's turn (its single action
+    "move") with several distributions is itself the Player-2 state (``blocks``); every
+    other pair with several distributions has a Player-2 state of its own, reached by a
+    Dirac row of the block (``own``). Build it with `stored_player2`.
+    """
+
+    own: Function
+    blocks: Function
+
+
+def stored_player2(model: SymbolicModel, view: GameView) -> StoredPlayer2 | None:
+    """Return the stored Player-2 states of a game ``model`` (None: not a game, or no encoding).
+
+    The layout of `symgame.symbolic.sparse_convert.game_to_sparse` (the hybrid engine's game,
+    whose stored sizes equal the explicit engine's): Player 2's choices are those of
+    ``choice_reps`` (one per distinct distribution) when the model has it; a pair has several
+    distributions where some valid representative is not its first one.
+    """
+    enc = model.encoding
+    if model.kind != "game" or enc is None or not model.a_vars:
+        return None
+    bdd = view.bdd
+    valid = view.valid if model.choice_reps is None else view.valid & model.choice_reps
+    # multi(x,a) = \E c: valid(x,a,c) & c is not the first valid choice of (x,a)
+    first = pick_first(bdd, valid, view.c)
+    multi = bdd.exist(view.c, valid & ~first)
+    # sole(x): x has a single enabled action
+    sole = ~bdd.exist(view.a, view.enabled & ~pick_first(bdd, view.enabled, view.a))
+    blocks = multi & enc.eq(model.a_vars[0], MOVE) & sole
+    return StoredPlayer2(own=multi & ~blocks, blocks=blocks)
+
+
+def pick_first(bdd: Any, relation: Function, names: tuple[str, ...]) -> Function:
+    """Return the sub-relation of ``relation`` with the smallest assignment to ``names``
+    (``names[0]`` most significant) for each assignment of the other variables."""
+    for name in names:
+        bit = bdd.var(name)
+        # zero = \E names: relation & ~bit  (earlier bits are already unique)
+        zero = bdd.exist(names, relation & ~bit)
+        relation &= ~bit | ~zero
+    return relation
+
+
 def attractor(
     view: GameView,
     target: Function,
@@ -205,6 +260,7 @@ def attractor(
     blocked: Function | None = None,
     allowed: Function | None = None,
     stay: Function | None = None,
+    player2: StoredPlayer2 | None = None,
 ) -> SymbolicAttractor:
     """Return Player 1's attractor ``mu X. target | (can_join & pre(X))`` with its layers.
 
@@ -214,6 +270,16 @@ def attractor(
     never join (``can_join = reachable & ~target & ~blocked``), but blocked target states
     keep layer 0. Each round only adds the predecessors of the previous layer to the
     accumulated relation ``hit = \\E y: T & X(y)``.
+
+    Without ``player2`` a layer covers both players (the collapsed game). With it the
+    layers are those of the explicit engine's stored game (`symgame.solving.qualitative.
+    attractor` on it; docs/symbolic.md, "Ties"): a pair of ``player2.own`` is a Player-2
+    state of its own, which enters layer ``k + 1`` when every valid choice satisfies
+    ``stay`` and meets layers ``<= k`` (Player-2 rows are never restricted by ``allowed``);
+    its block may then enter layer ``k + 2`` through it (the Dirac row, if ``allowed``).
+    Any other allowed pair lets its block enter layer ``k + 1`` directly, and a pair of
+    ``player2.blocks`` (the block itself is Player 2's) counts as allowed. The fixpoint is
+    the same set; only the layers and witnesses differ.
     """
     bdd = view.bdd
     target = target & view.reachable
@@ -221,23 +287,33 @@ def attractor(
     if blocked is not None:
         can_join &= ~blocked
     allowed = view.enabled if allowed is None else allowed & view.enabled
+    own = bdd.false
+    if player2 is not None:
+        own = player2.own
+        allowed |= player2.blocks & view.enabled
     reached, frontier = target, target
     layers = [target]
     witness = bdd.false
     hit = bdd.false
-    while frontier != bdd.false:
+    own_reached = bdd.false  # Player-2 states (x, a) of `own` in the layers so far
+    while True:
         # hit(x,a,c) = \E y: T(x,a,c,y) & X(y), grown by the newest layer only
-        hit |= view.successors_in(frontier)
+        if frontier != bdd.false:
+            hit |= view.successors_in(frontier)
         good = hit if stay is None else hit & stay
         candidates = can_join & ~reached
-        # wins(x,a) = allowed(x,a) & \A c: valid(x,a,c) -> good(x,a,c), for candidate x
-        wins = view.every_choice(good) & allowed & candidates
+        # every(x,a) = \A c: valid(x,a,c) -> good(x,a,c), for candidate x
+        every = view.every_choice(good) & candidates
+        # wins(x,a) = allowed & (a direct row meeting X, or the row to a Player-2 state in X)
+        wins = ((every & ~own) | own_reached) & allowed & candidates
         # new(x) = \E a: wins(x,a)
         new = view.some_action(wins)
-        if new == bdd.false:
+        new_own = every & own & ~own_reached
+        if new == bdd.false and new_own == bdd.false:
             break
         witness |= wins
         reached |= new
+        own_reached |= new_own
         layers.append(new)
         frontier = new
     return SymbolicAttractor(states=reached, layers=tuple(layers), witness=witness)
@@ -280,7 +356,7 @@ def positive_attractor(view: GameView) -> SymbolicAttractor:
 
 
 def almost_sure_attractor(
-    view: GameView, positive: Function | None = None
+    view: GameView, positive: Function | None = None, *, player2: StoredPlayer2 | None = None
 ) -> SymbolicAttractor:
     """Return the value-1 states: ``nu Y. mu X. goal | (Y & ~fail & apre(Y, X))``.
 
@@ -289,7 +365,8 @@ def almost_sure_attractor(
     the result carries the layers and witnesses of the last (stable) inner fixpoint. As in
     `symgame.solving.qualitative.almost_sure_attractor`, each round also removes Player 2's
     attractor of the states that left ``Y`` (they have value < 1): same fixpoint, fewer
-    rounds.
+    rounds. ``player2`` (see `attractor`): layers and witnesses of the explicit engine's
+    stored game instead of the collapsed one's (same states).
     """
     inside = positive_attractor(view).states if positive is None else positive
     rounds = 0
@@ -297,7 +374,7 @@ def almost_sure_attractor(
         rounds += 1
         # stay(x,a,c) = \A y: T(x,a,c,y) -> Y(y)
         stay = view.stays_in(inside)
-        inner = attractor(view, view.goal, blocked=~inside, stay=stay)
+        inner = attractor(view, view.goal, blocked=~inside, stay=stay, player2=player2)
         if inner.states == inside:
             return SymbolicAttractor(
                 states=inner.states,

@@ -35,7 +35,8 @@ def certified_symbolic_game(
         solve=lambda eps: interval_symbolic(model, precision=eps, max_iterations=max_iterations),
         bounds=lambda run: (run.lower, run.upper),
         guarantee=lambda run, eps: guaranteeing_strategy(model, run.view, run.lower_values, run.positive,
-                                                     run.almost_sure, eps, ROUNDING_PER_SWEEP),
-        tie=lambda run, eps: optimal_strategy(model, run.view, run.lower_values, run.positive, run.almost_sure, eps),
+                                                     run.almost_sure, eps, ROUNDING_PER_SWEEP, run.player2),
+        tie=lambda run, eps: optimal_strategy(model, run.view, run.lower_values, run.positive, run.almost_sure, eps,
+                                              run.player2),
         evaluate=lambda tie: interval_symbolic(fix_player1(model, tie), precision=precision / 2,
                                                max_iterations=max_iterations))

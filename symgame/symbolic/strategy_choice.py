@@ -18,7 +18,7 @@ from typing import Any
 from symgame.solving.strategy import TIE_FACTOR
 from symgame.symbolic.add import ADD, add_to_bdd, bdd_to_add
 from symgame.symbolic.model import SymbolicModel
-from symgame.symbolic.qualitative import Function, GameView, SymbolicAttractor, attractor
+from symgame.symbolic.qualitative import Function, GameView, StoredPlayer2, SymbolicAttractor, attractor, pick_first
 
 __all__ = ["action_values", "fix_player1", "guaranteeing_strategy", "near_best", "optimal_strategy", "pick_one_action"]
 
@@ -46,12 +46,7 @@ def pick_one_action(bdd: Any, relation: Function, a_names: tuple[str, ...]) -> F
     (``a_names[0]`` most significant). One pass down the bits: where some remaining action
     of ``x`` has the bit 0, the actions with bit 1 are dropped.
     """
-    for name in a_names:
-        bit = bdd.var(name)
-        # zero(x) = \E a: relation(x, a) & ~bit  (earlier bits are already unique per x)
-        zero = bdd.exist(a_names, relation & ~bit)
-        relation &= ~bit | ~zero
-    return relation
+    return pick_first(bdd, relation, a_names)
 
 
 def near_best(model: SymbolicModel, bdd: Any, q: ADD, moves: Function, tolerance: float) -> Function:
@@ -75,6 +70,7 @@ def optimal_strategy(
     positive: SymbolicAttractor,
     almost_sure: SymbolicAttractor,
     tolerance: float,
+    player2: StoredPlayer2 | None = None,
 ) -> Function:
     """Return an optimal memoryless Player-1 strategy as a BDD over ``(x, a)``.
 
@@ -92,8 +88,10 @@ def optimal_strategy(
     * value-0, goal and bad states: any action (nothing to gain).
 
     Among the remaining actions of a state the smallest encoding wins (`pick_one_action`).
-    Layers differ from the explicit engine's (one collapsed layer is a Player-1 and a
-    Player-2 layer there), so the two engines may pick different, equally optimal actions.
+    With ``player2`` (`symgame.symbolic.qualitative.stored_player2`; pass the same to the
+    almost-sure attractor) the layers are those of the explicit engine's stored game, so
+    both engines rank, and break ties, alike (docs/symbolic.md, "Ties"); without it one
+    collapsed layer covers a Player-1 and a Player-2 layer.
     """
     mgr = model.adds
     bdd = view.bdd
@@ -111,7 +109,8 @@ def optimal_strategy(
         # only optimal one), so skip the attractor
         progress = optimal_here
     else:
-        toward = attractor(view, almost_sure.states, blocked=~positive.states, allowed=optimal)
+        toward = attractor(view, almost_sure.states, blocked=~positive.states, allowed=optimal,
+                           player2=player2)
         # among the progress moves the highest Q, ties within `tolerance`
         progress = near_best(model, bdd, q, toward.witness & undecided, tolerance)
         stuck = undecided & ~toward.states
@@ -143,6 +142,7 @@ def guaranteeing_strategy(
     almost_sure: SymbolicAttractor,
     tolerance: float,
     rounding: float,
+    player2: StoredPlayer2 | None = None,
 ) -> Function | None:
     """Return a Player-1 strategy (BDD over ``(x, a)``) that guarantees ``lower`` from every
     state, or None if this rule finds none.
@@ -160,7 +160,8 @@ def guaranteeing_strategy(
     encoding among those within ``tolerance`` of the best safe witness. ``L`` is then a
     submartingale along every play and no bottom SCC keeps ``L > 0`` outside goal, so the
     strategy reaches goal with probability at least ``L`` (the argument there). Value-1
-    states play the almost-sure witness, the others any action.
+    states play the almost-sure witness, the others any action. ``player2``: as in
+    `optimal_strategy`.
     """
     mgr = model.adds
     bdd = view.bdd
@@ -168,7 +169,7 @@ def guaranteeing_strategy(
     enabled = bdd_to_add(mgr, view.enabled)
     # safe(x, a) = enabled & Q_L(x, a) >= L(x) - rounding
     safe = add_to_bdd(q.greater_equal(lower - rounding) * enabled, bdd)
-    toward = attractor(view, almost_sure.states, blocked=~positive.states, allowed=safe)
+    toward = attractor(view, almost_sure.states, blocked=~positive.states, allowed=safe, player2=player2)
     undecided = positive.states & ~almost_sure.states
     # needed(x) = undecided & L(x) > 0 (goal is almost sure already)
     needed = undecided & add_to_bdd(lower.greater(0.0), bdd)

@@ -46,6 +46,7 @@ from symgame.symbolic.qualitative import (
     SymbolicSolvingError,
     almost_sure_attractor,
     positive_attractor,
+    stored_player2,
 )
 from symgame.symbolic.strategy_choice import optimal_strategy, pick_one_action
 
@@ -133,7 +134,9 @@ def solve_symbolic(
         raise SymbolicSolvingError("the model has no reachable initial state")
     t_view = time.perf_counter()
     positive = positive_attractor(view)
-    almost = almost_sure_attractor(view, positive.states)
+    # the explicit engine's layers for the strategy's witnesses (None for chains and MDPs)
+    player2 = stored_player2(model, view)
+    almost = almost_sure_attractor(view, positive.states, player2=player2)
     undecided = positive.states & ~almost.states
     t_qualitative = time.perf_counter()
     one = bdd_to_add(mgr, almost.states)
@@ -177,7 +180,7 @@ def solve_symbolic(
     initial_value = bdd_to_add(mgr, initial).ite(values, INF).min_value()
     chosen = None
     if strategy:
-        chosen = optimal_strategy(model, view, values, positive, almost, tolerance)
+        chosen = optimal_strategy(model, view, values, positive, almost, tolerance, player2)
         stats["strategy_nodes"] = chosen.dag_size
     end = time.perf_counter()
     if iterations:
