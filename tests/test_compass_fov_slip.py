@@ -8,11 +8,10 @@ reveal. The tests:
 * the explicit game against the literal per-state reference `oracle_game` (which applies
   each action's distribution, slip included, to each concrete state), counts and values;
 * explicit == symbolic == hybrid (counts exactly, values to 1e-6), on a small fixed world
-  and on random worlds: the game and the MDP in all three, the lifted chain in explicit and
-  hybrid (they share the solver); the symbolic engine may break a tie between equally good
-  actions otherwise (on the small world with fov 180 and no refinement it does, also before
-  this combination existed for other worlds), so its lifted value is checked by Storm on the
-  chain of its own strategy;
+  and on random worlds: the game, the MDP and the lifted chain in all three (the symbolic
+  engine breaks ties between equally good actions as the explicit one does: its strategy
+  fixpoints are layered by the explicit engine's Player-2 states, docs/symbolic.md "Ties";
+  tests/test_strategy_tie_layers.py);
 * the soundness chain game <= lifted <= MDP;
 * Storm on the exported MDP and on the exported lifted chains;
 * ``slip 0`` is the robot without slip, bit for bit, in every engine;
@@ -80,17 +79,6 @@ def test_explicit_game_is_the_literal_game(fov):
     assert_matches_oracle(_small(fov), Refinement)
 
 
-def _symbolic_lifted_is_its_strategys(scenario: Scenario, result) -> None:
-    """The symbolic engine may break a tie of equally good actions otherwise than the explicit
-    one (then its lifted chain is another strategy's); Storm checks its chain for its own
-    strategy instead."""
-    pytest.importorskip("stormpy")
-    from test_storm_oracle import CHAIN_PROPERTY, lifted_text, storm_value
-
-    value = storm_value(lifted_text(scenario, result), CHAIN_PROPERTY, exact=True)
-    assert result.lifted.value == pytest.approx(value, abs=TOL)
-
-
 @pytest.mark.parametrize("fov", [90, 180, 270])
 def test_three_engines_agree(fov):
     s = _small(fov)
@@ -98,15 +86,13 @@ def test_three_engines_agree(fov):
         ref = _solve("explicit", s, refinement)
         for name in ("symbolic", "hybrid"):
             other = _solve(name, s, refinement)
-            # the hybrid engine solves the explicit engine's way: the same strategy and chain
-            for model in ("game", "mdp") + (("lifted",) if name == "hybrid" else ()):
+            # both break ties the explicit engine's way: the same strategy and lifted chain
+            for model in ("game", "mdp", "lifted"):
                 a, b = getattr(ref, model), getattr(other, model)
                 assert (a.states, a.transitions) == (b.states, b.transitions), (name, refinement, model)
                 assert a.value == pytest.approx(b.value, abs=TOL), (name, refinement, model)
             assert ref.game.details["player1_states"] == other.game.details["player1_states"]
             assert other.game.value <= other.lifted.value + TOL <= other.mdp.value + 2 * TOL
-            if name == "symbolic" and refinement is not Refinement.COMPONENTS:
-                _symbolic_lifted_is_its_strategys(s, other)
 
 
 @pytest.mark.parametrize("fov", [90, 180, 270])
@@ -163,13 +149,11 @@ def test_random_worlds_engines_agree_and_bounds_hold(scenario, refinement):
     ref = _solve("explicit", scenario, refinement)
     for name in ("symbolic", "hybrid"):
         other = _solve(name, scenario, refinement)
-        for model in ("game", "mdp"):
+        # the same strategy as the explicit engine's (ties broken alike), so the same chain
+        for model in ("game", "mdp", "lifted"):
             a, b = getattr(ref, model), getattr(other, model)
             assert (a.states, a.transitions) == (b.states, b.transitions), (name, model)
             assert a.value == pytest.approx(b.value, abs=TOL), (name, model)
-        if name == "hybrid":  # the same strategy as the explicit engine's, so the same chain
-            assert (ref.lifted.states, ref.lifted.transitions) == (other.lifted.states, other.lifted.transitions)
-            assert ref.lifted.value == pytest.approx(other.lifted.value, abs=TOL)
     assert ref.game.value <= ref.lifted.value + TOL
     assert ref.lifted.value <= ref.mdp.value + TOL
 
@@ -217,4 +201,6 @@ def test_the_example_in_the_symbolic_engine():
     sym = get_engine("symbolic").solve(s, opts, silent())
     assert (r.game.states, r.game.transitions) == (sym.game.states, sym.game.transitions)
     assert r.game.value == pytest.approx(sym.game.value, abs=TOL)
+    assert (r.lifted.states, r.lifted.transitions) == (sym.lifted.states, sym.lifted.transitions)
+    assert r.lifted.value == pytest.approx(sym.lifted.value, abs=TOL)
     assert sym.game.value <= sym.lifted.value + TOL
