@@ -3,9 +3,11 @@
 * The symbolic engine once ignored the tolerance: its extrapolated stopping rule ran until a
   sweep changed nothing (a 7 x 7 grid with a wall: 2249 sweeps). With interval iteration its
   sweeps follow the precision, as the explicit engine's do.
-* The engines may extract different strategies (tie-breaking), hence different lifted chains;
-  what holds in every engine is that the lifted interval lies in ``[game.lower, mdp.upper]``
-  and that the engines' game intervals overlap (issue 11's 5 x 4 grid).
+* The engines break ties alike (the symbolic attractors take the explicit engine's layers,
+  docs/symbolic.md "Ties"), so on issue 11's 5 x 4 grid all three lift the same chain; they
+  could still pick different strategies where their values differ by more than the tie
+  tolerance. What holds in every engine is that the lifted interval lies in
+  ``[game.lower, mdp.upper]`` and that the engines' game intervals overlap.
 """
 
 from __future__ import annotations
@@ -69,8 +71,11 @@ def test_every_engine_lifts_within_game_lower_and_mdp_upper_on_the_5x4_grid() ->
         assert r.game.upper - r.game.lower <= 1e-6 and r.lifted.upper - r.lifted.lower <= 1e-6, engine
         assert r.game.lower <= r.lifted.upper + 1e-12, engine
         assert r.lifted.lower <= mdp_upper + 1e-12, engine
-        # the models the engines build are the same; only the strategy (hence the lifted chain) may differ
+        # the models the engines build are the same, and so is the strategy: the same lifted chain
         assert (r.game.states, r.game.transitions) == (results["explicit"].game.states,
                                                        results["explicit"].game.transitions), engine
+        assert (r.lifted.states, r.lifted.transitions) == (results["explicit"].lifted.states,
+                                                           results["explicit"].lifted.transitions), engine
+        assert r.lifted.value == pytest.approx(results["explicit"].lifted.value, abs=1e-6), engine
     games = [r.game for r in results.values()]
     assert max(g.lower for g in games) <= min(g.upper for g in games) + 1e-12  # the game intervals overlap
