@@ -112,8 +112,9 @@ def test_a_strategy_evaluates_to_its_lifted_value(engine):
 CASES = {"tiny-one-step": ("tiny_3x3.sg", {}, "one-step"), "corridor-none": ("sc5_corridor.sg", {"L": 5}, "none")}
 """Small examples where every engine runs and the symbolic engine's strategy is the explicit one's.
 
-(Elsewhere the MTBDD iteration may break ties differently: sc1_grid 4x4 one-step gets another
-strategy, with its own lifted value, as tests/baselines/solve.json records.)"""
+(The engines rank progress alike, docs/symbolic.md "Ties", but the symbolic engine's own
+lower iterate may still decide a tie otherwise: sc1_grid 4x4 gets another action in one block,
+lifted 438 states against 440, values 9e-9 apart, as tests/baselines/solve.json records.)"""
 
 
 def _cli(capsys, *argv: str) -> str:
