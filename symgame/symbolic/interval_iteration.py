@@ -73,7 +73,8 @@ def _precompute(model: SymbolicModel, view: GameView,
     states, the positive and almost-sure attractors of the goal (BDD fixpoints), the
     undecided states ``positive & ~almost`` that are iterated, the ADD ``[almost]`` (value 1)
     and the ADD ``[initial]``. The almost-sure witnesses are layered by ``player2``
-    (`stored_player2`, the explicit engine's Player-2 states; None: collapsed). Raises `SymbolicSolvingError` without a reachable initial state.
+    (`stored_player2`, the explicit engine's Player-2 states; None: collapsed). Raises
+    `SymbolicSolvingError` without a reachable initial state.
     """
     initial = model.initial & view.reachable
     if initial == model.bdd.false:
