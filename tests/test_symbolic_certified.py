@@ -31,7 +31,7 @@ from symgame.solving import PLAYER1, PLAYER2, fix_strategies
 from symgame.symbolic.add import bdd_to_add
 from symbolic_from_sparse import decode_strategy, dense_state_values, symbolic_from_sparse
 from symgame.symbolic.qualitative import GameView, almost_sure_attractor, end_components, positive_attractor
-from symgame.symbolic.interval_iteration import interval_symbolic
+from symgame.symbolic.interval_iteration import can_stay, interval_symbolic
 from symgame.symbolic.operator import SymbolicBellman
 from symgame.symbolic.solve import certified_symbolic_game
 
@@ -57,6 +57,58 @@ def test_symbolic_upper_add_converges_on_end_components() -> None:
     for s, exact in zip(states, values):
         if s in (0, 1, 2):
             assert exact == pytest.approx(0.5, abs=1e-9)
+
+
+# no play stays among 0, 1, 2 forever (1's loop back to 0 leaves to goal with 1/2), but they cycle
+NO_EC_GAME = dict(
+    players=[PLAYER2, PLAYER1, PLAYER1, PLAYER1, PLAYER1],
+    choices=[[{1: 1.0}, {2: 1.0}], [{0: 0.5, 3: 0.5}, {3: 0.2, 4: 0.8}], [{0: 0.9, 4: 0.1}, {3: 0.4, 4: 0.6}],
+             [{3: 1.0}], [{4: 1.0}]],
+    goal=[3], bad=[4], initial=0,
+)
+
+
+def _undecided(model):
+    view = GameView.of(model)
+    positive = positive_attractor(view)
+    almost = almost_sure_attractor(view, positive.states)
+    return view, positive.states & ~almost.states
+
+
+def test_symbolic_game_without_end_component_iterates_its_own_upper_add() -> None:
+    # V = (0.4, 0.7, 0.4): Player 2 sends 0 to 2, which leaves at once
+    model = symbolic_from_sparse(make_game(**NO_EC_GAME), collapse=False)
+    view, undecided = _undecided(model)
+    assert not can_stay(view, undecided)
+    run = interval_symbolic(model, precision=1e-9)
+    assert run.converged and run.replies == 0 and run.end_components == 0
+    assert "the game's own upper ADD" in run.stopping_rule
+    assert run.lower <= 0.4 <= run.upper and run.upper - run.lower <= 1e-9
+    highs = dense_state_values(model, run.upper_values)
+    for s, hi in zip(model.sparse_state, highs):
+        assert float(hi) >= [0.4, 0.7, 0.4, 1.0, 0.0][s] - 1e-13
+
+
+def test_symbolic_game_own_upper_add_too_slow_goes_over_to_a_reply() -> None:
+    # 0 (Player 2) -> 1 -> 0 leaks 2 % a round (V = 0.98 V + 0.01 = 0.5 < 0.6 by way of 2):
+    # no end component, but the gap halves only every ~70 sweeps, so U goes over to a reply
+    game = make_game(players=[PLAYER2, PLAYER1, PLAYER1, PLAYER1, PLAYER1],
+                     choices=[[{1: 1.0}, {2: 1.0}], [{0: 0.98, 3: 0.01, 4: 0.01}], [{3: 0.6, 4: 0.4}],
+                              [{3: 1.0}], [{4: 1.0}]], goal=[3], bad=[4], initial=0)
+    model = symbolic_from_sparse(game, collapse=False)
+    view, undecided = _undecided(model)
+    assert not can_stay(view, undecided)
+    run = interval_symbolic(model, precision=1e-9)
+    assert run.converged and run.replies >= 1
+    assert run.lower <= 0.5 <= run.upper and run.upper - run.lower <= 1e-9
+
+
+def test_symbolic_game_with_end_component_takes_a_reply() -> None:
+    model = symbolic_from_sparse(make_game(**LOOP_GAME), collapse=False)
+    view, undecided = _undecided(model)
+    assert can_stay(view, undecided)  # 0 and 1 pass the play to each other
+    run = interval_symbolic(model, precision=1e-9)
+    assert run.replies >= 1 and run.lower <= 0.5 <= run.upper
 
 
 def test_symbolic_mdp_end_component_deflated() -> None:

@@ -4,9 +4,9 @@ docs/certified.md, "The symbolic engine", and docs/symbolic_solving.md, "Interva
 iteration": the method of `symgame.solving.interval` (paper section 5, on the collapsed game
 form of `symgame.symbolic.model`) with Jacobi sweeps of
 `symgame.symbolic.operator.SymbolicBellman`. `certify_chain` iterates a chain from 0 and
-from 1; `interval_symbolic` serves every kind, with Player 2's reply to the lower iterate
-(`player2_reply`) and the deflation of end components (`SymbolicDeflation`) for the upper
-one. Both bounds are sound throughout, and widened outwards by the float64 allowance of
+from 1; `interval_symbolic` serves every kind, a game's upper iterate by the game's own
+operator first and, should that stall, Player 2's reply to the lower iterate
+(`player2_reply`) with the deflation of end components (`SymbolicDeflation`). Both bounds are sound throughout, and widened outwards by the float64 allowance of
 `symgame.solving.interval.ROUNDING_SLACK`.
 """
 
@@ -49,6 +49,10 @@ INF = math.inf
 REPLY_EVERY = 8
 """A stalled upper ADD whose Player-2 reply did not change looks for a new one this many sweeps later."""
 
+GAME_WINDOW = 32
+"""A game's own upper ADD counts as stalled when the gap at the initial state did not halve in this
+many sweeps (it then converges to a greater fixpoint than the value, or too slowly)."""
+
 
 @dataclass(frozen=True, eq=False)
 class ChainInterval:
@@ -84,6 +88,25 @@ def _precompute(model: SymbolicModel, view: GameView,
     undecided = positive.states & ~almost.states
     return (initial, positive, almost, undecided, bdd_to_add(model.adds, almost.states),
             bdd_to_add(model.adds, initial))
+
+
+def can_stay(view: GameView, states: Function) -> bool:
+    """Return whether some play can stay in ``states`` forever: an end component of the game
+    with both players as one (choices ``(x, a, c)``) lies inside ``states``.
+
+    The peeling of `symgame.symbolic.qualitative.end_components` alone: keep the choices of
+    ``states`` whose successors all have a kept choice, until nothing changes; a nonempty
+    rest holds an end component (its bottom components), an empty one none.
+    """
+    bdd = view.bdd
+    choices = view.stays_in(states) & states
+    while choices != bdd.false:
+        alive = bdd.exist(view.a + view.c, choices)
+        kept = choices & view.stays_in(alive)
+        if kept == choices:
+            return True
+        choices = kept
+    return False
 
 
 def certify_chain(
@@ -211,8 +234,9 @@ class SymbolicInterval:
     `symgame.solving.interval.ROUNDING_SLACK`; ``lower_values`` and ``upper_values`` are the
     lower and upper ADDs over x (exact 1 on the almost-sure states, 0 outside the positive
     ones). ``lower_sweeps`` / ``upper_sweeps`` count the Jacobi sweeps of each iterate
-    (``upper_sweeps`` over all Player-2 replies, ``replies``); ``end_components`` the MECs
-    deflated (over all replies).
+    (``upper_sweeps`` over the game's own operator and all Player-2 replies, ``replies``,
+    0 when the game's own upper ADD met ``L``); ``end_components`` the MECs deflated (over
+    all replies).
     """
 
     lower: float
@@ -249,13 +273,17 @@ def interval_symbolic(
 
     * ``L`` from 0 on the undecided states (value 0 and 1 decided by the BDD fixpoints),
       ``L <- F(L)``, increasing to the value;
-    * ``U`` from 1 on the undecided states, ``U <- min(F'(U), cap)`` with ``F'`` the operator
-      of Player 1's MDP against a Player-2 reply to ``L`` (`player2_reply`; the model itself
-      for an MDP or chain) and ``cap`` the deflation of that MDP's MECs
-      (`SymbolicDeflation`; a chain has none). Every such ``U`` bounds the value from above.
-      In a game the reply is taken once ``L`` changes by at most ``precision`` in a sweep,
-      and taken again from the improved ``L`` when ``U`` stalls (changes by at most
-      ``precision / 4``) while the interval is still too wide; the least ``U`` is kept.
+    * ``U`` from 1 on the undecided states. A game's ``U`` first iterates the game's own
+      operator, ``U <- F(U)`` (sound: ``U >= value`` is kept by every sweep), in step with
+      ``L``. If it stalls (a sweep changes it by at most ``precision / 4`` and the gap at the
+      initial state did not halve in `GAME_WINDOW` sweeps: a Player-1 end component keeps
+      it at a greater fixpoint), or in an MDP from the start, ``U <- min(F'(U), cap)`` with
+      ``F'`` the operator of Player 1's MDP against a Player-2 reply to ``L``
+      (`player2_reply`; the model itself for an MDP or chain) and ``cap`` the deflation of
+      that MDP's MECs (`SymbolicDeflation`; a chain has none). Every such ``U`` bounds the
+      value from above. The reply is taken again from the improved ``L`` when ``U`` stalls
+      (changes by at most ``precision / 4``) while the interval is still too wide; the least
+      ``U`` is kept.
     """
     from symgame.solving.interval import ROUNDING_SLACK
 
@@ -288,15 +316,6 @@ def interval_symbolic(
         system = SymbolicBellman.build(model, view, undecided, one)
         goal = max(precision - 2 * ROUNDING_SLACK, precision / 2)  # room for the final widening
         ticker = iteration_ticker()
-        if game:
-            # a reply to L = 0 is arbitrary: let L find its shape first (|F(L) - L| <= precision)
-            while lower_sweeps < max_iterations:
-                previous, low = low, system.apply(low)
-                lower_sweeps += 1
-                if low.equal_sup_norm(previous, precision):
-                    break
-                if ticker is not None and ticker.due():
-                    ticker.report(lower_sweeps, at_start(low), 1.0)
 
         def upper_for(target: SymbolicModel) -> tuple[SymbolicBellman, SymbolicDeflation | None]:
             if chain:
@@ -306,37 +325,79 @@ def interval_symbolic(
             return operator, SymbolicDeflation.of(target, tview, undecided)
 
         start_up = bdd_to_add(mgr, undecided)  # U = 1 on the undecided states, 0 outside
-        target = player2_reply(model, view, one + low) if game else model
-        upper_op, deflation = upper_for(target)
+        # a game in which no play can stay among the undecided states forever has one fixpoint
+        # there: its U iterates the game's own operator (Player 2 minimising, the operator of L),
+        # U >= F(U) >= F(value) = value from U = 1 on, sound throughout and without a reply.
+        # Should it still stall (the gap does not halve in GAME_WINDOW sweeps), or where a play
+        # can stay, U is that of the MDP against a reply to L, deflated on its MECs
+        target: SymbolicModel | None = None
+        upper_op: SymbolicBellman | None = None
+        deflation: SymbolicDeflation | None = None
+        # a game's U: "own" (the game's operator, where no play can stay undecided forever),
+        # "wait" (L alone until a sweep changes it by at most `precision`: a reply to L = 0
+        # would be arbitrary; then a reply to L), "reply" (the MDP against the reply)
+        if game and not can_stay(view, undecided):
+            mode, upper_op = "own", system
+        else:
+            if game:
+                # a reply to L = 0 is arbitrary: let L find its shape first (|F(L) - L| <= precision)
+                while lower_sweeps < max_iterations:
+                    previous, low = low, system.apply(low)
+                    lower_sweeps += 1
+                    if low.equal_sup_norm(previous, precision):
+                        break
+                    if ticker is not None and ticker.due():
+                        ticker.report(lower_sweeps, at_start(low), 1.0)
+                replies = 1
+            mode, target = "reply", player2_reply(model, view, one + low) if game else model
+            upper_op, deflation = upper_for(target)
         next_reply = 0  # the upper sweep from which a stalled U may look for a new reply
-        replies = 1 if game else 0
         n_mecs = 0 if deflation is None else len(deflation.components)
         up, kept = start_up, None  # kept: the least upper iterate of earlier replies
         lo, hi = at_start(low), at_start(up)
+        window_gap = hi - lo  # the gap GAME_WINDOW sweeps ago (the game's own U)
         while hi - lo > goal and lower_sweeps < max_iterations:
             # L <- F(L)
-            low = system.apply(low)
+            previous, low = low, system.apply(low)
             lower_sweeps += 1
-            # U <- max_a Q_U(x, a) with Q_U of the reply's MDP, then deflated:
-            # U(s) <- min(U(s), max(0, max_{(t,a) exit of MEC(s)} Q_U(t, a)))
+            if mode == "wait":
+                if low.equal_sup_norm(previous, precision):
+                    target = player2_reply(model, view, one + low)
+                    upper_op, deflation = upper_for(target)
+                    n_mecs += 0 if deflation is None else len(deflation.components)
+                    replies += 1
+                    mode = "reply"
+                elif ticker is not None and ticker.due():
+                    ticker.report(lower_sweeps, at_start(low), hi)
+                continue
+            # U <- max_a Q_U(x, a) with Q_U of the game (or of the reply's MDP, then deflated:
+            # U(s) <- min(U(s), max(0, max_{(t,a) exit of MEC(s)} Q_U(t, a))))
+            assert upper_op is not None
             q = upper_op.q_values(up)
             new = q.max_abstract(upper_op.a_bits)
             bound = None if deflation is None else deflation.cap(q)
             if bound is not None:
                 new = new.minimum(bound)
             upper_sweeps += 1
-            stalled = game and new.equal_sup_norm(up, precision / 4)
+            stalled = game and mode == "reply" and new.equal_sup_norm(up, precision / 4)
             up = new
             lo = at_start(low)
             hi = at_start(up if kept is None else up.minimum(kept))
             if ticker is not None and ticker.due():
                 ticker.report(lower_sweeps, lo, hi)
+            if mode == "own":
+                # the game's own U stalls when the gap did not halve in GAME_WINDOW sweeps
+                if upper_sweeps % GAME_WINDOW == 0:
+                    if hi - lo > max(goal, window_gap / 2):
+                        kept, up, mode = up, start_up, "wait"
+                    window_gap = hi - lo
+                continue
             if stalled and hi - lo > goal and upper_sweeps >= next_reply:
                 # U has (nearly) reached the value of the MDP against this reply, still too
                 # high: reply again to the improved L (every reply's U is sound; keep the least).
                 # An unchanged reply keeps U; the reply is then looked at again REPLY_EVERY sweeps later
                 again = player2_reply(model, view, one + low)
-                if again.valid == target.valid:
+                if target is not None and again.valid == target.valid:
                     next_reply = upper_sweeps + REPLY_EVERY
                     continue
                 target = again
@@ -347,10 +408,13 @@ def interval_symbolic(
                 up = start_up
         if kept is not None:
             up = up.minimum(kept)
+        if mode == "wait":  # L was not measured at the initial state while it ran alone
+            lo = at_start(low)
         converged = hi - lo <= goal
         what = f"{lower_sweeps} lower sweeps, {upper_sweeps} upper sweeps"
         if game:
-            what += f", {replies} Player-2 repl{'y' if replies == 1 else 'ies'}"
+            what += (", the game's own upper ADD" if not replies
+                     else f", {replies} Player-2 repl{'y' if replies == 1 else 'ies'}")
         if not chain:
             what += f", {n_mecs} end components deflated"
         if converged:
