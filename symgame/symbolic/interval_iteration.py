@@ -4,10 +4,11 @@ docs/certified.md, "The symbolic engine", and docs/symbolic_solving.md, "Interva
 iteration": the method of `symgame.solving.interval` (paper section 5, on the collapsed game
 form of `symgame.symbolic.model`) with Jacobi sweeps of
 `symgame.symbolic.operator.SymbolicBellman`. `certify_chain` iterates a chain from 0 and
-from 1; `interval_symbolic` serves every kind, a game's upper iterate by the game's own
-operator first and, should that stall, Player 2's reply to the lower iterate
-(`player2_reply`) with the deflation of end components (`SymbolicDeflation`). Both bounds are sound throughout, and widened outwards by the float64 allowance of
-`symgame.solving.interval.ROUNDING_SLACK`.
+from 1; `interval_symbolic` serves every kind: a game in which no play can stay undecided
+forever (`can_stay`) iterates its upper ADD by its own operator, the others by the MDP
+against Player 2's reply to the lower iterate (`player2_reply`) with the deflation of end
+components (`SymbolicDeflation`). Both bounds are sound throughout, and widened outwards by
+the float64 allowance of `symgame.solving.interval.ROUNDING_SLACK`.
 """
 
 from __future__ import annotations
@@ -273,17 +274,18 @@ def interval_symbolic(
 
     * ``L`` from 0 on the undecided states (value 0 and 1 decided by the BDD fixpoints),
       ``L <- F(L)``, increasing to the value;
-    * ``U`` from 1 on the undecided states. A game's ``U`` first iterates the game's own
-      operator, ``U <- F(U)`` (sound: ``U >= value`` is kept by every sweep), in step with
-      ``L``. If it stalls (a sweep changes it by at most ``precision / 4`` and the gap at the
-      initial state did not halve in `GAME_WINDOW` sweeps: a Player-1 end component keeps
-      it at a greater fixpoint), or in an MDP from the start, ``U <- min(F'(U), cap)`` with
-      ``F'`` the operator of Player 1's MDP against a Player-2 reply to ``L``
-      (`player2_reply`; the model itself for an MDP or chain) and ``cap`` the deflation of
-      that MDP's MECs (`SymbolicDeflation`; a chain has none). Every such ``U`` bounds the
-      value from above. The reply is taken again from the improved ``L`` when ``U`` stalls
-      (changes by at most ``precision / 4``) while the interval is still too wide; the least
-      ``U`` is kept.
+    * ``U`` from 1 on the undecided states. In a game in which no play can stay among them
+      forever (`can_stay` false: the operator has one fixpoint there) ``U`` iterates the
+      game's own operator, ``U <- F(U)`` (sound: ``U >= value`` is kept by every sweep), in
+      step with ``L`` from the first sweep on. Elsewhere, and should that ``U`` converge
+      too slowly (the gap at the initial state did not halve in `GAME_WINDOW` sweeps; the
+      least ``U`` is kept), ``U <- min(F'(U), cap)`` with ``F'`` the operator of Player 1's
+      MDP against a Player-2 reply to ``L`` (`player2_reply`; the model itself for an MDP or
+      chain) and ``cap`` the deflation of that MDP's MECs (`SymbolicDeflation`; a chain has
+      none). Every such ``U`` bounds the value from above. In a game the reply is taken once
+      ``L`` changes by at most ``precision`` in a sweep, and taken again from the improved
+      ``L`` when ``U`` stalls (changes by at most ``precision / 4``) while the interval is
+      still too wide; the least ``U`` is kept.
     """
     from symgame.solving.interval import ROUNDING_SLACK
 
@@ -325,17 +327,14 @@ def interval_symbolic(
             return operator, SymbolicDeflation.of(target, tview, undecided)
 
         start_up = bdd_to_add(mgr, undecided)  # U = 1 on the undecided states, 0 outside
-        # a game in which no play can stay among the undecided states forever has one fixpoint
-        # there: its U iterates the game's own operator (Player 2 minimising, the operator of L),
-        # U >= F(U) >= F(value) = value from U = 1 on, sound throughout and without a reply.
-        # Should it still stall (the gap does not halve in GAME_WINDOW sweeps), or where a play
-        # can stay, U is that of the MDP against a reply to L, deflated on its MECs
         target: SymbolicModel | None = None
         upper_op: SymbolicBellman | None = None
         deflation: SymbolicDeflation | None = None
-        # a game's U: "own" (the game's operator, where no play can stay undecided forever),
-        # "wait" (L alone until a sweep changes it by at most `precision`: a reply to L = 0
-        # would be arbitrary; then a reply to L), "reply" (the MDP against the reply)
+        # a game's U: "own" (where no play can stay undecided forever the operator has one
+        # fixpoint there: U <- F(U) with the operator of L, U >= F(U) >= F(value) = value from
+        # U = 1 on, sound throughout, no reply), "wait" (L alone until a sweep changes it by at
+        # most `precision`: a reply to L = 0 would be arbitrary; then a reply to L), "reply"
+        # (the MDP against the reply, deflated on its MECs)
         if game and not can_stay(view, undecided):
             mode, upper_op = "own", system
         else:
