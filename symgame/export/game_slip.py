@@ -38,9 +38,9 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from symgame.export.expr import disjoin, lookup_tree, parenthesise
+from symgame.export.expr import disjoin, parenthesise
 from symgame.export.game_steps import StepGameText, StepTables
-from symgame.export.reveal import StepReveals, rows_per_cell, sparse_keys
+from symgame.export.reveal import StepReveals, sparse_keys
 from symgame.export.world import header, mover_vars
 from symgame.model import Refinement, Scenario
 from symgame.world import World
@@ -92,29 +92,12 @@ class SlipGameText(StepGameText):
 
     def slip_vis(self, m: int, j: int) -> str:
         """Return "mover ``j``'s cell is visible after R's action ``m`` slips" (a lookup on R's pose)."""
-        mx, my = mover_vars(j)
-        robot, table = self.robot, {}
-        after = self.tables.slip_after(m)
-        for p in np.flatnonzero(after >= 0):  # output formatting: one expression per R position
-            px, py = (int(v) for v in self.grid.free_cells[robot.cell[p]])
-            table[(px, py, int(robot.heading[p]))] = self.wt._window_expr(int(after[p]), mx, my, cameras_matter=False)
-        if not table:
-            return "false"
-        return disjoin(self.wt.camera_expr(mx, my), lookup_tree(table, ("x", "y", "h")))
+        return self._vis_after(self.tables.slip_after(m), j)
 
     def slip_cells(self, m: int) -> dict[int, str]:
         """Return the formula name ``snew_L_X_Y`` per cell that action ``m``'s slip makes visible somewhere."""
-        F, label = self.tables.F, self.labels[m]
-        names: dict[int, str] = {}
-        care = self.tables.ok[:, m]
-        for cell, p in rows_per_cell(self.tables.slip_newly[m], F):  # output formatting: one formula per cell
-            names[cell] = self.name(f"snew_{label}", cell)
-            cx, cy = self.grid.cell(cell)
-            want = np.zeros(self.tables.n_positions, dtype=bool)
-            want[p] = True
-            self.formulas.append(f"formula {names[cell]} = {self.positions(want, care)}; "
-                                 f"// R's {label}, slipping, makes ({cx}, {cy}) visible")
-        return names
+        label = self.labels[m]
+        return self._cell_formulas(m, self.tables.slip_newly[m], f"snew_{label}", f"R's {label}, slipping, makes")
 
     def outcome(self, j: int, ahead: str, seen: str, cx: str, cy: str) -> str:
         """Return mover ``j``'s update in one outcome of R's action.

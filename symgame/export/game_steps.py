@@ -187,9 +187,12 @@ class StepGameText(MoverUpdates):
 
     def after_vis(self, m: int, j: int) -> str:
         """Return "mover ``j``'s cell is visible after R's action ``m``" (a lookup on R's position)."""
+        return self._vis_after(self.tables.after(m), j)
+
+    def _vis_after(self, after: np.ndarray, j: int) -> str:
+        """Return "mover ``j``'s cell is visible from view ``after[p]``" as a lookup on R's pose ``p``."""
         mx, my = mover_vars(j)
         robot, table = self.robot, {}
-        after = self.tables.after(m)
         for p in np.flatnonzero(after >= 0):  # output formatting: one expression per R position
             px, py = (int(v) for v in self.grid.free_cells[robot.cell[p]])
             key = (px, py, int(robot.heading[p])) if robot.has_heading else (px, py)
@@ -201,16 +204,21 @@ class StepGameText(MoverUpdates):
 
     def new_cells(self, m: int) -> dict[int, str]:
         """Return the formula name ``new_L_X_Y`` per cell that action ``m`` makes visible somewhere."""
-        F, label = self.tables.F, self.labels[m]
+        label = self.labels[m]
+        return self._cell_formulas(m, self.tables.newly[m], f"new_{label}", f"R's {label} makes")
+
+    def _cell_formulas(self, m: int, keys: np.ndarray, prefix: str, what: str) -> dict[int, str]:
+        """Write one formula ``PREFIX_X_Y`` per cell of ``keys`` (position * F + cell): the R
+        positions, among those where action ``m`` is enabled, whose key holds that cell."""
         names: dict[int, str] = {}
         care = self.tables.ok[:, m]
-        for cell, p in rows_per_cell(self.tables.newly[m], F):  # output formatting: one formula per cell
-            names[cell] = self.name(f"new_{label}", cell)
+        for cell, p in rows_per_cell(keys, self.tables.F):  # output formatting: one formula per cell
+            names[cell] = self.name(prefix, cell)
             cx, cy = self.grid.cell(cell)
             want = np.zeros(self.tables.n_positions, dtype=bool)
             want[p] = True
             self.formulas.append(f"formula {names[cell]} = {self.positions(want, care)}; "
-                                 f"// R's {label} makes ({cx}, {cy}) visible")
+                                 f"// {what} ({cx}, {cy}) visible")
         return names
 
     def forced_cells(self, m: int) -> list[int]:
