@@ -28,19 +28,11 @@ from __future__ import annotations
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # numba is optional (the `fast` extra): the numpy searches then run
-    numba = None
-
-AVAILABLE = numba is not None
-"""Whether the compiled searches can be used."""
+# one switch for every compiled kernel: numba is optional (the `fast` extra); without it the
+# numpy searches run
+from symgame.solving.chain_kernels import AVAILABLE, _jit
 
 __all__ = ["AVAILABLE", "attractor_layers", "strong_components"]
-
-
-def _jit(fn):
-    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
 
 
 @_jit
